@@ -8,6 +8,7 @@ use crate::kinematics::CableGeometry;
 use crate::model::{Pose, PoseModel};
 use crate::robot::Robot;
 use crate::sensors::{Mask, Method};
+use crate::trig::atan2;
 
 /// `A` of eq. (22) in the model's `N` coordinates, for every cable: row `i` of `length` is
 /// `∂ρ_i/∂x`, `angle[i]` holds `∂θ_i/∂x` and `∂φ_i/∂x`. Orientation columns are in twist
@@ -83,7 +84,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                     Vector3::new(v.z / den2, z, -v.x / den2)
                 };
                 let d = self.anchor_frames()[i] * ga;
-                Ok((num.atan2(v.z), twist_row(&g.s, &d)))
+                Ok((atan2(num, v.z), twist_row(&g.s, &d)))
             }
         }
     }

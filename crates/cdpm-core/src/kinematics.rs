@@ -6,6 +6,7 @@ use crate::error::{CoreError, Degeneracy, Measurement, Result};
 use crate::model::Pose;
 use crate::robot::Robot;
 use crate::sensors::{Mask, Measurements};
+use crate::trig::atan2;
 
 /// Wrap an angle to (−π, π] (SPEC: angle residuals are wrapped before weighting).
 #[inline]
@@ -41,12 +42,12 @@ impl<T: RealField + Copy> CableGeometry<T> {
     /// θ = atan2(u_y, u_z) (6), or `None` where it is undefined.
     #[inline]
     pub fn theta(&self, tiny: T) -> Option<T> {
-        (self.v.y * self.v.y + self.v.z * self.v.z > tiny).then(|| self.v.y.atan2(self.v.z))
+        (self.v.y * self.v.y + self.v.z * self.v.z > tiny).then(|| atan2(self.v.y, self.v.z))
     }
     /// φ = atan2(u_x, u_z) (6), or `None` where it is undefined.
     #[inline]
     pub fn phi(&self, tiny: T) -> Option<T> {
-        (self.v.x * self.v.x + self.v.z * self.v.z > tiny).then(|| self.v.x.atan2(self.v.z))
+        (self.v.x * self.v.x + self.v.z * self.v.z > tiny).then(|| atan2(self.v.x, self.v.z))
     }
 }
 

@@ -39,9 +39,11 @@ mod fd;
 mod jacobian;
 mod kinematics;
 mod model;
+mod normal;
 mod robot;
 mod sensors;
 mod solver;
+mod trig;
 
 pub use error::{CoreError, Degeneracy, Measurement, Result};
 pub use euler::{euler_rate_map, euler_zyx_to_rotation, rotation_to_euler_zyx};
@@ -51,5 +53,6 @@ pub use model::{Pose, PoseModel};
 pub use robot::{DEFAULT_SIGMA_ANGLE, DEFAULT_SIGMA_LENGTH, Robot, default_anchor_frames};
 pub use sensors::{CableSensors, Mask, Measurements, Method};
 pub use solver::{SolveReport, SolverOptions, Termination, Tracker};
+pub use trig::atan2;
 
 pub use nalgebra;

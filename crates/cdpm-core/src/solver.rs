@@ -5,11 +5,11 @@
 //! Lengths-only, angles-only and fused estimates are the same solver with different
 //! [`Method`] masks; a sample's [`Mask`] drops its missing measurements.
 
-use nalgebra::{Cholesky, RealField, SMatrix, SVector, convert};
+use nalgebra::{Cholesky, RealField, SMatrix, convert};
 
-use crate::error::{CoreError, Measurement, Result};
-use crate::kinematics::wrap_angle;
+use crate::error::{CoreError, Result};
 use crate::model::Pose;
+use crate::normal::Sample;
 use crate::robot::Robot;
 use crate::sensors::{Measurements, Method};
 
@@ -18,7 +18,9 @@ use crate::sensors::{Measurements, Method};
 pub struct SolverOptions<T> {
     /// Maximum number of iterations (each one evaluates `h` and `A` once).
     pub max_iterations: usize,
-    /// Converged when an accepted step `δ` has `‖δ‖ ≤ step_tolerance · (1 + ‖p‖)`.
+    /// Converged when the distance to the optimum is below `step_tolerance · (1 + ‖p‖)`:
+    /// the Gauss–Newton step `δ` itself is that short, or two successive steps contract
+    /// by θ < 1/2 with `θ/(1 − θ) · ‖δ‖` below it (the remaining distance after `δ`).
     pub step_tolerance: T,
     /// Converged when an accepted step lowers the cost by at most `cost_tolerance · cost`.
     pub cost_tolerance: T,
@@ -33,8 +35,8 @@ pub struct SolverOptions<T> {
 
 impl<T: RealField + Copy> Default for SolverOptions<T> {
     /// 50 iterations; step tolerance `√ε` (MINPACK's `xtol`: 1.5e-8 in f64, 3.5e-4 in
-    /// f32) — the last step is still taken, so the pose is typically a thousand times
-    /// closer to the optimum than that; cost tolerance `100 ε`; restarts above
+    /// f32) — the last step is still taken, so the pose is within that distance of the
+    /// optimum (typically much closer); cost tolerance `100 ε`; restarts above
     /// 1 × measurements.
     fn default() -> Self {
         let eps = T::default_epsilon();
@@ -110,85 +112,7 @@ impl<T: RealField + Copy, const N: usize> SolveReport<T, N> {
     }
 }
 
-/// The normal equations of eq. (19) at one pose.
-struct Normal<T: RealField + Copy, const N: usize> {
-    h: SMatrix<T, N, N>,
-    g: SVector<T, N>,
-    cost: T,
-}
-
 impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
-    /// `AᵀW²A`, `AᵀW²r` and `‖Wr‖²` at `pose` (eqs. 19–20, 22), angle residuals wrapped.
-    fn normal(
-        &self,
-        z: &Measurements<T, M>,
-        method: Method,
-        pose: &Pose<T>,
-    ) -> Result<Normal<T, N>> {
-        let mut h = SMatrix::<T, N, N>::zeros();
-        let mut g = SVector::<T, N>::zeros();
-        let mut cost = T::zero();
-        self.for_each_row(pose, method, &z.mask, |i, m, hk, w, row| {
-            let raw = z.value(i, m) - hk;
-            let r = if m == Measurement::Length {
-                raw
-            } else {
-                wrap_angle(raw)
-            };
-            let wr = w * r;
-            let wa = row * w;
-            cost += wr * wr;
-            g += wa.transpose() * wr;
-            // Rank-one update of the upper triangle; mirrored once after the loop.
-            for c in 0..N {
-                for rr in 0..=c {
-                    h[(rr, c)] += wa[rr] * wa[c];
-                }
-            }
-        })?;
-        for c in 0..N {
-            for rr in 0..c {
-                h[(c, rr)] = h[(rr, c)];
-            }
-        }
-        Ok(Normal { h, g, cost })
-    }
-
-    /// Check the sample before solving: every measurement in use finite, and enough of them.
-    /// Returns the count and the cost's rounding floor: the cost that residuals of a few ulps
-    /// of each measurement would give. Below it, cost changes are noise.
-    fn check_sample(&self, z: &Measurements<T, M>, method: Method) -> Result<(usize, T)> {
-        let mut used = 0;
-        let mut floor = T::zero();
-        let four_eps = T::default_epsilon() * convert::<f64, T>(4.0);
-        for i in 0..M {
-            for m in Measurement::ALL {
-                if self.sensors()[i].sigma(m).is_none() || !method.uses(m) || !z.mask.get(i, m) {
-                    continue;
-                }
-                let v = z.value(i, m);
-                if !v.is_finite() {
-                    return Err(CoreError::NonFiniteMeasurement {
-                        cable: i,
-                        measurement: m,
-                    });
-                }
-                used += 1;
-                // `weight` exists: the sigma was checked just above.
-                let w = self.weight(i, m).unwrap_or(T::one());
-                let ulps = w * four_eps * (T::one() + v.abs());
-                floor += ulps * ulps;
-            }
-        }
-        if used < N {
-            return Err(CoreError::TooFewMeasurements {
-                available: used,
-                required: N,
-            });
-        }
-        Ok((used, floor))
-    }
-
     /// Solve eq. (19) from `initial` (normally the previous pose: a warm start).
     ///
     /// Errors are for inputs that cannot be solved at all (non-finite or too few
@@ -212,8 +136,9 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         if !initial.is_finite() {
             return Err(CoreError::NonFinitePose);
         }
-        let (used, floor) = self.check_sample(z, method)?;
-        let first = self.solve_from(z, method, initial, options, used, floor)?;
+        let sample = self.sample(z, method)?;
+        let used = sample.used;
+        let first = self.solve_from(&sample, initial, options)?;
         let threshold = match options.restart_cost {
             Some(c) if !self.model().is_point() => c * convert::<f64, T>(used as f64),
             _ => return Ok(first),
@@ -237,7 +162,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 let start = initial.retract(&nalgebra::Vector3::zeros(), &w);
                 restarts += 1;
                 // A start that is degenerate or singular is simply not a better candidate.
-                let Ok(candidate) = self.solve_from(z, method, &start, options, used, floor) else {
+                let Ok(candidate) = self.solve_from(&sample, &start, options) else {
                     continue;
                 };
                 iterations += candidate.1.iterations;
@@ -257,21 +182,22 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     /// One Gauss–Newton/Levenberg–Marquardt run from `initial`, on a checked sample.
     fn solve_from(
         &self,
-        z: &Measurements<T, M>,
-        method: Method,
+        sample: &Sample<'_, T, M>,
         initial: &Pose<T>,
         options: &SolverOptions<T>,
-        used: usize,
-        floor: T,
     ) -> Result<(Pose<T>, SolveReport<T, N>)> {
+        let floor = sample.floor;
         let mut pose = *initial;
-        let mut cur = self.normal(z, method, &pose)?;
+        let mut cur = self.normal(sample, &pose)?;
         let model = self.model();
         let ten = convert::<f64, T>(10.0);
         let lambda_max = convert::<f64, T>(1e16);
         // λ = 0 is plain Gauss–Newton; damping only starts once a step fails.
         let mut lambda = T::zero();
         let mut iterations = 0;
+        // Norm of the last accepted plain Gauss–Newton step, for the contraction test.
+        let mut last_step: Option<T> = None;
+        let half = convert::<f64, T>(0.5);
         // Cholesky factor of the undamped H at the current pose, when known: the covariance.
         let mut undamped: Option<Cholesky<T, nalgebra::Const<N>>> = None;
         let termination = loop {
@@ -313,12 +239,21 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 continue;
             };
             let delta = chol.solve(&cur.g);
-            let small_step =
-                delta.norm() <= options.step_tolerance * (T::one() + pose.position.norm());
-            if small_step && lambda == T::zero() {
-                // The Gauss–Newton step is below tolerance: take it without another
-                // evaluation. Cost and covariance stay those of the linearisation point,
-                // one sub-tolerance step away (the cost by the model's prediction).
+            let step = delta.norm();
+            let tolerance = options.step_tolerance * (T::one() + pose.position.norm());
+            let small_step = step <= tolerance;
+            // Contraction test (Hairer & Wanner, Solving ODEs II, §IV.8): successive
+            // Gauss–Newton steps that shrink by θ < 1/2 put the optimum within
+            // θ/(1 − θ)·‖δ‖ of `pose + δ`. Below tolerance, this step is the last one,
+            // which saves the evaluation that would only confirm it.
+            let contracted = last_step.is_some_and(|prev| {
+                let theta = step / prev;
+                theta < half && theta * step <= (T::one() - theta) * tolerance
+            });
+            if (small_step || contracted) && lambda == T::zero() {
+                // Take the step without another evaluation. Cost and covariance stay those
+                // of the linearisation point, one converged step away (the cost by the
+                // model's prediction).
                 pose = pose.retract_model(model, &delta);
                 cur.cost = (cur.cost - delta.dot(&cur.g)).max(T::zero());
                 break Termination::StepTolerance;
@@ -326,7 +261,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             let candidate = pose.retract_model(model, &delta);
             // A step onto a degenerate pose (a cable through its anchor) is a failed step.
             let next = self
-                .normal(z, method, &candidate)
+                .normal(sample, &candidate)
                 .ok()
                 .filter(|n| n.cost.is_finite());
             match next {
@@ -335,6 +270,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                     pose = candidate;
                     cur = next;
                     undamped = None;
+                    last_step = (lambda == T::zero()).then_some(step);
                     // A short step under heavy damping says nothing about convergence.
                     let lightly_damped = lambda <= convert(1e-3);
                     lambda = if lambda < convert(1e-8) {
@@ -380,7 +316,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 termination,
                 iterations,
                 cost: cur.cost,
-                measurements: used,
+                measurements: sample.used,
                 restarts: 0,
                 covariance,
             },

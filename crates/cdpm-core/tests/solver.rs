@@ -78,12 +78,49 @@ fn noisy_fusion_is_the_weighted_least_squares_optimum() {
     z.length[1] -= 0.007;
     z.phi[0] += 0.02;
     z.phi[1] -= 0.01;
-    let (pose, report) = robot
-        .solve(&z, Method::Fusion, &truth, &SolverOptions::default())
-        .unwrap();
+    let options = SolverOptions::default();
+    let (pose, report) = robot.solve(&z, Method::Fusion, &truth, &options).unwrap();
     assert!(report.converged());
-    let a = robot.jacobian(&pose).unwrap();
-    let h = robot.measure(&pose).unwrap();
+    let (g, hess) = gradient_at(&robot, &z, &pose);
+    // The gradient is in weighted units (W² ~ 1/σ²); the Newton step it implies is the
+    // distance to the optimum, which the step tolerance bounds.
+    let newton = hess.try_inverse().unwrap() * g;
+    let tolerance = options.step_tolerance * (1.0 + pose.position.norm());
+    assert!(
+        newton.norm() <= tolerance,
+        "gradient {g}, Newton step {newton}"
+    );
+    // The covariance is (AᵀW²A)⁻¹ at the last linearisation point, one converged step
+    // (here ~1e-6 m, the one the contraction test lets through) before the returned pose:
+    // equal to the one at the pose to ~1e-6 relative.
+    assert_relative_eq!(
+        report.covariance.unwrap(),
+        hess.try_inverse().unwrap(),
+        max_relative = 1e-5
+    );
+    // A tighter tolerance gets there: below a picometre.
+    let tight = SolverOptions {
+        step_tolerance: 1e-13,
+        ..options
+    };
+    let (pose, report) = robot.solve(&z, Method::Fusion, &truth, &tight).unwrap();
+    assert!(report.converged());
+    let (g, hess) = gradient_at(&robot, &z, &pose);
+    let newton = hess.try_inverse().unwrap() * g;
+    assert!(newton.norm() < 1e-12, "gradient {g}, Newton step {newton}");
+}
+
+type Planar = cdpm_core::Robot<f64, 2, 2>;
+
+/// The gradient `AᵀW²r` and `AᵀW²A` of eq. (19), assembled independently of the solver
+/// from `jacobian`, `measure` and `weight`.
+fn gradient_at(
+    robot: &Planar,
+    z: &cdpm_core::Measurements<f64, 2>,
+    pose: &cdpm_core::Pose<f64>,
+) -> (SMatrix<f64, 2, 1>, SMatrix<f64, 2, 2>) {
+    let a = robot.jacobian(pose).unwrap();
+    let h = robot.measure(pose).unwrap();
     let mut g = Vector3::<f64>::zeros().xy();
     let mut hess = SMatrix::<f64, 2, 2>::zeros();
     for i in 0..2 {
@@ -96,17 +133,7 @@ fn noisy_fusion_is_the_weighted_least_squares_optimum() {
         g += al * (wl * wl * rl) + ap * (wp * wp * rp);
         hess += al * al.transpose() * (wl * wl) + ap * ap.transpose() * (wp * wp);
     }
-    // The gradient is in weighted units (W² ~ 1/σ²); the Newton step it implies is what
-    // must vanish: below a nanometre.
-    let newton = hess.try_inverse().unwrap() * g;
-    assert!(newton.norm() < 1e-9, "gradient {g}, Newton step {newton}");
-    // The covariance is (AᵀW²A)⁻¹ at the last linearisation point, one sub-tolerance step
-    // (≤ 1.5e-8 m) before the returned pose: equal to the one at the pose to ~1e-8.
-    assert_relative_eq!(
-        report.covariance.unwrap(),
-        hess.try_inverse().unwrap(),
-        max_relative = 1e-6
-    );
+    (g, hess)
 }
 
 proptest! {

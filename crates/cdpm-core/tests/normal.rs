@@ -1,0 +1,151 @@
+//! The solver's hand-optimised normal equations (`src/normal.rs`) against an independent
+//! assembly from the public row visitor `for_each_row` and `measure`: one Gauss–Newton
+//! step from `x0` must be `δ = (AᵀW²A)⁻¹ AᵀW²r` at `x0`, for every pose model, random
+//! geometries, anchor frames and masks.
+
+mod common;
+
+use cdpm_core::nalgebra::{SMatrix, SVector, Vector3};
+use cdpm_core::{
+    Measurement, Measurements, Method, Pose, PoseModel, Robot, SolverOptions, wrap_angle,
+};
+use common::{robot_and_pose, well_conditioned};
+use proptest::prelude::*;
+
+/// `H = AᵀW²A`, `g = AᵀW²r` and the cost at `pose`, from `for_each_row`.
+fn reference<const M: usize, const N: usize>(
+    robot: &Robot<f64, M, N>,
+    z: &Measurements<f64, M>,
+    method: Method,
+    pose: &Pose<f64>,
+) -> (SMatrix<f64, N, N>, SVector<f64, N>, f64) {
+    let mut h = SMatrix::<f64, N, N>::zeros();
+    let mut g = SVector::<f64, N>::zeros();
+    let mut cost = 0.0;
+    robot
+        .for_each_row(pose, method, &z.mask, |i, m, hk, w, row| {
+            let raw = z.value(i, m) - hk;
+            let r = if m == Measurement::Length {
+                raw
+            } else {
+                wrap_angle(raw)
+            };
+            h += row.transpose() * row * (w * w);
+            g += row.transpose() * (w * w * r);
+            cost += (w * r) * (w * r);
+        })
+        .unwrap();
+    (h, g, cost)
+}
+
+/// The twist coordinates of the step from `a` to `b` (what `retract` applied).
+fn step<const N: usize>(model: PoseModel, a: &Pose<f64>, b: &Pose<f64>) -> SVector<f64, N> {
+    let dp = b.position - a.position;
+    let dw = (b.orientation * a.orientation.inverse()).scaled_axis();
+    let t = [dp.x, dp.y, dp.z, dw.x, dw.y, dw.z];
+    let idx = model.twist_indices();
+    SVector::<f64, N>::from_fn(|k, _| t[idx[k]])
+}
+
+fn check<const M: usize, const N: usize>(
+    robot: &Robot<f64, M, N>,
+    truth: &Pose<f64>,
+    offset: [f64; 6],
+    missing: [bool; 9],
+    method: Method,
+) -> Result<(), TestCaseError> {
+    let model = robot.model();
+    let mut z = robot.measure(truth).unwrap();
+    // Noise, so that the residuals (and the angle residual wrapping) are not zero.
+    for i in 0..M {
+        z.length[i] += 0.003 * (i as f64 - 1.0);
+        z.theta[i] -= 0.004 * (i as f64 - 0.5);
+        z.phi[i] += 0.005 * (i as f64 - 1.5);
+    }
+    // Drop a few measurements (the mask path), keeping the problem solvable.
+    let mut mask = z.mask;
+    for (k, &gone) in missing.iter().enumerate() {
+        if gone && k / 3 < M {
+            mask.set(k / 3, Measurement::ALL[k % 3], false);
+        }
+    }
+    let z = Measurements { mask, ..z };
+    let x0 = truth.retract(
+        &(Vector3::new(offset[0], offset[1], offset[2]) * 0.01),
+        &(Vector3::new(offset[3], offset[4], offset[5]) * 0.01),
+    );
+    let x0 = Pose::from_coordinates::<N>(model, &x0.coordinates::<N>(model)).unwrap();
+    prop_assume!(well_conditioned(robot, &x0));
+    let (h, g, _) = reference(robot, &z, method, &x0);
+    let Some(hinv) = h.try_inverse() else {
+        return Ok(());
+    };
+    // Far from singular, so that δ is well defined to the tolerance below.
+    let cond = h.norm() * hinv.norm();
+    prop_assume!(cond < 1e8);
+    let one = SolverOptions {
+        max_iterations: 1,
+        restart_cost: None,
+        ..SolverOptions::default()
+    };
+    let Ok((x1, report)) = robot.solve(&z, method, &x0, &one) else {
+        // Too few measurements for this method and mask: checked elsewhere.
+        return Ok(());
+    };
+    let expected = hinv * g;
+    if x1 == x0 {
+        // The Gauss–Newton step raised the cost and was refused: nothing to compare.
+        return Ok(());
+    }
+    let got = step::<N>(model, &x0, &x1);
+    prop_assert!(
+        (got - expected).norm() <= 1e-9 * (1.0 + expected.norm()),
+        "step {got} vs reference {expected}"
+    );
+    // The reported cost and covariance are those at the new pose (or its linearisation
+    // point when the step was the converged last one).
+    let (h1, _, cost1) = reference(robot, &z, method, &x1);
+    let evaluated = report.iterations == 1 && !report.converged();
+    if let Some(cov) = report.covariance.filter(|_| evaluated) {
+        prop_assert!((report.cost - cost1).abs() <= 1e-9 * (1.0 + cost1));
+        let hinv1 = h1.try_inverse().unwrap();
+        prop_assert!((cov - hinv1).norm() <= 1e-6 * hinv1.norm());
+    }
+    Ok(())
+}
+
+fn offset() -> impl Strategy<Value = [f64; 6]> {
+    prop::array::uniform::<_, 6>(-1.0..1.0f64)
+}
+
+fn method() -> impl Strategy<Value = Method> {
+    prop::sample::select(Method::ALL.to_vec())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(150))]
+
+    #[test]
+    fn planar_point_step((robot, pose) in robot_and_pose::<3, 2>(PoseModel::PlanarPoint),
+                         o in offset(), miss in any::<[bool; 9]>(), m in method()) {
+        check(&robot, &pose, o, miss, m)?;
+    }
+
+    #[test]
+    fn planar_rigid_step((robot, pose) in robot_and_pose::<4, 3>(PoseModel::PlanarRigid),
+                         o in offset(), miss in any::<[bool; 9]>(), m in method()) {
+        check(&robot, &pose, o, miss, m)?;
+    }
+
+    #[test]
+    fn spatial_point_step((robot, pose) in robot_and_pose::<4, 3>(PoseModel::SpatialPoint),
+                          o in offset(), miss in any::<[bool; 9]>(), m in method()) {
+        check(&robot, &pose, o, miss, m)?;
+    }
+
+    #[test]
+    fn spatial_rigid_step((robot, pose) in robot_and_pose::<8, 6>(PoseModel::SpatialRigid),
+                          o in offset(), miss in any::<[bool; 9]>(), m in method()) {
+        check(&robot, &pose, o, miss, m)?;
+    }
+}
