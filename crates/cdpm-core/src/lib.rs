@@ -38,6 +38,7 @@ mod euler;
 mod fd;
 mod jacobian;
 mod kinematics;
+mod linalg;
 mod model;
 mod normal;
 mod robot;

@@ -1,12 +1,14 @@
 //! The normal equations of eq. (19) at one pose: `H = AᵀW²A`, `g = AᵀW²r`, `‖Wr‖²`.
 //!
 //! This is the solver's whole per-iteration cost, so it is written for speed rather than
-//! reuse: the rows in use are decided once per sample ([`Sample`]), the rotation is turned
-//! into a matrix once per evaluation, each cable's geometry is computed once for its
-//! length and angle rows, and each row is assembled straight in the model's `N`
-//! coordinates. The public, general-purpose row visitor is
-//! [`Robot::for_each_row`](crate::Robot::for_each_row); `tests/solver.rs` checks that both
-//! give the same `H` and `g`.
+//! reuse. The rows in use, their weights and their measured values are settled once per
+//! sample ([`Sample`]); a row not in use has weight 0 and contributes exactly nothing. The
+//! per-cable work — loop closure, lengths, angles, gradients, residuals — then runs as
+//! branch-free loops over structure-of-arrays geometry, which the compiler vectorises, and
+//! each cable's rows are summed in the 3-D space of `u_i` and folded into the model's `N`
+//! coordinates once per cable. The public, general-purpose row visitor is
+//! [`Robot::for_each_row`](crate::Robot::for_each_row); `tests/normal.rs` checks the
+//! solver's steps against it.
 
 use nalgebra::{Matrix3, RealField, SMatrix, SVector, Vector3, convert};
 
@@ -23,11 +25,17 @@ const PHI: u8 = 4;
 
 /// One checked sample, ready for repeated evaluation.
 #[derive(Clone, Copy)]
-pub(crate) struct Sample<'a, T: RealField + Copy, const M: usize> {
-    pub z: &'a Measurements<T, M>,
+pub(crate) struct Sample<T: RealField + Copy, const M: usize> {
     /// Per cable, the rows in use: the robot has the sensor, the method uses it, the
     /// sample carries it (bits `LENGTH | THETA | PHI`).
     rows: [u8; M],
+    /// Weight `1/(ασ)` of each row (length, θ, φ), 0 where the row is not in use.
+    w: [[T; M]; 3],
+    /// Measured values of the rows in use (0 elsewhere); angles wrapped to (−π, π], so
+    /// that a residual needs at most one 2π correction.
+    z: [[T; M]; 3],
+    /// Union of `rows`: the kinds of measurement in use at all.
+    kinds: u8,
     /// Number of measurements in use.
     pub used: usize,
     /// The cost that residuals of a few ulps of each measurement would give: below it,
@@ -55,31 +63,6 @@ struct CableSum<T> {
     /// Upper triangle of `S`: `[s00, s01, s02, s11, s12, s22]`.
     s: [T; 6],
     c: Vector3<T>,
-}
-
-impl<T: RealField + Copy> CableSum<T> {
-    #[inline(always)]
-    fn new() -> Self {
-        CableSum {
-            s: [T::zero(); 6],
-            c: Vector3::zeros(),
-        }
-    }
-
-    /// Add the row with gradient `d`, weight `w` and residual `r`; returns `(w r)²`.
-    #[inline(always)]
-    fn add(&mut self, d: &Vector3<T>, w: T, r: T) -> T {
-        let wd = d * w;
-        let wr = w * r;
-        self.s[0] += wd.x * wd.x;
-        self.s[1] += wd.x * wd.y;
-        self.s[2] += wd.x * wd.z;
-        self.s[3] += wd.y * wd.y;
-        self.s[4] += wd.y * wd.z;
-        self.s[5] += wd.z * wd.z;
-        self.c += wd * wr;
-        wr * wr
-    }
 }
 
 impl<T: RealField + Copy, const N: usize> Normal<T, N> {
@@ -164,16 +147,17 @@ impl<T: RealField + Copy, const N: usize> Normal<T, N> {
 
 impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     /// Check a sample before solving: every measurement in use finite, and enough of them.
-    pub(crate) fn sample<'a>(
-        &self,
-        z: &'a Measurements<T, M>,
-        method: Method,
-    ) -> Result<Sample<'a, T, M>> {
-        let mut rows = [0u8; M];
-        let mut used = 0;
-        let mut floor = T::zero();
+    pub(crate) fn sample(&self, z: &Measurements<T, M>, method: Method) -> Result<Sample<T, M>> {
+        let mut out = Sample {
+            rows: [0u8; M],
+            kinds: 0,
+            w: [[T::zero(); M]; 3],
+            z: [[T::zero(); M]; 3],
+            used: 0,
+            floor: T::zero(),
+        };
         let four_eps = T::default_epsilon() * convert::<f64, T>(4.0);
-        for (i, bits) in rows.iter_mut().enumerate() {
+        for i in 0..M {
             for (k, m) in Measurement::ALL.into_iter().enumerate() {
                 let w = self.weight_fast(i, k);
                 if w == T::zero() || !method.uses(m) || !z.mask.get(i, m) {
@@ -186,101 +170,176 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                         measurement: m,
                     });
                 }
-                *bits |= 1 << k;
-                used += 1;
+                out.rows[i] |= 1 << k;
+                out.kinds |= 1 << k;
+                out.w[k][i] = w;
+                out.z[k][i] = if k == 0 { v } else { wrap_angle(v) };
+                out.used += 1;
                 let ulps = w * four_eps * (T::one() + v.abs());
-                floor += ulps * ulps;
+                out.floor += ulps * ulps;
             }
         }
-        if used < N {
+        if out.used < N {
             return Err(CoreError::TooFewMeasurements {
-                available: used,
+                available: out.used,
                 required: N,
             });
         }
-        Ok(Sample {
-            z,
-            rows,
-            used,
-            floor,
-        })
+        Ok(out)
     }
 
     /// The normal equations at `pose` (eqs. 19–20, 22), angle residuals wrapped (SPEC).
-    pub(crate) fn normal(&self, sample: &Sample<'_, T, M>, pose: &Pose<T>) -> Result<Normal<T, N>> {
+    pub(crate) fn normal(&self, sample: &Sample<T, M>, pose: &Pose<T>) -> Result<Normal<T, N>> {
+        // One specialisation per combination of kinds in use: a lengths-only solve or a
+        // planar robot (no θ) does none of the work of the measurements it lacks.
+        match sample.kinds {
+            1 => self.normal_kinds::<true, false, false>(sample, pose),
+            2 => self.normal_kinds::<false, true, false>(sample, pose),
+            3 => self.normal_kinds::<true, true, false>(sample, pose),
+            4 => self.normal_kinds::<false, false, true>(sample, pose),
+            5 => self.normal_kinds::<true, false, true>(sample, pose),
+            6 => self.normal_kinds::<false, true, true>(sample, pose),
+            _ => self.normal_kinds::<true, true, true>(sample, pose),
+        }
+    }
+
+    // Index loops over the cables on purpose: every array is indexed by the same `i`,
+    // which is the shape the vectoriser needs.
+    #[allow(clippy::needless_range_loop)]
+    #[inline(always)]
+    fn normal_kinds<const LEN: bool, const TH: bool, const PH: bool>(
+        &self,
+        sample: &Sample<T, M>,
+        pose: &Pose<T>,
+    ) -> Result<Normal<T, N>> {
         let model = self.model();
-        let rigid = !model.is_point();
         let tiny = self.tiny_sq();
-        let rot: Matrix3<T> = if rigid {
-            pose.orientation.to_rotation_matrix().into_inner()
-        } else {
-            Matrix3::identity()
-        };
+        let l = self.lanes();
+        let zero = T::zero();
+        let pi = T::pi();
+        let two_pi = T::two_pi();
+
+        // s_i = Q r_i, then the loop closure (8): u_i = p + s_i − a_i.
+        let mut s = [[zero; M]; 3];
+        if !model.is_point() {
+            let q: Matrix3<T> = pose.orientation.to_rotation_matrix().into_inner();
+            for i in 0..M {
+                let (rx, ry, rz) = (l.r[0][i], l.r[1][i], l.r[2][i]);
+                for k in 0..3 {
+                    s[k][i] = q[(k, 0)] * rx + q[(k, 1)] * ry + q[(k, 2)] * rz;
+                }
+            }
+        }
+        let p = pose.position;
+        // Per cable: the 3-D sums S = Σ w² d dᵀ (upper triangle) and c = Σ w² r d of its
+        // rows, and its cost; d is the row's gradient with respect to u_i.
+        let mut sum = [[zero; M]; 6];
+        let mut c = [[zero; M]; 3];
+        let mut cost = [zero; M];
+        let mut rho2 = [zero; M];
+        let mut den_theta = [zero; M];
+        let mut den_phi = [zero; M];
+        for i in 0..M {
+            let ux = p.x + s[0][i] - l.a[0][i];
+            let uy = p.y + s[1][i] - l.a[1][i];
+            let uz = p.z + s[2][i] - l.a[2][i];
+            // u in the anchor frame: Q_Aᵀ u (columns of Q_A dotted with u).
+            let q = |k: usize| l.q[k][i];
+            let vx = q(0) * ux + q(1) * uy + q(2) * uz;
+            let vy = q(3) * ux + q(4) * uy + q(5) * uz;
+            let vz = q(6) * ux + q(7) * uy + q(8) * uz;
+            let r2 = ux * ux + uy * uy + uz * uz;
+            let dt2 = vy * vy + vz * vz;
+            let dp2 = vx * vx + vz * vz;
+            rho2[i] = r2;
+            // Only kept for the kinds in use, so that a lengths-only solve skips Q_Aᵀ u.
+            if TH {
+                den_theta[i] = dt2;
+            }
+            if PH {
+                den_phi[i] = dp2;
+            }
+            // Degenerate rows in use are reported after the loop; here they only must not
+            // poison the sums (their weight may be 0, and 0 · ∞ is NaN).
+            let rho = r2.sqrt();
+            let inv_rho = if r2 > tiny { rho.recip() } else { zero };
+            let inv_t = if dt2 > tiny { dt2.recip() } else { zero };
+            let inv_p = if dp2 > tiny { dp2.recip() } else { zero };
+            // Weighted gradients b = w d and weighted residuals a = w r of the three rows;
+            // kinds not in use are compiled out.
+            let (mut al, mut at, mut ap) = (zero, zero, zero);
+            let (mut bl, mut bt, mut bp) = ([zero; 3], [zero; 3], [zero; 3]);
+            if LEN {
+                // Length (1) and dρ/du = u/ρ (eqs. 2–5).
+                let wl = sample.w[0][i];
+                al = wl * (sample.z[0][i] - rho);
+                let f = wl * inv_rho;
+                bl = [ux * f, uy * f, uz * f];
+            }
+            // θ = atan2(uy, uz), φ = atan2(ux, uz) (6); rows of G_i (eq. 7) rotated into F
+            // (eq. 13): dθ/du = (Q_A e_y uz − Q_A e_z uy)/(uy² + uz²), likewise for φ.
+            if TH {
+                let wt = sample.w[1][i];
+                at = wt * wrap_once(sample.z[1][i] - atan2(vy, vz), pi, two_pi);
+                let f = wt * inv_t;
+                bt = [
+                    (q(3) * vz - q(6) * vy) * f,
+                    (q(4) * vz - q(7) * vy) * f,
+                    (q(5) * vz - q(8) * vy) * f,
+                ];
+            }
+            if PH {
+                let wp = sample.w[2][i];
+                ap = wp * wrap_once(sample.z[2][i] - atan2(vx, vz), pi, two_pi);
+                let f = wp * inv_p;
+                bp = [
+                    (q(0) * vz - q(6) * vx) * f,
+                    (q(1) * vz - q(7) * vx) * f,
+                    (q(2) * vz - q(8) * vx) * f,
+                ];
+            }
+            let mut k = 0;
+            for x in 0..3 {
+                for y in x..3 {
+                    sum[k][i] = bl[x] * bl[y] + bt[x] * bt[y] + bp[x] * bp[y];
+                    k += 1;
+                }
+                c[x][i] = bl[x] * al + bt[x] * at + bp[x] * ap;
+            }
+            cost[i] = al * al + at * at + ap * ap;
+        }
+        // Rows in use on degenerate geometry are errors, named by cable.
+        for i in 0..M {
+            let bits = sample.rows[i];
+            if bits & LENGTH != 0 && rho2[i] <= tiny {
+                return Err(CoreError::DegenerateGeometry {
+                    cable: i,
+                    kind: Degeneracy::ZeroLengthCable,
+                });
+            }
+            if (TH && bits & THETA != 0 && den_theta[i] <= tiny)
+                || (PH && bits & PHI != 0 && den_phi[i] <= tiny)
+            {
+                return Err(CoreError::DegenerateGeometry {
+                    cable: i,
+                    kind: Degeneracy::AngleUndefined,
+                });
+            }
+        }
         let mut out = Normal {
             h: SMatrix::zeros(),
             g: SVector::zeros(),
-            cost: T::zero(),
+            cost: zero,
         };
-        let z = sample.z;
         for i in 0..M {
-            let bits = sample.rows[i];
-            if bits == 0 {
-                continue;
-            }
-            let s = if rigid {
-                rot * self.attachments()[i]
-            } else {
-                Vector3::zeros()
+            out.cost += cost[i];
+            let acc = CableSum {
+                s: [
+                    sum[0][i], sum[1][i], sum[2][i], sum[3][i], sum[4][i], sum[5][i],
+                ],
+                c: Vector3::new(c[0][i], c[1][i], c[2][i]),
             };
-            // Loop closure (8).
-            let u = pose.position + s - self.anchors()[i];
-            let mut acc = CableSum::new();
-            if bits & LENGTH != 0 {
-                let rho2 = u.norm_squared();
-                if rho2 <= tiny {
-                    return Err(CoreError::DegenerateGeometry {
-                        cable: i,
-                        kind: Degeneracy::ZeroLengthCable,
-                    });
-                }
-                // ρ (1) and dρ/dt = c_iᵀ t / ρ_i (eqs. 2–5).
-                let rho = rho2.sqrt();
-                let d = u * rho.recip();
-                out.cost += acc.add(&d, self.weight_fast(i, 0), z.length[i] - rho);
-            }
-            if bits & (THETA | PHI) == 0 {
-                out.fold(model, &s, &acc);
-                continue;
-            }
-            let q = &self.anchor_frames()[i];
-            let v = q.tr_mul(&u);
-            let undefined = CoreError::DegenerateGeometry {
-                cable: i,
-                kind: Degeneracy::AngleUndefined,
-            };
-            if bits & THETA != 0 {
-                // θ = atan2(uy, uz) (6); its row of G_i (eq. 7), rotated into F (eq. 13).
-                let den2 = v.y * v.y + v.z * v.z;
-                if den2 <= tiny {
-                    return Err(undefined);
-                }
-                let inv = den2.recip();
-                let d = (q.column(1) * v.z - q.column(2) * v.y) * inv;
-                let r = wrap_angle(z.theta[i] - atan2(v.y, v.z));
-                out.cost += acc.add(&d, self.weight_fast(i, 1), r);
-            }
-            if bits & PHI != 0 {
-                // φ = atan2(ux, uz) (6).
-                let den2 = v.x * v.x + v.z * v.z;
-                if den2 <= tiny {
-                    return Err(undefined);
-                }
-                let inv = den2.recip();
-                let d = (q.column(0) * v.z - q.column(2) * v.x) * inv;
-                let r = wrap_angle(z.phi[i] - atan2(v.x, v.z));
-                out.cost += acc.add(&d, self.weight_fast(i, 2), r);
-            }
-            out.fold(model, &s, &acc);
+            out.fold(model, &Vector3::new(s[0][i], s[1][i], s[2][i]), &acc);
         }
         for c in 0..N {
             for r in 0..c {
@@ -289,4 +348,11 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         }
         Ok(out)
     }
+}
+
+/// `r` wrapped to (−π, π] when it lies in (−2π, 2π] — a difference of two wrapped angles.
+#[inline(always)]
+fn wrap_once<T: RealField + Copy>(r: T, pi: T, two_pi: T) -> T {
+    let r = if r > pi { r - two_pi } else { r };
+    if r <= -pi { r + two_pi } else { r }
 }

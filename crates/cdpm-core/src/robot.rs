@@ -26,6 +26,44 @@ pub struct Robot<T: RealField + Copy, const M: usize, const N: usize> {
     weights: [[T; 3]; M],
     /// Squared length below which a cable direction is undefined, from the robot's size.
     tiny_sq: T,
+    /// The geometry again, one array per coordinate, for the solver's vectorised loops.
+    lanes: Lanes<T, M>,
+}
+
+/// Anchors, attachments and anchor frames as structure-of-arrays: `a[k][i]` is coordinate
+/// `k` of anchor `i`, `q[3 c + r][i]` entry `(r, c)` of `Q_Ai`. The solver's per-cable
+/// loops then run over contiguous arrays, which the compiler turns into SIMD.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Lanes<T, const M: usize> {
+    pub a: [[T; M]; 3],
+    pub r: [[T; M]; 3],
+    pub q: [[T; M]; 9],
+}
+
+impl<T: RealField + Copy, const M: usize> Lanes<T, M> {
+    fn new(
+        anchors: &[Vector3<T>; M],
+        attachments: &[Vector3<T>; M],
+        frames: &[Matrix3<T>; M],
+    ) -> Self {
+        let mut l = Lanes {
+            a: [[T::zero(); M]; 3],
+            r: [[T::zero(); M]; 3],
+            q: [[T::zero(); M]; 9],
+        };
+        for i in 0..M {
+            for k in 0..3 {
+                l.a[k][i] = anchors[i][k];
+                l.r[k][i] = attachments[i][k];
+            }
+            for c in 0..3 {
+                for r in 0..3 {
+                    l.q[3 * c + r][i] = frames[i][(r, c)];
+                }
+            }
+        }
+        l
+    }
 }
 
 /// Default σ of a length: the paper's ±2 cm bound (Sec. V).
@@ -137,8 +175,10 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         for a in &anchors {
             scale = scale.max(a.abs().max());
         }
+        let lanes = Lanes::new(&anchors, &attachments, &frames);
         let mut robot = Robot {
             model,
+            lanes,
             anchors,
             frames,
             attachments,
@@ -197,6 +237,12 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     #[inline]
     pub(crate) fn tiny_sq(&self) -> T {
         self.tiny_sq
+    }
+
+    /// The geometry as structure-of-arrays.
+    #[inline]
+    pub(crate) fn lanes(&self) -> &Lanes<T, M> {
+        &self.lanes
     }
 
     /// Set the same σ on every length and every angle sensor the robot has.

@@ -5,9 +5,10 @@
 //! Lengths-only, angles-only and fused estimates are the same solver with different
 //! [`Method`] masks; a sample's [`Mask`] drops its missing measurements.
 
-use nalgebra::{Cholesky, RealField, SMatrix, convert};
+use nalgebra::{RealField, SMatrix, convert};
 
 use crate::error::{CoreError, Result};
+use crate::linalg::{cholesky, inverse, solve};
 use crate::model::Pose;
 use crate::normal::Sample;
 use crate::robot::Robot;
@@ -182,7 +183,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     /// One Gauss–Newton/Levenberg–Marquardt run from `initial`, on a checked sample.
     fn solve_from(
         &self,
-        sample: &Sample<'_, T, M>,
+        sample: &Sample<T, M>,
         initial: &Pose<T>,
         options: &SolverOptions<T>,
     ) -> Result<(Pose<T>, SolveReport<T, N>)> {
@@ -199,7 +200,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         let mut last_step: Option<T> = None;
         let half = convert::<f64, T>(0.5);
         // Cholesky factor of the undamped H at the current pose, when known: the covariance.
-        let mut undamped: Option<Cholesky<T, nalgebra::Const<N>>> = None;
+        let mut undamped: Option<SMatrix<T, N, N>> = None;
         let termination = loop {
             if cur.cost <= floor {
                 // Residuals at rounding level: nothing left to fit.
@@ -210,7 +211,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             }
             iterations += 1;
             let chol = if lambda == T::zero() {
-                let c = Cholesky::new(cur.h);
+                let c = cholesky(&cur.h);
                 if c.is_none() && iterations == 1 {
                     // Singular at the start: the measurements in use cannot fix the pose.
                     return Err(CoreError::SingularNormalMatrix);
@@ -225,7 +226,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 for k in 0..N {
                     damped[(k, k)] += lambda * cur.h[(k, k)].max(floor_d);
                 }
-                Cholesky::new(damped)
+                cholesky(&damped)
             };
             let Some(chol) = chol else {
                 lambda = if lambda == T::zero() {
@@ -238,7 +239,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 }
                 continue;
             };
-            let delta = chol.solve(&cur.g);
+            let delta = solve(&chol, &cur.g);
             let step = delta.norm();
             let tolerance = options.step_tolerance * (T::one() + pose.position.norm());
             let small_step = step <= tolerance;
@@ -302,8 +303,8 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             }
         };
         let covariance = match undamped {
-            Some(c) => Some(c.inverse()),
-            None => Cholesky::new(cur.h).map(|c| c.inverse()),
+            Some(l) => Some(inverse(&l)),
+            None => cholesky(&cur.h).map(|l| inverse(&l)),
         };
         let termination = if covariance.is_none() && termination.converged() {
             Termination::Singular
