@@ -1,7 +1,7 @@
 //! Cholesky factorisation, solve and inverse of the small `N × N` normal matrix.
 //!
 //! nalgebra's `Cholesky` is written for any dimension; these loops over a constant `N`
-//! (2, 3 or 6) unroll completely, and on the solver's hot path they cost a third of it.
+//! (2, 3 or 6) unroll completely, which matters on the solver's hot path.
 //! `tests/normal.rs` checks the steps and covariances they give against nalgebra's inverse.
 
 use nalgebra::{RealField, SMatrix, SVector};
