@@ -241,13 +241,11 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
         if self.model() != PoseModel::PlanarPoint {
             return Err(CoreError::InvalidOptions);
         }
-        // The closed forms live on Robot<T, M, 2>; rebuild this robot with N = 2 statically.
-        let r = Robot::<f64, M, 2>::new(
-            PoseModel::PlanarPoint,
-            *self.anchors(),
-            *self.attachments(),
-            Some(*self.anchor_frames()),
-        )?;
+        // The closed forms live on Robot<T, M, 2>, and a planar point robot has N = 2: this
+        // robot is that type, which `Any` confirms without rebuilding it.
+        let r = (self as &dyn std::any::Any)
+            .downcast_ref::<Robot<f64, M, 2>>()
+            .ok_or(CoreError::InvalidOptions)?;
         let prior = match prior {
             Some(p) => Some(pose_of::<2>(PoseModel::PlanarPoint, p)?),
             None => None,

@@ -26,10 +26,14 @@ pub struct SolverOptions<T> {
     /// Converged when an accepted step lowers the cost by at most `cost_tolerance · cost`.
     pub cost_tolerance: T,
     /// Restart rule for rigid bodies. A minimum whose cost exceeds
-    /// `restart_cost · (measurements used)` does not fit the measurements to their σ (at
-    /// the true pose each weighted residual is about 1 or less): it is a local minimum of
-    /// eq. (19), reached from a start too far in orientation. The solver then restarts from
-    /// the start turned by ±45° about each axis of F and keeps the lowest cost. `None`
+    /// `restart_cost · (measurements used)` does not fit the measurements to their σ: it
+    /// is taken for a local minimum of eq. (19), reached from a start too far in
+    /// orientation, and the solver restarts from the start turned by ±45° about each axis
+    /// of F and keeps the lowest cost. At the true pose with Gaussian noise of standard
+    /// deviation σ the cost is χ²-distributed with (used − N) degrees of freedom, so the
+    /// default factor 2 restarts about one true minimum in 10⁴ (fused 8-cable robot),
+    /// where a factor 1 would restart one in seven; on CoGiRo from far starts it keeps
+    /// 99.9 % of solves at the true pose (`examples/cogiro_convergence.rs`). `None`
     /// disables restarts (a bounded worst-case time for hard real-time loops).
     pub restart_cost: Option<T>,
 }
@@ -38,14 +42,14 @@ impl<T: RealField + Copy> Default for SolverOptions<T> {
     /// 50 iterations; step tolerance `√ε` (MINPACK's `xtol`: 1.5e-8 in f64, 3.5e-4 in
     /// f32) — the last step is still taken, so the pose is within that distance of the
     /// optimum (typically much closer); cost tolerance `100 ε`; restarts above
-    /// 1 × measurements.
+    /// 2 × measurements.
     fn default() -> Self {
         let eps = T::default_epsilon();
         SolverOptions {
             max_iterations: 50,
             step_tolerance: eps.sqrt(),
             cost_tolerance: eps * convert::<f64, T>(100.0),
-            restart_cost: Some(T::one()),
+            restart_cost: Some(convert::<f64, T>(2.0)),
         }
     }
 }
