@@ -5,7 +5,7 @@
 //! Kinematics is therefore written once, for the full spatial rigid body, and a model
 //! only gathers the columns it owns.
 
-use nalgebra::{RealField, SVector, UnitQuaternion, Vector3};
+use nalgebra::{RealField, SVector, UnitQuaternion, Vector3, convert};
 
 use crate::error::{CoreError, Result};
 
@@ -143,7 +143,7 @@ impl<T: RealField + Copy> Pose<T> {
     /// Apply a twist increment `δ = [δp; δω]` (δω in F): `p ← p + δp`,
     /// `Q ← exp([δω]×) Q` (SPEC "Euler angles": the solver updates on the manifold).
     pub fn retract(&self, dp: &Vector3<T>, dw: &Vector3<T>) -> Self {
-        let q = UnitQuaternion::from_scaled_axis(*dw) * self.orientation;
+        let q = exp_rotation(dw) * self.orientation;
         // Renormalise so that thousands of warm-started updates do not drift off the unit sphere.
         Pose {
             position: self.position + dp,
@@ -180,4 +180,23 @@ impl<T: RealField + Copy> Pose<T> {
         self.position.iter().all(|v| v.is_finite())
             && self.orientation.coords.iter().all(|v| v.is_finite())
     }
+}
+
+/// `exp([δω]×)` as a unit quaternion. Solver steps near convergence turn by microradians:
+/// below 0.01 rad of half-angle the series of cos a and sin a / a to a⁶ are exact to
+/// rounding (the next terms are below 3e-21), which spares the sine and cosine.
+fn exp_rotation<T: RealField + Copy>(dw: &Vector3<T>) -> UnitQuaternion<T> {
+    let a2 = dw.norm_squared() * convert::<f64, T>(0.25);
+    if a2 >= convert::<f64, T>(1e-4) {
+        return UnitQuaternion::from_scaled_axis(*dw);
+    }
+    let c = T::one()
+        - a2 * (convert::<f64, T>(0.5)
+            - a2 * (convert::<f64, T>(1.0 / 24.0) - a2 * convert::<f64, T>(1.0 / 720.0)));
+    // sin(a)/a · (dw/2): the quaternion's vector part.
+    let s = convert::<f64, T>(0.5)
+        * (T::one()
+            - a2 * (convert::<f64, T>(1.0 / 6.0)
+                - a2 * (convert::<f64, T>(1.0 / 120.0) - a2 * convert::<f64, T>(1.0 / 5040.0))));
+    UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(c, dw.x * s, dw.y * s, dw.z * s))
 }

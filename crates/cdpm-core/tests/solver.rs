@@ -467,3 +467,23 @@ fn closed_forms_match_truth_and_pick_the_right_branch() {
         }
     );
 }
+
+proptest! {
+    /// The solver's exponential map (a series for small turns) against nalgebra's.
+    #[test]
+    fn retract_matches_the_exponential_map(
+        axis in (-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64),
+        log_angle in -12.0..-0.5f64,
+        start in (-3.0..3.0f64, -3.0..3.0f64, -3.0..3.0f64),
+    ) {
+        let axis = Vector3::new(axis.0, axis.1, axis.2);
+        prop_assume!(axis.norm() > 1e-3);
+        let dw = axis.normalize() * 10f64.powf(log_angle);
+        let q0 = UnitQuaternion::from_scaled_axis(Vector3::new(start.0, start.1, start.2));
+        let pose = cdpm_core::Pose { position: Vector3::zeros(), orientation: q0 };
+        let got = pose.retract(&Vector3::zeros(), &dw).orientation;
+        let want = UnitQuaternion::from_scaled_axis(dw) * q0;
+        prop_assert!(got.angle_to(&want) < 1e-15, "{} rad apart", got.angle_to(&want));
+        prop_assert!((got.into_inner().norm() - 1.0).abs() < 1e-15);
+    }
+}
