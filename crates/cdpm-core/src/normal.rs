@@ -331,6 +331,10 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             g: SVector::zeros(),
             cost: zero,
         };
+        if N == 6 {
+            fold_rigid(&mut out, &s, &sum, &c, &cost);
+            return Ok(out);
+        }
         for i in 0..M {
             out.cost += cost[i];
             let acc = CableSum {
@@ -347,6 +351,86 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             }
         }
         Ok(out)
+    }
+}
+
+/// The fold of [`Normal::fold`] for the spatial rigid body, over all cables at once: the
+/// per-cable products `K S`, `K S Kᵀ` and `s × c` (`K = [s]×`) are computed as arrays —
+/// branch-free loops the compiler vectorises — and only then summed over the cables.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn fold_rigid<T: RealField + Copy, const M: usize, const N: usize>(
+    out: &mut Normal<T, N>,
+    s: &[[T; M]; 3],
+    sum: &[[T; M]; 6],
+    c: &[[T; M]; 3],
+    cost: &[T; M],
+) {
+    let zero = T::zero();
+    // KS[3 r + k][i] = (K S)(r, k); KSK[j][i] = (K S Kᵀ) upper triangle; w = s × c.
+    let mut ks = [[zero; M]; 9];
+    let mut ksk = [[zero; M]; 6];
+    let mut w = [[zero; M]; 3];
+    for i in 0..M {
+        let (sx, sy, sz) = (s[0][i], s[1][i], s[2][i]);
+        // S(r, k) from the upper triangle [s00, s01, s02, s11, s12, s22].
+        let m = |r: usize, k: usize| {
+            let (a, b) = if r <= k { (r, k) } else { (k, r) };
+            sum[a * 3 + b - a * (a + 1) / 2][i]
+        };
+        let mut row = [[zero; 3]; 3];
+        for k in 0..3 {
+            row[0][k] = sy * m(2, k) - sz * m(1, k);
+            row[1][k] = sz * m(0, k) - sx * m(2, k);
+            row[2][k] = sx * m(1, k) - sy * m(0, k);
+        }
+        for r in 0..3 {
+            for k in 0..3 {
+                ks[3 * r + k][i] = row[r][k];
+            }
+        }
+        // (K S Kᵀ)(r, col) = row r of K S dotted with row col of K.
+        let kr = |col: usize, v: &[T; 3]| match col {
+            0 => sy * v[2] - sz * v[1],
+            1 => sz * v[0] - sx * v[2],
+            _ => sx * v[1] - sy * v[0],
+        };
+        let mut j = 0;
+        for r in 0..3 {
+            for col in r..3 {
+                ksk[j][i] = kr(col, &row[r]);
+                j += 1;
+            }
+        }
+        let (cx, cy, cz) = (c[0][i], c[1][i], c[2][i]);
+        w[0][i] = sy * cz - sz * cy;
+        w[1][i] = sz * cx - sx * cz;
+        w[2][i] = sx * cy - sy * cx;
+    }
+    let total = |a: &[T; M]| a.iter().fold(zero, |acc, &x| acc + x);
+    out.cost = total(cost);
+    let h = &mut out.h;
+    let mut j = 0;
+    for r in 0..3 {
+        for col in r..3 {
+            let v = total(&sum[j]);
+            h[(r, col)] = v;
+            h[(col, r)] = v;
+            let v = total(&ksk[j]);
+            h[(r + 3, col + 3)] = v;
+            h[(col + 3, r + 3)] = v;
+            j += 1;
+        }
+    }
+    for r in 0..3 {
+        for k in 0..3 {
+            // Upper-right block (p rows, ω columns): (S Kᵀ)(r, k) = (K S)(k, r).
+            let v = total(&ks[3 * k + r]);
+            h[(r, k + 3)] = v;
+            h[(k + 3, r)] = v;
+        }
+        out.g[r] = total(&c[r]);
+        out.g[r + 3] = total(&w[r]);
     }
 }
 
