@@ -22,11 +22,13 @@
 //! it directly with [`Method::Fusion`].
 //!
 //! # What is computed
-//! - [`error_box`]: the axis-aligned bounding box by `2n` linear programs (clarabel), one
-//!   solver set-up reused for all `2n` objectives, each optimum polished to the exact vertex.
+//! - [`error_box`]: the axis-aligned bounding box. For n = 2 from the exact polygon
+//!   ([`error_box_exact_2d`], about a microsecond); otherwise, and for any n with
+//!   [`error_box_lp`] / [`BoxMethod::Lp`], by `2n` linear programs (clarabel), one solver
+//!   set-up reused for all `2n` objectives, each optimum polished to the exact vertex and
+//!   certified optimal. Both paths give the same numbers and the same errors.
 //! - [`error_polygon`] (n = 2): the exact polygon, counter-clockwise, by half-plane clipping;
-//!   [`polygon_area`]; [`error_box_exact_2d`] (the box from the polygon's vertices, much
-//!   faster than the LPs and used by [`workspace_map`] for n = 2 unless told otherwise).
+//!   [`polygon_area`].
 //! - [`error_vertices`]: every vertex of the polytope by brute-force enumeration (any n,
 //!   intended for n ≤ 3; refuses beyond [`VERTEX_COMBINATION_LIMIT`] candidate vertices).
 //! - [`gaussian`]: the covariance `(AᵀW²A)⁻¹` and the semi-axes of its 1-σ ellipsoid.
@@ -38,11 +40,6 @@
 //! No function panics on any input: bad input is a [`RegionError`].
 
 use cdpm_core::{CoreError, Mask, Measurement, Method, Pose, PoseModel, Robot};
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT,
-    SolverStatus,
-};
 use nalgebra::{DMatrix, DVector, Vector3};
 use rayon::prelude::*;
 
@@ -162,9 +159,19 @@ impl RowSet {
         Ok(RowSet { a, lo, hi })
     }
 
-    /// [`error_box`] of this row set.
+    /// [`error_box`] of this row set (the exact polygon for n = 2, LPs otherwise).
     pub fn error_box(&self) -> Result<Vec<[f64; 2]>> {
         error_box(&self.a, &self.lo, &self.hi)
+    }
+
+    /// [`error_box_lp`] of this row set (LPs for every n).
+    pub fn error_box_lp(&self) -> Result<Vec<[f64; 2]>> {
+        error_box_lp(&self.a, &self.lo, &self.hi)
+    }
+
+    /// [`error_box_with`] of this row set.
+    pub fn error_box_with(&self, method: BoxMethod) -> Result<Vec<[f64; 2]>> {
+        error_box_with(&self.a, &self.lo, &self.hi, method)
     }
 
     /// [`error_polygon`] of this row set (n = 2).
@@ -268,134 +275,53 @@ fn is_feasible_point(a: &DMatrix<f64>, lo: &[f64], hi: &[f64], x: &DVector<f64>)
 }
 
 // ---------------------------------------------------------------------------------------
-// The bounding box by LPs
+// The bounding box
 // ---------------------------------------------------------------------------------------
 
-fn lp_settings() -> Result<DefaultSettings<f64>> {
-    DefaultSettingsBuilder::default()
-        .verbose(false)
-        // Presolve would forbid updating q between the 2n LPs.
-        .presolve_enable(false)
-        .max_iter(200)
-        .build()
-        .map_err(|e| RegionError::Solver(format!("settings: {e}")))
+mod lp;
+
+/// How a bounding box is computed ([`error_box_with`], [`workspace_map`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BoxMethod {
+    /// The exact polygon for n = 2 ([`error_box_exact_2d`], microseconds), the LPs otherwise.
+    #[default]
+    Auto,
+    /// Always the LPs of [`error_box_lp`] (the only method for n ≠ 2).
+    Lp,
 }
 
-/// The bounding box of `{Δx : lo ≤ a Δx ≤ hi}`: for each coordinate `j`, `[min Δx_j, max Δx_j]`,
-/// by `2n` linear programs solved with clarabel (one solver set-up, only the objective changes).
-/// Each LP optimum is polished to the exact vertex (the `n` active constraints solved directly)
-/// when that vertex is feasible, so the result is exact to rounding.
+/// The bounding box of `{Δx : lo ≤ a Δx ≤ hi}`: for each coordinate `j`, `[min Δx_j, max Δx_j]`.
+/// For n = 2 from the exact polygon ([`error_box_exact_2d`]), otherwise by the LPs of
+/// [`error_box_lp`]; both are exact to rounding and fail the same way.
 ///
 /// Errors: [`RegionError::Unbounded`] when `a` has rank < n (too few or dependent rows),
 /// [`RegionError::EmptyBounds`] / [`RegionError::Infeasible`] when the region is empty,
 /// [`RegionError::NonFinite`], [`RegionError::Dimension`].
 pub fn error_box(a: &DMatrix<f64>, lo: &[f64], hi: &[f64]) -> Result<Vec<[f64; 2]>> {
-    validate(a, lo, hi)?;
-    let (k, n) = a.shape();
-    // [A; −A] Δx + s = [hi; −lo], s ≥ 0.
-    let mut colptr = Vec::with_capacity(n + 1);
-    let mut rowval = Vec::with_capacity(2 * k * n);
-    let mut nzval = Vec::with_capacity(2 * k * n);
-    for j in 0..n {
-        colptr.push(rowval.len());
-        for i in 0..k {
-            rowval.push(i);
-            nzval.push(a[(i, j)]);
-        }
-        for i in 0..k {
-            rowval.push(k + i);
-            nzval.push(-a[(i, j)]);
-        }
-    }
-    colptr.push(rowval.len());
-    let amat = CscMatrix::new(2 * k, n, colptr, rowval, nzval);
-    let b: Vec<f64> = hi.iter().copied().chain(lo.iter().map(|v| -v)).collect();
-    let p = CscMatrix::<f64>::zeros((n, n));
-    let mut q = vec![0.0; n];
-    q[0] = 1.0;
-    let cones = [NonnegativeConeT(2 * k)];
-    let mut solver = DefaultSolver::new(&p, &q, &amat, &b, &cones, lp_settings()?)
-        .map_err(|e| RegionError::Solver(format!("set-up: {e}")))?;
-    let mut out = vec![[0.0; 2]; n];
-    for j in 0..n {
-        for (side, sign) in [(0usize, 1.0f64), (1, -1.0)] {
-            q.iter_mut().for_each(|v| *v = 0.0);
-            q[j] = sign;
-            solver
-                .update_q(&q)
-                .map_err(|e| RegionError::Solver(format!("objective update: {e}")))?;
-            solver.solve();
-            let sol = &solver.solution;
-            match sol.status {
-                SolverStatus::Solved | SolverStatus::AlmostSolved => {}
-                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                    return Err(RegionError::Infeasible);
-                }
-                SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
-                    return Err(RegionError::Unbounded {
-                        rows: k,
-                        rank: n - 1,
-                        dof: n,
-                    });
-                }
-                s => return Err(RegionError::Solver(format!("status {s:?}"))),
-            }
-            let x = DVector::from_column_slice(&sol.x);
-            let x = polish_vertex(a, lo, hi, &x, j, sign).unwrap_or(x);
-            out[j][side] = x[j];
-        }
-    }
-    Ok(out)
+    error_box_with(a, lo, hi, BoxMethod::Auto)
 }
 
-/// Snap an approximate LP optimum to the exact vertex: take the tightest linearly independent
-/// constraints, solve them, keep the vertex if it is feasible and not worse than `x`.
-fn polish_vertex(
+/// [`error_box`] with the method chosen: [`BoxMethod::Lp`] forces the LPs for n = 2 too.
+pub fn error_box_with(
     a: &DMatrix<f64>,
     lo: &[f64],
     hi: &[f64],
-    x: &DVector<f64>,
-    j: usize,
-    sign: f64,
-) -> Option<DVector<f64>> {
-    let (k, n) = a.shape();
-    // (normalised slack, row, bound value)
-    let mut cand: Vec<(f64, usize, f64)> = Vec::with_capacity(2 * k);
-    for r in 0..k {
-        let nr = a.row(r).norm();
-        if nr == 0.0 {
-            continue;
-        }
-        let v = a.row(r).dot(&x.transpose());
-        cand.push(((v - lo[r]).abs() / nr, r, lo[r]));
-        cand.push(((hi[r] - v).abs() / nr, r, hi[r]));
+    method: BoxMethod,
+) -> Result<Vec<[f64; 2]>> {
+    if method == BoxMethod::Auto && a.ncols() == 2 {
+        error_box_exact_2d(a, lo, hi)
+    } else {
+        error_box_lp(a, lo, hi)
     }
-    cand.sort_by(|p, q| p.0.total_cmp(&q.0));
-    let mut sel = DMatrix::<f64>::zeros(n, n);
-    let mut rhs = DVector::<f64>::zeros(n);
-    let mut used = 0;
-    for &(_, r, bound) in &cand {
-        if used == n {
-            break;
-        }
-        let mut trial = sel.rows(0, used).clone_owned().insert_row(used, 0.0);
-        trial.set_row(used, &a.row(r));
-        if rank(&trial) == used + 1 {
-            sel.set_row(used, &a.row(r));
-            rhs[used] = bound;
-            used += 1;
-        }
-    }
-    if used < n {
-        return None;
-    }
-    let v = sel.lu().solve(&rhs)?;
-    if !v.iter().all(|c| c.is_finite()) || !is_feasible_point(a, lo, hi, &v) {
-        return None;
-    }
-    // Keep the vertex only if its objective is at least as good, up to the LP's accuracy.
-    let scale = x.norm().max(v.norm()).max(f64::MIN_POSITIVE);
-    (sign * v[j] <= sign * x[j] + 1e-6 * scale).then_some(v)
+}
+
+/// The bounding box by `2n` linear programs solved with clarabel, for any n (one solver
+/// set-up for all `2n` objectives). Each LP optimum is polished to the exact vertex and kept
+/// with a KKT optimality certificate, so the result is exact to rounding (see the `lp`
+/// module for how). The errors are those of [`error_box`].
+pub fn error_box_lp(a: &DMatrix<f64>, lo: &[f64], hi: &[f64]) -> Result<Vec<[f64; 2]>> {
+    validate(a, lo, hi)?;
+    lp::lp_box(a, lo, hi)
 }
 
 /// Volume of a box `[[lo, hi]; n]` (the area for n = 2).
@@ -564,7 +490,8 @@ pub fn vertices_box(vertices: &[[f64; 2]]) -> Vec<[f64; 2]> {
 }
 
 /// The bounding box for n = 2 from the exact polygon (no LP): the same numbers as
-/// [`error_box`], roughly two orders of magnitude faster.
+/// [`error_box_lp`], two orders of magnitude faster; what [`error_box`] uses for n = 2.
+/// [`RegionError::WrongDof`] for n ≠ 2.
 pub fn error_box_exact_2d(a: &DMatrix<f64>, lo: &[f64], hi: &[f64]) -> Result<Vec<[f64; 2]>> {
     Ok(vertices_box(&error_polygon(a, lo, hi)?))
 }
@@ -772,11 +699,7 @@ pub fn sensitivity(a: &DMatrix<f64>, model: PoseModel) -> Result<Sensitivity> {
     let k = a.nrows();
     let lo = vec![-1.0; k];
     let hi = vec![1.0; k];
-    let bx = if n == 2 {
-        error_box_exact_2d(a, &lo, &hi)?
-    } else {
-        error_box(a, &lo, &hi)?
-    };
+    let bx = error_box(a, &lo, &hi)?;
     let (pos, rot) = position_columns(model);
     let part_inf = |cols: &[usize]| {
         cols.iter()
@@ -901,7 +824,9 @@ pub fn robot_rows<const M: usize, const N: usize>(
     Ok(assemble(robot, pose, method, bounds)?.0)
 }
 
-/// [`error_box`] (LPs) of a core robot at `pose` (coordinates in the model's order).
+/// [`error_box`] of a core robot at `pose` (coordinates in the model's order): the exact
+/// polygon's box for 2-DOF robots, LPs otherwise. For the LPs in 2-D too, use
+/// [`robot_rows`] and [`RowSet::error_box_lp`].
 pub fn robot_error_box<const M: usize, const N: usize>(
     robot: &Robot<f64, M, N>,
     pose: &Pose<f64>,
@@ -951,16 +876,6 @@ pub fn robot_sensitivity<const M: usize, const N: usize>(
 // ---------------------------------------------------------------------------------------
 // Workspace map (Fig. 5)
 // ---------------------------------------------------------------------------------------
-
-/// How [`workspace_map`] computes boxes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum BoxMethod {
-    /// Exact polygon for n = 2 (fast), LPs otherwise.
-    #[default]
-    Auto,
-    /// Always the LPs of [`error_box`].
-    Lp,
-}
 
 /// Options of [`workspace_map`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -1029,7 +944,7 @@ fn summarise(rs: Result<RowSet>, opts: &MapOptions) -> RegionSummary {
         rs.error_polygon()
             .map(|p| (vertices_box(&p), polygon_area(&p)))
     } else {
-        rs.error_box().and_then(|b| {
+        rs.error_box_lp().and_then(|b| {
             let area = if n == 2 {
                 polygon_area(&rs.error_polygon()?)
             } else {

@@ -115,10 +115,11 @@ fn box_2d_matches_brute_force_vertices() {
         let (a, lo, hi) = random_problem(&mut g, k, 2);
         let verts = brute_vertices(&a, &lo, &hi);
         let expect = brute_box(&verts, 2);
-        let lp = error_box(&a, &lo, &hi).unwrap();
+        let lp = error_box_lp(&a, &lo, &hi).unwrap();
         let exact = error_box_exact_2d(&a, &lo, &hi).unwrap();
         assert_box_close(&lp, &expect, 1e-9);
         assert_box_close(&exact, &expect, 1e-9);
+        assert_eq!(error_box(&a, &lo, &hi).unwrap(), exact);
         // The polygon: area vs the hull of the brute-force vertices, CCW, all vertices feasible.
         let poly = error_polygon(&a, &lo, &hi).unwrap();
         let area = polygon_area(&poly);
@@ -159,12 +160,177 @@ fn box_3d_matches_brute_force_vertices() {
     }
 }
 
+/// Random rows with symmetric bounds (the mirrored-vertex shortcut of the LPs applies) or
+/// asymmetric ones (it does not).
+fn random_problem_sym(g: &mut Lcg, k: usize, n: usize) -> (DMatrix<f64>, Vec<f64>, Vec<f64>) {
+    let (a, lo, hi) = random_problem(g, k, n);
+    if g.next() < 0.5 {
+        let hi = lo.iter().map(|v| -v).collect();
+        (a, lo, hi)
+    } else {
+        (a, lo, hi)
+    }
+}
+
+#[test]
+fn default_2d_box_agrees_with_the_lps() {
+    let mut g = Lcg(23);
+    for trial in 0..300 {
+        let k = 2 + trial % 9;
+        let (a, lo, hi) = random_problem_sym(&mut g, k, 2);
+        let auto = error_box(&a, &lo, &hi).unwrap();
+        let lp = error_box_lp(&a, &lo, &hi).unwrap();
+        assert_box_close(&auto, &lp, 1e-9);
+        assert_eq!(error_box_with(&a, &lo, &hi, BoxMethod::Auto).unwrap(), auto);
+        assert_eq!(error_box_with(&a, &lo, &hi, BoxMethod::Lp).unwrap(), lp);
+    }
+    // The paper's robot over its workspace, all three sensor sets, symmetric and shifted
+    // bounds.
+    let robot = paper_robot();
+    for bounds in [
+        ErrorBounds::paper(),
+        ErrorBounds {
+            length: [-0.01, 0.03],
+            angle: [-0.02, 0.005],
+        },
+    ] {
+        for pose in planar_grid([0.02, 1.4], [-1.5, -0.02], 9, 9) {
+            for m in Method::ALL {
+                let rs = robot_rows(&robot, &pose, m, &bounds).unwrap();
+                let auto = rs.error_box().unwrap();
+                assert_eq!(robot_error_box(&robot, &pose, m, &bounds).unwrap(), auto);
+                assert_box_close(&auto, &rs.error_box_lp().unwrap(), 1e-9);
+                assert_eq!(rs.error_box_with(BoxMethod::Lp), rs.error_box_lp());
+            }
+        }
+    }
+}
+
+#[test]
+fn both_2d_box_paths_fail_alike() {
+    let m = |r, c, v: &[f64]| DMatrix::from_row_slice(r, c, v);
+    let cases: Vec<(DMatrix<f64>, Vec<f64>, Vec<f64>)> = vec![
+        (m(1, 2, &[1.0, 2.0]), vec![-1.0], vec![1.0]), // one row: unbounded
+        (
+            m(3, 2, &[1.0, 2.0, 2.0, 4.0, -1.0, -2.0]),
+            vec![-1.0; 3],
+            vec![1.0; 3],
+        ), // rank 1
+        (DMatrix::zeros(0, 2), vec![], vec![]),        // no rows
+        (DMatrix::zeros(2, 2), vec![-1.0; 2], vec![1.0; 2]), // zero rows
+        (DMatrix::identity(2, 2), vec![0.1, -1.0], vec![-0.1, 1.0]), // lo > hi
+        (
+            m(3, 2, &[1.0, 0.0, 1.0, 0.0, 0.0, 1.0]),
+            vec![1.0, -1.0, -1.0],
+            vec![2.0, 0.0, 1.0],
+        ), // rows contradict: empty
+        (
+            m(4, 2, &[1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, -1.0]),
+            vec![-1.0, -1.0, 2.5, -0.1],
+            vec![1.0, 1.0, 3.0, 0.1],
+        ), // x + y ≥ 2.5 outside the unit box: empty
+        (
+            m(2, 2, &[1.0, f64::NAN, 0.0, 1.0]),
+            vec![-1.0; 2],
+            vec![1.0; 2],
+        ),
+        (
+            m(2, 2, &[1.0, 0.0, f64::INFINITY, 1.0]),
+            vec![-1.0; 2],
+            vec![1.0; 2],
+        ),
+        (
+            DMatrix::identity(2, 2),
+            vec![-1.0; 2],
+            vec![f64::INFINITY; 2],
+        ),
+        (DMatrix::identity(2, 2), vec![f64::NAN; 2], vec![1.0; 2]),
+        (DMatrix::identity(2, 2), vec![-1.0; 3], vec![1.0; 2]), // shapes
+    ];
+    for (a, lo, hi) in &cases {
+        let auto = error_box(a, lo, hi);
+        let lp = error_box_lp(a, lo, hi);
+        assert!(auto.is_err(), "{a} {lo:?} {hi:?}: {auto:?}");
+        assert_eq!(auto, lp, "{a} {lo:?} {hi:?}");
+    }
+    // The same errors from the robot helpers: lengths on the anchor line (rank 1), fusion at
+    // an anchor (undefined kinematics), invalid bounds.
+    let robot = paper_robot();
+    let b = ErrorBounds::paper();
+    let rs = robot_rows(&robot, &at(0.5, 0.0), Method::Lengths, &b).unwrap();
+    assert!(matches!(
+        rs.error_box(),
+        Err(RegionError::Unbounded { rank: 1, .. })
+    ));
+    assert_eq!(rs.error_box(), rs.error_box_lp());
+    assert!(matches!(
+        robot_error_box(&robot, &at(0.0, 0.0), Method::Fusion, &b),
+        Err(RegionError::Core(_))
+    ));
+}
+
+#[test]
+fn lp_box_exact_at_degenerate_vertices() {
+    // At the centre of a symmetric 4-cable spatial robot more than three constraint planes
+    // meet at the extreme vertices; the LP answer must still be the exact vertex.
+    let robot = Robot::<f64, 4, 3>::spatial_point([
+        [0.0, 0.0, 2.0],
+        [2.0, 0.0, 2.0],
+        [2.0, 2.0, 2.0],
+        [0.0, 2.0, 2.0],
+    ])
+    .unwrap();
+    let pose = Pose::from_position(Vector3::new(1.0, 1.0, 0.6));
+    for bounds in [
+        ErrorBounds::paper(),
+        ErrorBounds {
+            length: [-0.01, 0.03],
+            angle: [-0.02, 0.005],
+        },
+    ] {
+        for m in Method::ALL {
+            let rs = robot_rows(&robot, &pose, m, &bounds).unwrap();
+            let v = error_vertices(&rs.a, &rs.lo, &rs.hi).unwrap();
+            assert_box_close(&rs.error_box().unwrap(), &brute_box(&v, 3), 1e-12);
+        }
+    }
+}
+
+#[test]
+fn box_6d_lengths_matches_vertices() {
+    // CoGiRo with its 8 lengths: 8 rows, 6 coordinates — few enough to enumerate vertices.
+    let robot = cdpm_core::catalog::cogiro::<f64>().unwrap();
+    let [x, y, z] = cdpm_core::catalog::COGIRO_HOME;
+    for (dx, bounds) in [
+        (0.0, ErrorBounds::paper()),
+        (
+            0.8,
+            ErrorBounds {
+                length: [-0.01, 0.03],
+                angle: [-0.02, 0.005],
+            },
+        ),
+    ] {
+        let pose = Pose {
+            position: Vector3::new(x + dx, y - 0.5 * dx, z + 0.3),
+            orientation: nalgebra::UnitQuaternion::from_euler_angles(0.05, -0.03, 0.1),
+        };
+        let rs = robot_rows(&robot, &pose, Method::Lengths, &bounds).unwrap();
+        let v = error_vertices(&rs.a, &rs.lo, &rs.hi).unwrap();
+        assert_box_close(&rs.error_box().unwrap(), &brute_box(&v, 6), 1e-9);
+    }
+}
+
 #[test]
 fn asymmetric_bounds_box_not_centred() {
     // Region {0.01 ≤ x ≤ 0.03, −0.02 ≤ x + y ≤ 0.0}: y ∈ [−0.05, −0.01].
     let a = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 1.0, 1.0]);
-    let b = error_box(&a, &[0.01, -0.02], &[0.03, 0.0]).unwrap();
-    assert_box_close(&b, &[[0.01, 0.03], [-0.05, -0.01]], 1e-12);
+    for b in [
+        error_box(&a, &[0.01, -0.02], &[0.03, 0.0]).unwrap(),
+        error_box_lp(&a, &[0.01, -0.02], &[0.03, 0.0]).unwrap(),
+    ] {
+        assert_box_close(&b, &[[0.01, 0.03], [-0.05, -0.01]], 1e-12);
+    }
 }
 
 fn paper_robot() -> Robot<f64, 2, 2> {
@@ -292,8 +458,12 @@ fn unbounded_and_infeasible_are_errors() {
 #[test]
 fn zero_width_region_is_a_point() {
     let a = DMatrix::<f64>::identity(2, 2);
-    let b = error_box(&a, &[0.0, 0.0], &[0.0, 0.0]).unwrap();
-    assert_box_close(&b, &[[0.0, 0.0], [0.0, 0.0]], 1e-9);
+    for b in [
+        error_box(&a, &[0.0, 0.0], &[0.0, 0.0]).unwrap(),
+        error_box_lp(&a, &[0.0, 0.0], &[0.0, 0.0]).unwrap(),
+    ] {
+        assert_box_close(&b, &[[0.0, 0.0], [0.0, 0.0]], 1e-9);
+    }
     let p = error_polygon(&a, &[0.0, 0.0], &[0.0, 0.0]).unwrap();
     assert_eq!(polygon_area(&p), 0.0);
 }
@@ -375,6 +545,7 @@ fn spatial_point_box_lp_vs_vertices() {
         let lp = rs.error_box().unwrap();
         let v = error_vertices(&rs.a, &rs.lo, &rs.hi).unwrap();
         assert_box_close(&lp, &brute_box(&v, 3), 1e-9);
+        assert_eq!(rs.error_box_lp().unwrap(), lp);
     }
 }
 
