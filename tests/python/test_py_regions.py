@@ -59,20 +59,39 @@ CASES = [
 ]
 
 
+@pytest.mark.parametrize("box_method", ["auto", "lp"])
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("model,pose", CASES, ids=[f"{m}{i}" for i, (m, _) in enumerate(CASES)])
-def test_error_box_matches_linprog(model: str, pose: np.ndarray, method: str) -> None:
+def test_error_box_matches_linprog(model: str, pose: np.ndarray, method: str, box_method: str) -> None:
     robot = robots()[model]
     a = robot.jacobian(pose, method)
     lo, hi = row_bounds(robot, method, (-LB, LB), (-AB, AB))
     ref = linprog_box(a, lo, hi)
     if ref is None:
         with pytest.raises(cdpm.UnboundedRegionError):
-            robot.error_box(pose, LB, AB, method)
+            robot.error_box(pose, LB, AB, method, box_method=box_method)
         return
-    box = robot.error_box(pose, LB, AB, method)
+    box = robot.error_box(pose, LB, AB, method, box_method=box_method)
     assert box.shape == (robot.dof, 2)
     np.testing.assert_allclose(box, ref, rtol=1e-6, atol=1e-9)
+
+
+def test_box_methods_agree_and_fail_alike() -> None:
+    """2-DOF: the default box (exact polygon) equals the LP box, and both raise the same
+    errors; the keyword is checked."""
+    robot = cdpm.Robot.planar_point(PAPER)
+    for pose in ([0.5, -0.3], [0.1, -0.05], [0.9, -1.5], [1.4, -0.2]):
+        for method in METHODS:
+            auto = robot.error_box(pose, (-0.01, 0.03), AB, method)
+            lp = robot.error_box(pose, (-0.01, 0.03), AB, method, box_method="lp")
+            np.testing.assert_allclose(auto, lp, rtol=0, atol=1e-12)
+    for box_method in ("auto", "lp"):
+        with pytest.raises(cdpm.UnboundedRegionError, match=r"2 rows of rank 1 cannot bound 2"):
+            robot.error_box([0.5, 0.0], method="lengths", box_method=box_method)
+        with pytest.raises(cdpm.GeometryError):
+            robot.error_box([0.0, 0.0], box_method=box_method)
+    with pytest.raises(cdpm.InvalidValueError, match=r"box_method: expected 'auto' or 'lp'"):
+        robot.error_box([0.5, -0.3], box_method="simplex")
 
 
 @pytest.mark.parametrize("model", ["planar_point", "spatial_point", "spatial_rigid"])

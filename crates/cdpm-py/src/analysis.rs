@@ -38,6 +38,19 @@ pub(crate) fn bound(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<[f64; 2]> {
     Ok([lo, hi])
 }
 
+/// A `box_method` argument: "auto" (the exact polygon for 2-DOF robots, LPs otherwise) or
+/// "lp" (always the LPs).
+pub(crate) fn box_method(name: &str) -> PyResult<BoxMethod> {
+    match name {
+        "auto" => Ok(BoxMethod::Auto),
+        "lp" => Ok(BoxMethod::Lp),
+        other => Err(Error::value(format!(
+            "box_method: expected 'auto' or 'lp', got {other:?}"
+        ))
+        .into()),
+    }
+}
+
 pub(crate) fn bounds(
     length_bound: &Bound<'_, PyAny>,
     angle_bound: &Bound<'_, PyAny>,
@@ -72,6 +85,8 @@ impl Robot {
         vector(obj, "pose", &[n], &what)
     }
 
+    /// The box (`polygon = None`: with `box_method`) or the polygon of the region at `pose`.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn region_impl<'py>(
         &self,
         py: Python<'py>,
@@ -79,12 +94,12 @@ impl Robot {
         length_bound: &Bound<'py, PyAny>,
         angle_bound: &Bound<'py, PyAny>,
         method: &str,
-        polygon: bool,
+        box_method: Option<BoxMethod>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let method = parse_method(method)?;
         let x = self.one_pose(pose)?;
         let b = bounds(length_bound, angle_bound)?;
-        if polygon && self.inner.dof() != 2 {
+        if box_method.is_none() && self.inner.dof() != 2 {
             return Err(Error::value(format!(
                 "error_polygon: defined for 2-DOF (planar point) robots, this one is {} with {} pose coordinates",
                 self.inner.model().name(),
@@ -94,10 +109,9 @@ impl Robot {
         }
         let res = py.detach(|| {
             let rows = self.inner.error_rows(&x, method, &b)?;
-            if polygon {
-                rows.error_polygon()
-            } else {
-                rows.error_box()
+            match box_method {
+                None => rows.error_polygon(),
+                Some(m) => rows.error_box_with(m),
             }
         });
         let v = res.map_err(|e| Error::region(e, "pose"))?;
@@ -201,16 +215,7 @@ pub fn workspace_map<'py>(
         },
     };
     let opts = MapOptions {
-        box_method: match box_method {
-            "auto" => BoxMethod::Auto,
-            "lp" => BoxMethod::Lp,
-            other => {
-                return Err(Error::value(format!(
-                    "box_method: expected 'auto' or 'lp', got {other:?}"
-                ))
-                .into());
-            }
-        },
+        box_method: self::box_method(box_method)?,
     };
     let (a, p, single) = robot.poses(poses, "poses")?;
     let n = robot.inner.dof();

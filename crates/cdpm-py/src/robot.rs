@@ -432,9 +432,11 @@ impl Robot {
     /// Bounding box `[lo, hi]` (dof, 2) of the linearised pose-error region of eq. (21) at
     /// `pose`, for measurement errors within `length_bound` [m] and `angle_bound` [rad]
     /// (a number b for ±b, or a pair (lo, hi)); orientation in twist coordinates.
-    #[pyo3(signature = (pose, length_bound=None, angle_bound=None, method="fusion"))]
+    /// `box_method`: "auto" (the exact polygon for 2-DOF robots, LPs otherwise) or "lp"
+    /// (clarabel LPs for every model); both give the same box.
+    #[pyo3(signature = (pose, length_bound=None, angle_bound=None, method="fusion", *, box_method="auto"))]
     #[pyo3(
-        text_signature = "($self, pose, length_bound=0.02, angle_bound=0.031415926535897934, method='fusion')"
+        text_signature = "($self, pose, length_bound=0.02, angle_bound=0.031415926535897934, method='fusion', *, box_method='auto')"
     )]
     fn error_box<'py>(
         &self,
@@ -443,9 +445,11 @@ impl Robot {
         length_bound: Option<&Bound<'py, PyAny>>,
         angle_bound: Option<&Bound<'py, PyAny>>,
         method: &str,
+        box_method: &str,
     ) -> PyResult<Bound<'py, PyAny>> {
         let (l, a) = default_bounds(py, length_bound, angle_bound)?;
-        self.region_impl(py, pose, &l, &a, method, false)
+        let m = crate::analysis::box_method(box_method)?;
+        self.region_impl(py, pose, &l, &a, method, Some(m))
     }
 
     /// The exact error region of eq. (21) of a 2-DOF (planar point) robot at `pose`: its
@@ -463,7 +467,7 @@ impl Robot {
         method: &str,
     ) -> PyResult<Bound<'py, PyAny>> {
         let (l, a) = default_bounds(py, length_bound, angle_bound)?;
-        self.region_impl(py, pose, &l, &a, method, true)
+        self.region_impl(py, pose, &l, &a, method, None)
     }
 
     /// Minimum-2-norm cable tensions (m,) [N] within `[t_min, t_max]` holding the platform of

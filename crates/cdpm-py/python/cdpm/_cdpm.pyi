@@ -191,6 +191,8 @@ class Robot:
         length_bound: _Bound = 0.02,
         angle_bound: _Bound = ...,
         method: _Method = "fusion",
+        *,
+        box_method: Literal["auto", "lp"] = "auto",
     ) -> _F64: ...
     def error_polygon(
         self,
