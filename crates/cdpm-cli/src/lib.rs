@@ -12,6 +12,7 @@ pub mod joint_names;
 pub mod log_input;
 pub mod mcap_io;
 pub mod metrics;
+pub mod pipeline;
 pub mod robot;
 pub mod ros2;
 pub mod svg;

@@ -256,6 +256,12 @@ impl LogInput {
         }
     }
 
+    /// Moves out the ground truth read since the previous call, in read order (for a reader
+    /// that hands the truth on as it goes; [`LogInput::truth`] then holds only the rest).
+    pub fn take_truth(&mut self) -> Vec<(u64, [f64; 3])> {
+        std::mem::take(&mut self.truth.samples)
+    }
+
     /// The end of the input: the pending samples go to `out`; the counts are completed and
     /// the ground truth sorted.
     pub fn finish(&mut self, out: &mut Vec<Partial>) {

@@ -1,28 +1,25 @@
 //! `cdpm fuse`: pose estimates over a log, written next to the input's messages.
 
-use std::collections::VecDeque;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
-use cdpm_analysis::{BatchInput, BatchOutput, DynRobot};
-use cdpm_core::{Method, PoseModel, SolverOptions};
+use cdpm_analysis::DynRobot;
+use cdpm_core::{Method, SolverOptions};
 use clap::{Args, ValueEnum};
 use mcap::{Compression, WriteOptions};
 use serde::Serialize;
 
 use crate::cli::JointPatternArgs;
 use crate::error::{CliError, print_stdout};
-use crate::fast_encode;
-use crate::foxglove;
 use crate::input::{JointMap, Partial};
 use crate::log_input::LogInput;
-use crate::mcap_io::{
-    AtomicMcapWriter, McapEvent, McapFile, ReadError, WriteQueue, WriterStopped, with_writer_thread,
-};
-use crate::metrics::{ErrorAccumulator, EstimatorErrors, Truth};
+use crate::mcap_io::{AtomicMcapWriter, McapEvent, McapFile, ReadError, with_writer_thread};
+use crate::metrics::EstimatorErrors;
+use crate::pipeline::{self, Batch, EstimatorState, OutputStage, Segment, SolveStage, Submit};
 use crate::robot;
-use crate::ros2::{PoseWithCovarianceStamped, Time};
+use crate::ros2::PoseWithCovarianceStamped;
 
 /// Help text after the options.
 pub const AFTER_HELP: &str = "\
@@ -145,6 +142,10 @@ pub struct FuseArgs {
     /// Samples per solver batch.
     #[arg(long, default_value_t = 4096, hide = true)]
     pub batch: usize,
+    /// Run every stage on one thread. The output is the same, byte for byte; by default the
+    /// reader, each estimator and the writer run on their own threads.
+    #[arg(long)]
+    pub sequential: bool,
     /// Print nothing on stdout but the final summary line.
     #[arg(short, long)]
     pub quiet: bool,
@@ -173,6 +174,7 @@ impl FuseArgs {
             no_copy: false,
             compression: OutputCompression::Zstd,
             batch: 4096,
+            sequential: false,
             quiet: false,
         }
     }
@@ -208,25 +210,13 @@ pub struct FuseReport {
     pub read_error: Option<String>,
 }
 
-struct EstState {
-    est: Estimator,
-    pose_id: u16,
-    fox_id: u16,
-    x0: Vec<f64>,
-    acc: ErrorAccumulator,
-    converged: u64,
-    not_converged: u64,
-    failed: u64,
-    iterations: u64,
-}
-
 /// Runs the estimators over a log; returns the report (also when the input is damaged: then
 /// `read_error` is set).
 pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
     let started = Instant::now();
     let desc = robot.description();
     let model = robot.model();
-    let (m, n) = (robot.cables(), robot.dof());
+    let n = robot.dof();
     let patterns = args.joints.patterns()?;
     let map = JointMap::new(desc, &patterns);
     let topics: Vec<String> = if args.topic.is_empty() {
@@ -282,123 +272,55 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
         .compression_level(1)
         .compression_threads(0);
     let mut w = AtomicMcapWriter::create_with_options(&args.output, options)?;
+    let mut solvers = Vec::new();
     let mut states = Vec::new();
     for &est in &estimators {
         let base = format!("/cdpm/{}", est.name());
         let pose_id = w.add_ros2_channel::<PoseWithCovarianceStamped>(&base)?;
         let fox_id = w.add_pose_in_frame_channel(&format!("{base}/foxglove"))?;
-        states.push(EstState {
+        states.push(EstimatorState::new(
             est,
             pose_id,
             fox_id,
-            x0: x_init.clone(),
-            acc: ErrorAccumulator::new(args.align_samples),
-            converged: 0,
-            not_converged: 0,
-            failed: 0,
-            iterations: 0,
-        });
+            args.align_samples,
+        ));
+        solvers.push(SolveStage::new(
+            robot,
+            est,
+            SolverOptions::default(),
+            x_init.clone(),
+        ));
     }
     let diag_id = w.add_json_channel("/cdpm/diagnostics", "cdpm.Diagnostics", DIAG_SCHEMA)?;
+    let mut output = OutputStage::new(robot, &desc.log.frame_id, states, diag_id, tol);
 
     let progress = progress_bar(file.bytes().len() as u64);
-    let mut input = LogInput::new(map, topics, gt_topic.clone(), tol);
-    let mut ready: Vec<Partial> = Vec::new();
-    let mut pending_eval: VecDeque<(u64, Vec<[f64; 3]>)> = VecDeque::new();
-    let mut matched = 0u64;
-    let mut read_error: Option<ReadError> = None;
-    let mut solver = Solver {
-        robot,
-        model,
-        m,
-        n,
-        frame: desc.log.frame_id.clone(),
-        batch,
-        buf: Batch::default(),
-        enc: Encoder {
-            buf: Vec::new(),
-            frame_json: {
-                let mut f = Vec::new();
-                fast_encode::json_string(&mut f, &desc.log.frame_id);
-                f
-            },
-        },
-    };
-
-    let (written, looped) = with_writer_thread(w, |q| -> Result<(), CliError> {
-        let mut walker = file.walk();
-        let mut k = 0u64;
-        loop {
-            let ev = match walker.next() {
-                None => break,
-                Some(Err(e)) => {
-                    read_error = Some(e);
-                    break;
-                }
-                Some(Ok(ev)) => ev,
-            };
-            let msg = match ev {
-                McapEvent::Channel(c) => {
-                    input.channel(&c);
-                    continue;
-                }
-                McapEvent::Message(msg) => msg,
-                _ => continue,
-            };
-            k += 1;
-            if k.is_multiple_of(8192) {
-                progress.set_position(walker.position());
-            }
-            input.message(&msg, &mut ready);
-            if !args.no_copy {
-                q.copy_message(msg).map_err(stopped)?;
-            }
-            if !ready.is_empty() {
-                for p in ready.drain(..) {
-                    solver.buf.push(p);
-                }
-                if solver.buf.len() >= batch {
-                    solver.run(&mut states, q, diag_id, &mut pending_eval)?;
-                    evaluate(
-                        &mut pending_eval,
-                        &input.truth,
-                        &mut states,
-                        tol,
-                        false,
-                        &mut matched,
-                    );
-                }
-            }
-        }
-        input.finish(&mut ready);
-        for p in ready.drain(..) {
-            solver.buf.push(p);
-        }
-        solver.run(&mut states, q, diag_id, &mut pending_eval)?;
-        evaluate(
-            &mut pending_eval,
-            &input.truth,
-            &mut states,
-            tol,
-            true,
-            &mut matched,
-        );
-        Ok(())
+    let input = LogInput::new(map, topics, gt_topic.clone(), tol);
+    let file = &file;
+    let (written, ((input, read_error), looped)) = with_writer_thread(w, |q| {
+        pipeline::run(!args.sequential, solvers, &mut output, q, |submit| {
+            read_segments(file, input, batch, args.no_copy, &progress, submit)
+        })
     });
-    // A write error stops the loop: the writer's error is the one to report.
+    // A write error stops the stages: the writer's error is the one to report.
     let out = written?;
     looped?;
-
-    let LogInput { counts, truth, .. } = input;
+    let counts = input.counts;
     progress.finish_and_clear();
 
+    let OutputStage {
+        states,
+        truth,
+        matched,
+        ..
+    } = output;
     let has_truth = !truth.is_empty();
     let estimators = states
         .into_iter()
         .map(|s| {
             let solved = s.converged + s.not_converged;
             EstimatorReport {
-                estimator: s.est,
+                estimator: s.estimator,
                 converged: s.converged,
                 not_converged: s.not_converged,
                 failed: s.failed,
@@ -451,234 +373,79 @@ const DIAG_SCHEMA: &str = r##"{
   }
 }"##;
 
-/// Matches estimates to ground truth once the truth around them has been read.
-fn evaluate(
-    pending: &mut VecDeque<(u64, Vec<[f64; 3]>)>,
-    truth: &Truth,
-    states: &mut [EstState],
-    tol: u64,
-    all: bool,
-    matched: &mut u64,
-) {
-    if truth.is_empty() && !all {
-        // Keep nothing while no truth has been seen: estimates before the first truth
-        // message are matched at the end.
-        if pending.len() > 1 << 16 {
-            // Logs without ground truth: do not hold estimates forever.
-            let newest = pending.back().map_or(0, |p| p.0);
-            while pending
-                .front()
-                .is_some_and(|p| p.0 + 10_000_000_000 < newest)
-            {
-                pending.pop_front();
-            }
-        }
-        return;
-    }
-    let latest = truth.samples.last().map_or(0, |s| s.0);
-    while let Some((t, _)) = pending.front() {
-        if !all && t.saturating_add(tol) >= latest {
-            break;
-        }
-        let Some((t, poses)) = pending.pop_front() else {
-            break;
-        };
-        let Some(g) = truth.nearest(t, tol) else {
-            continue;
-        };
-        *matched += 1;
-        for (s, p) in states.iter_mut().zip(&poses) {
-            s.acc.add([p[0] - g[0], p[1] - g[1], p[2] - g[2]]);
-        }
-    }
-}
-
-fn stopped(_: WriterStopped) -> CliError {
-    CliError::Data("the output writer stopped".into())
-}
-
-/// Samples waiting for the solver, as the row-major arrays of a [`BatchInput`].
-#[derive(Default)]
-struct Batch {
-    t: Vec<u64>,
-    log_time: Vec<u64>,
-    lengths: Vec<f64>,
-    theta: Vec<f64>,
-    phi: Vec<f64>,
-    total: u64,
-}
-
-impl Batch {
-    fn len(&self) -> usize {
-        self.t.len()
-    }
-    fn push(&mut self, p: Partial) {
-        self.total += 1;
-        self.t.push(p.t);
-        self.log_time.push(p.log_time);
-        for i in 0..p.values.len() / 3 {
-            self.lengths.push(p.values[3 * i]);
-            self.theta.push(p.values[3 * i + 1]);
-            self.phi.push(p.values[3 * i + 2]);
-        }
-    }
-    fn clear(&mut self) {
-        self.t.clear();
-        self.log_time.clear();
-        self.lengths.clear();
-        self.theta.clear();
-        self.phi.clear();
-    }
-}
-
-struct Solver<'r> {
-    robot: &'r DynRobot,
-    model: PoseModel,
-    m: usize,
-    n: usize,
-    frame: String,
+/// Reads the log, handing on a [`Segment`] each time `batch` samples are complete, and a last
+/// one at the end (or where reading stopped). Returns the reader (its counts) and the read
+/// error, if any.
+fn read_segments<'a>(
+    file: &'a McapFile,
+    mut input: LogInput,
     batch: usize,
-    buf: Batch,
-    enc: Encoder,
-}
-
-/// Reused output buffers.
-struct Encoder {
-    buf: Vec<u8>,
-    /// The frame id as JSON.
-    frame_json: Vec<u8>,
-}
-
-impl Solver<'_> {
-    fn run(
-        &mut self,
-        states: &mut [EstState],
-        w: &mut WriteQueue<'_>,
-        diag_id: u16,
-        pending: &mut VecDeque<(u64, Vec<[f64; 3]>)>,
-    ) -> Result<(), CliError> {
-        let s = self.buf.len();
-        if s == 0 {
-            return Ok(());
-        }
-        let _ = self.batch;
-        let planar = self.model.is_planar();
-        let outs: Vec<BatchOutput> = states
-            .iter()
-            .map(|st| {
-                let input = BatchInput {
-                    samples: s,
-                    lengths: Some(&self.buf.lengths),
-                    theta: (!planar).then_some(&self.buf.theta[..]),
-                    phi: Some(&self.buf.phi),
-                    x0: &st.x0,
-                    warm_start: true,
-                    method: st.est.method(),
-                    options: SolverOptions::default(),
-                };
-                self.robot.estimate(&input).unwrap_or_default()
-            })
-            .collect();
-        let n = self.n;
-        let axes = robot::covariance_axes(self.model);
-        for (st, out) in states.iter_mut().zip(&outs) {
-            if out.poses.len() != s * n {
-                st.failed += s as u64;
+    no_copy: bool,
+    progress: &indicatif::ProgressBar,
+    submit: &mut Submit<'_, 'a>,
+) -> (LogInput, Option<ReadError>) {
+    let mut walker = file.walk();
+    let mut read_error = None;
+    let mut ready: Vec<Partial> = Vec::new();
+    let mut samples = Batch::default();
+    let mut copies = Vec::new();
+    let mut k = 0u64;
+    loop {
+        let ev = match walker.next() {
+            None => break,
+            Some(Err(e)) => {
+                read_error = Some(e);
+                break;
+            }
+            Some(Ok(ev)) => ev,
+        };
+        let msg = match ev {
+            McapEvent::Channel(c) => {
+                input.channel(&c);
                 continue;
             }
-            // Warm start of the next batch: the last converged pose.
-            if let Some(k) = (0..s).rev().find(|&k| out.converged(k)) {
-                st.x0 = out.poses[k * n..(k + 1) * n].to_vec();
-            }
+            McapEvent::Message(msg) => msg,
+            _ => continue,
+        };
+        k += 1;
+        if k.is_multiple_of(8192) {
+            progress.set_position(walker.position());
         }
-        let _ = self.m;
-        let enc = &mut self.enc;
-        for k in 0..s {
-            let t = self.buf.t[k];
-            let log_time = self.buf.log_time[k];
-            let mut positions = Vec::with_capacity(states.len());
-            // Entries in name order, as the diagnostics message lists them.
-            let mut diag: [Option<(usize, fast_encode::DiagFields)>; 3] = [None; 3];
-            for (j, (st, out)) in states.iter_mut().zip(&outs).enumerate() {
-                if out.poses.len() != s * n {
-                    positions.push([f64::NAN; 3]);
-                    continue;
-                }
-                let x = &out.poses[k * n..(k + 1) * n];
-                let err = out.errors[k];
-                let conv = out.converged(k);
-                let rank = match st.est {
-                    Estimator::Angles => 0,
-                    Estimator::Fusion => 1,
-                    Estimator::Lengths => 2,
+        input.message(&msg, &mut ready);
+        if !no_copy {
+            copies.push(msg);
+        }
+        if !ready.is_empty() {
+            for p in ready.drain(..) {
+                samples.push(&p);
+            }
+            if samples.len() >= batch {
+                let seg = Segment {
+                    copies: std::mem::take(&mut copies),
+                    batch: Arc::new(std::mem::take(&mut samples)),
+                    truth: input.take_truth(),
+                    last: false,
                 };
-                diag[rank] = Some((
-                    j,
-                    fast_encode::DiagFields {
-                        converged: conv,
-                        iterations: out.iterations[k],
-                        cost: out.cost[k].is_finite().then_some(out.cost[k]),
-                        error: None,
-                    },
-                ));
-                if err.is_some() || !x.iter().all(|v| v.is_finite()) {
-                    st.failed += 1;
-                    positions.push([f64::NAN; 3]);
-                    continue;
+                if !submit(seg) {
+                    // The writer failed: it reports the error.
+                    return (input, read_error);
                 }
-                if conv {
-                    st.converged += 1;
-                } else {
-                    st.not_converged += 1;
-                }
-                st.iterations += u64::from(out.iterations[k]);
-                let (p, q) = robot::to_position_quaternion(self.model, x);
-                positions.push(if conv { p } else { [f64::NAN; 3] });
-                let mut cov = [0.0; 36];
-                let c = &out.covariance[k * n * n..(k + 1) * n * n];
-                for (a, &ia) in axes.iter().enumerate() {
-                    for (b, &ib) in axes.iter().enumerate() {
-                        let v = c[a * n + b];
-                        cov[ia * 6 + ib] = if v.is_finite() { v } else { 0.0 };
-                    }
-                }
-                if !c.iter().all(|v| v.is_finite()) {
-                    cov[0] = -1.0; // ROS: "covariance unknown"
-                }
-                fast_encode::pose_with_covariance_stamped(
-                    &mut enc.buf,
-                    Time::from_nanos(t),
-                    &self.frame,
-                    p,
-                    q,
-                    &cov,
-                );
-                w.write_raw(st.pose_id, log_time, log_time, &enc.buf)
-                    .map_err(stopped)?;
-                fast_encode::pose_in_frame(
-                    &mut enc.buf,
-                    foxglove::Timestamp::from_nanos(t),
-                    &enc.frame_json,
-                    p,
-                    q,
-                );
-                w.write_raw(st.fox_id, log_time, log_time, &enc.buf)
-                    .map_err(stopped)?;
             }
-            fast_encode::diag_start(&mut enc.buf, t);
-            for (j, mut fields) in diag.into_iter().flatten() {
-                let err = outs[j].errors[k].map(|e| e.to_string());
-                fields.error = err.as_deref();
-                fast_encode::diag_entry(&mut enc.buf, states[j].est.name(), &fields);
-            }
-            fast_encode::diag_end(&mut enc.buf);
-            w.write_raw(diag_id, log_time, log_time, &enc.buf)
-                .map_err(stopped)?;
-            pending.push_back((t, positions));
         }
-        self.buf.clear();
-        Ok(())
     }
+    // The truth first: finishing sorts what is left of it.
+    let truth = input.take_truth();
+    input.finish(&mut ready);
+    for p in ready.drain(..) {
+        samples.push(&p);
+    }
+    submit(Segment {
+        copies,
+        batch: Arc::new(samples),
+        truth,
+        last: true,
+    });
+    (input, read_error)
 }
 
 fn progress_bar(len: u64) -> indicatif::ProgressBar {
@@ -911,6 +678,7 @@ mod tests {
             no_copy: false,
             compression: OutputCompression::Zstd,
             batch: 64,
+            sequential: false,
             quiet: true,
         }
     }

@@ -1,0 +1,592 @@
+//! The stages of `cdpm fuse` after reading — solving and output — and how they run: all on
+//! one thread, or as a pipeline over the machine's cores.
+//!
+//! The reader cuts the log into [`Segment`]s: the input messages read since the previous
+//! segment (to copy through), the samples they completed (one solver [`Batch`]) and the
+//! ground truth they held. Each estimator is a warm-started sequence independent of the
+//! others, so in the pipeline each one solves the batches in order on its own thread
+//! ([`SolveStage`]), while the reader reads on. The [`OutputStage`] takes the segments in
+//! order, waits for every estimator's results of that segment's batch, and queues the
+//! copies, then the encoded estimates, for the writer thread, which compresses and writes.
+//! Threads are connected by bounded channels, so memory stays bounded when one stage is
+//! slower (the angles-only estimator, which restarts often, usually is).
+//!
+//! Every stage sees the same data in the same order whichever way it runs, and nothing
+//! depends on timing (the ground truth an evaluation sees is the truth read before its
+//! segment ended, not whatever has been read by then), so the pipeline writes the same
+//! file, byte for byte, and the same report as one thread; the tests check it.
+
+use std::collections::VecDeque;
+use std::sync::Arc;
+use std::sync::mpsc::sync_channel;
+
+use cdpm_analysis::{BatchInput, BatchOutput, DynRobot};
+use cdpm_core::{PoseModel, SolverOptions};
+use mcap::Message;
+
+use crate::commands::fuse::Estimator;
+use crate::error::CliError;
+use crate::fast_encode;
+use crate::foxglove;
+use crate::input::Partial;
+use crate::mcap_io::{WriteQueue, WriterStopped};
+use crate::metrics::{ErrorAccumulator, Truth};
+use crate::robot;
+use crate::ros2::Time;
+
+/// Segments (and batches, and results) in flight between two threads. A few, so that a
+/// stage that is briefly slower does not stall the others; few, because each holds a batch
+/// of samples and their input messages.
+const DEPTH: usize = 4;
+
+/// Samples waiting for the solver, as the row-major arrays of a [`BatchInput`].
+#[derive(Debug, Default, Clone, PartialEq)]
+pub struct Batch {
+    pub t: Vec<u64>,
+    pub log_time: Vec<u64>,
+    pub lengths: Vec<f64>,
+    pub theta: Vec<f64>,
+    pub phi: Vec<f64>,
+}
+
+impl Batch {
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+    /// Appends a sample.
+    pub fn push(&mut self, p: &Partial) {
+        self.t.push(p.t);
+        self.log_time.push(p.log_time);
+        for v in p.values.chunks_exact(3) {
+            self.lengths.push(v[0]);
+            self.theta.push(v[1]);
+            self.phi.push(v[2]);
+        }
+    }
+}
+
+/// What the reader hands on: see the module documentation.
+pub struct Segment<'a> {
+    /// Input messages to copy through, in read order (empty with `--no-copy`).
+    pub copies: Vec<Message<'a>>,
+    pub batch: Arc<Batch>,
+    /// Ground truth read since the previous segment, in read order.
+    pub truth: Vec<(u64, [f64; 3])>,
+    /// The end of the input: evaluate everything left.
+    pub last: bool,
+}
+
+/// One estimator's warm-started sequence of batches.
+pub struct SolveStage<'r> {
+    robot: &'r DynRobot,
+    estimator: Estimator,
+    options: SolverOptions<f64>,
+    /// The start of the next batch: the last converged pose so far.
+    x0: Vec<f64>,
+}
+
+impl<'r> SolveStage<'r> {
+    pub fn new(
+        robot: &'r DynRobot,
+        estimator: Estimator,
+        options: SolverOptions<f64>,
+        x0: Vec<f64>,
+    ) -> Self {
+        SolveStage {
+            robot,
+            estimator,
+            options,
+            x0,
+        }
+    }
+
+    /// Solves a batch, each sample warm-started from the previous converged one. A batch the
+    /// robot rejects (wrong shape; cannot happen for batches built by [`Batch::push`]) gives
+    /// an empty output, counted as failed samples by the [`OutputStage`].
+    pub fn solve(&mut self, b: &Batch) -> BatchOutput {
+        let s = b.len();
+        if s == 0 {
+            return BatchOutput::default();
+        }
+        let planar = self.robot.model().is_planar();
+        let input = BatchInput {
+            samples: s,
+            lengths: Some(&b.lengths),
+            theta: (!planar).then_some(&b.theta[..]),
+            phi: Some(&b.phi),
+            x0: &self.x0,
+            warm_start: true,
+            method: self.estimator.method(),
+            options: self.options,
+        };
+        let out = self.robot.estimate(&input).unwrap_or_default();
+        let n = self.robot.dof();
+        if out.poses.len() == s * n
+            && let Some(k) = (0..s).rev().find(|&k| out.converged(k))
+        {
+            self.x0.clear();
+            self.x0.extend_from_slice(&out.poses[k * n..(k + 1) * n]);
+        }
+        out
+    }
+}
+
+/// One estimator's output channels and counts.
+#[derive(Debug, Clone)]
+pub struct EstimatorState {
+    pub estimator: Estimator,
+    pose_id: u16,
+    fox_id: u16,
+    pub acc: ErrorAccumulator,
+    pub converged: u64,
+    pub not_converged: u64,
+    pub failed: u64,
+    pub iterations: u64,
+}
+
+impl EstimatorState {
+    /// An estimator writing on the output channels `pose_id` (PoseWithCovarianceStamped) and
+    /// `fox_id` (PoseInFrame).
+    pub fn new(estimator: Estimator, pose_id: u16, fox_id: u16, align_samples: usize) -> Self {
+        EstimatorState {
+            estimator,
+            pose_id,
+            fox_id,
+            acc: ErrorAccumulator::new(align_samples),
+            converged: 0,
+            not_converged: 0,
+            failed: 0,
+            iterations: 0,
+        }
+    }
+}
+
+/// The estimated positions of one sample (NaN when not converged), per estimator, kept until
+/// the ground truth around its time has been read.
+type Positions = (u64, [[f64; 3]; 3]);
+
+/// Encodes the estimates, queues them with the copied input, and compares them with the
+/// ground truth.
+pub struct OutputStage {
+    model: PoseModel,
+    n: usize,
+    frame: String,
+    /// The frame id as JSON.
+    frame_json: Vec<u8>,
+    /// Reused message buffer.
+    buf: Vec<u8>,
+    pub states: Vec<EstimatorState>,
+    diag_id: u16,
+    tolerance_ns: u64,
+    /// Ground truth read so far (sorted at the end).
+    pub truth: Truth,
+    pending: VecDeque<Positions>,
+    /// Samples matched to a ground-truth pose.
+    pub matched: u64,
+}
+
+impl OutputStage {
+    /// At most 3 estimators (the [`Positions`] arrays); `frame` is the output's frame id,
+    /// `diag_id` the diagnostics channel, `tolerance_ns` the ground-truth matching
+    /// tolerance.
+    pub fn new(
+        robot: &DynRobot,
+        frame: &str,
+        states: Vec<EstimatorState>,
+        diag_id: u16,
+        tolerance_ns: u64,
+    ) -> Self {
+        let mut frame_json = Vec::new();
+        fast_encode::json_string(&mut frame_json, frame);
+        OutputStage {
+            model: robot.model(),
+            n: robot.dof(),
+            frame: frame.to_string(),
+            frame_json,
+            buf: Vec::new(),
+            states,
+            diag_id,
+            tolerance_ns,
+            truth: Truth::default(),
+            pending: VecDeque::new(),
+            matched: 0,
+        }
+    }
+
+    /// Queues a segment's copies, then its estimates (`outs`: one per estimator, in
+    /// `states` order), and evaluates what can be.
+    pub fn write<'a>(
+        &mut self,
+        seg: Segment<'a>,
+        outs: &[BatchOutput],
+        q: &mut WriteQueue<'a>,
+    ) -> Result<(), CliError> {
+        for m in seg.copies {
+            q.copy_message(m).map_err(stopped)?;
+        }
+        for (t, p) in seg.truth {
+            self.truth.push(t, p);
+        }
+        if seg.last {
+            self.truth.finish();
+        }
+        self.encode(&seg.batch, outs, q)?;
+        self.evaluate(seg.last);
+        Ok(())
+    }
+
+    fn encode(
+        &mut self,
+        b: &Batch,
+        outs: &[BatchOutput],
+        q: &mut WriteQueue<'_>,
+    ) -> Result<(), CliError> {
+        let (s, n) = (b.len(), self.n);
+        if s == 0 {
+            return Ok(());
+        }
+        let axes = robot::covariance_axes(self.model);
+        // A rejected batch: every sample failed.
+        let usable: Vec<bool> = outs.iter().map(|o| o.poses.len() == s * n).collect();
+        for (st, ok) in self.states.iter_mut().zip(&usable) {
+            if !ok {
+                st.failed += s as u64;
+            }
+        }
+        let buf = &mut self.buf;
+        for k in 0..s {
+            let (t, log_time) = (b.t[k], b.log_time[k]);
+            let mut positions = [[f64::NAN; 3]; 3];
+            // Entries in name order, as the diagnostics message lists them.
+            let mut diag: [Option<(usize, fast_encode::DiagFields)>; 3] = [None; 3];
+            for (j, (st, out)) in self.states.iter_mut().zip(outs).enumerate() {
+                if !usable[j] {
+                    continue;
+                }
+                let x = &out.poses[k * n..(k + 1) * n];
+                let conv = out.converged(k);
+                let rank = match st.estimator {
+                    Estimator::Angles => 0,
+                    Estimator::Fusion => 1,
+                    Estimator::Lengths => 2,
+                };
+                diag[rank] = Some((
+                    j,
+                    fast_encode::DiagFields {
+                        converged: conv,
+                        iterations: out.iterations[k],
+                        cost: out.cost[k].is_finite().then_some(out.cost[k]),
+                        error: None,
+                    },
+                ));
+                if out.errors[k].is_some() || !x.iter().all(|v| v.is_finite()) {
+                    st.failed += 1;
+                    continue;
+                }
+                if conv {
+                    st.converged += 1;
+                } else {
+                    st.not_converged += 1;
+                }
+                st.iterations += u64::from(out.iterations[k]);
+                let (p, quat) = robot::to_position_quaternion(self.model, x);
+                if conv {
+                    positions[j] = p;
+                }
+                let mut cov = [0.0; 36];
+                let c = &out.covariance[k * n * n..(k + 1) * n * n];
+                for (a, &ia) in axes.iter().enumerate() {
+                    for (bb, &ib) in axes.iter().enumerate() {
+                        let v = c[a * n + bb];
+                        cov[ia * 6 + ib] = if v.is_finite() { v } else { 0.0 };
+                    }
+                }
+                if !c.iter().all(|v| v.is_finite()) {
+                    cov[0] = -1.0; // ROS: "covariance unknown"
+                }
+                fast_encode::pose_with_covariance_stamped(
+                    buf,
+                    Time::from_nanos(t),
+                    &self.frame,
+                    p,
+                    quat,
+                    &cov,
+                );
+                q.write_raw(st.pose_id, log_time, log_time, buf)
+                    .map_err(stopped)?;
+                fast_encode::pose_in_frame(
+                    buf,
+                    foxglove::Timestamp::from_nanos(t),
+                    &self.frame_json,
+                    p,
+                    quat,
+                );
+                q.write_raw(st.fox_id, log_time, log_time, buf)
+                    .map_err(stopped)?;
+            }
+            fast_encode::diag_start(buf, t);
+            for (j, mut fields) in diag.into_iter().flatten() {
+                let err = outs[j].errors[k].map(|e| e.to_string());
+                fields.error = err.as_deref();
+                fast_encode::diag_entry(buf, self.states[j].estimator.name(), &fields);
+            }
+            fast_encode::diag_end(buf);
+            q.write_raw(self.diag_id, log_time, log_time, buf)
+                .map_err(stopped)?;
+            self.pending.push_back((t, positions));
+        }
+        Ok(())
+    }
+
+    /// Matches the pending estimates whose ground truth has been read (all of them when
+    /// `all`) to the nearest ground-truth pose.
+    fn evaluate(&mut self, all: bool) {
+        let pending = &mut self.pending;
+        if self.truth.is_empty() && !all {
+            // Keep nothing while no truth has been seen: estimates before the first truth
+            // message are matched at the end.
+            if pending.len() > 1 << 16 {
+                // Logs without ground truth: do not hold estimates forever.
+                let newest = pending.back().map_or(0, |p| p.0);
+                while pending
+                    .front()
+                    .is_some_and(|p| p.0 + 10_000_000_000 < newest)
+                {
+                    pending.pop_front();
+                }
+            }
+            return;
+        }
+        let tol = self.tolerance_ns;
+        let latest = self.truth.samples.last().map_or(0, |s| s.0);
+        while let Some((t, _)) = pending.front() {
+            if !all && t.saturating_add(tol) >= latest {
+                break;
+            }
+            let Some((t, poses)) = pending.pop_front() else {
+                break;
+            };
+            let Some(g) = self.truth.nearest(t, tol) else {
+                continue;
+            };
+            self.matched += 1;
+            for (s, p) in self.states.iter_mut().zip(&poses) {
+                s.acc.add([p[0] - g[0], p[1] - g[1], p[2] - g[2]]);
+            }
+        }
+    }
+}
+
+fn stopped(_: WriterStopped) -> CliError {
+    CliError::Data("the output writer stopped".into())
+}
+
+/// Hands a segment on; `false` when the stages after the reader have stopped (a write
+/// error), and the reader should stop too.
+pub type Submit<'s, 'a> = dyn FnMut(Segment<'a>) -> bool + 's;
+
+/// Runs `read`, which reads the input and hands each segment to the `Submit` it is given,
+/// and the solve and output stages on the segments; returns what `read` returned and the
+/// stages' outcome (the first error of the output stage).
+///
+/// `parallel`: the reader on its own thread, each solve stage on its own, the output stage
+/// on the caller's; otherwise every stage in turn on the caller's thread. The output is the
+/// same either way.
+pub fn run<'a, R: Send>(
+    parallel: bool,
+    solvers: Vec<SolveStage<'_>>,
+    output: &mut OutputStage,
+    q: &mut WriteQueue<'a>,
+    read: impl FnOnce(&mut Submit<'_, 'a>) -> R + Send,
+) -> (R, Result<(), CliError>) {
+    if parallel {
+        run_parallel(solvers, output, q, read)
+    } else {
+        run_sequential(solvers, output, q, read)
+    }
+}
+
+fn run_sequential<'a, R>(
+    mut solvers: Vec<SolveStage<'_>>,
+    output: &mut OutputStage,
+    q: &mut WriteQueue<'a>,
+    read: impl FnOnce(&mut Submit<'_, 'a>) -> R,
+) -> (R, Result<(), CliError>) {
+    let mut result = Ok(());
+    let r = read(&mut |seg: Segment<'a>| {
+        let outs: Vec<BatchOutput> = solvers.iter_mut().map(|s| s.solve(&seg.batch)).collect();
+        match output.write(seg, &outs, q) {
+            Ok(()) => true,
+            Err(e) => {
+                result = Err(e);
+                false
+            }
+        }
+    });
+    (r, result)
+}
+
+fn run_parallel<'a, R: Send>(
+    solvers: Vec<SolveStage<'_>>,
+    output: &mut OutputStage,
+    q: &mut WriteQueue<'a>,
+    read: impl FnOnce(&mut Submit<'_, 'a>) -> R + Send,
+) -> (R, Result<(), CliError>) {
+    std::thread::scope(|scope| {
+        let (seg_tx, seg_rx) = sync_channel::<Segment<'a>>(DEPTH);
+        let mut batch_txs = Vec::new();
+        let mut out_rxs = Vec::new();
+        for mut s in solvers {
+            let (batch_tx, batch_rx) = sync_channel::<Arc<Batch>>(DEPTH);
+            let (out_tx, out_rx) = sync_channel::<BatchOutput>(DEPTH);
+            // Ends when the reader is done (its sender dropped) or the output stage has
+            // stopped (its receiver dropped).
+            scope.spawn(move || {
+                for b in batch_rx {
+                    if out_tx.send(s.solve(&b)).is_err() {
+                        break;
+                    }
+                }
+            });
+            batch_txs.push(batch_tx);
+            out_rxs.push(out_rx);
+        }
+        let reader = scope.spawn(move || {
+            let mut submit = |seg: Segment<'a>| {
+                batch_txs
+                    .iter()
+                    .all(|tx| tx.send(seg.batch.clone()).is_ok())
+                    && seg_tx.send(seg).is_ok()
+            };
+            read(&mut submit)
+            // The senders drop here: the solve stages and the loop below end.
+        });
+        let mut result = Ok(());
+        'segments: for seg in seg_rx.iter() {
+            let mut outs = Vec::with_capacity(out_rxs.len());
+            for rx in &out_rxs {
+                match rx.recv() {
+                    Ok(o) => outs.push(o),
+                    // A solve stage ends early only by panicking, which the scope re-raises.
+                    Err(_) => {
+                        result = Err(CliError::Data("a solver thread stopped".into()));
+                        break 'segments;
+                    }
+                }
+            }
+            if let Err(e) = output.write(seg, &outs, q) {
+                result = Err(e);
+                break;
+            }
+        }
+        // On an error, the reader and solvers see their channels close and stop.
+        drop(seg_rx);
+        drop(out_rxs);
+        let r = match reader.join() {
+            Ok(r) => r,
+            Err(panic) => std::panic::resume_unwind(panic),
+        };
+        (r, result)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::{Path, PathBuf};
+
+    use super::*;
+    use crate::commands::fuse::{FuseArgs, FuseReport, fuse};
+    use crate::commands::simulate::{ErrorModel, SimulateArgs, Trajectory, simulate};
+
+    fn simulated(dir: &Path, spec: &str, samples: u64, split: bool) -> PathBuf {
+        let robot = robot::load(Path::new(spec)).unwrap();
+        let path = dir.join(format!("sim-{samples}-{split}.mcap"));
+        let args = SimulateArgs {
+            robot: spec.into(),
+            output: path.clone(),
+            trajectory: Trajectory::Steps,
+            seed: 11,
+            rate: 200.0,
+            samples,
+            period: 10.0,
+            amplitude: None,
+            split_topics: split,
+            split_jitter_ms: 0.2,
+            json: false,
+            start_ns: 1_700_000_000_000_000_000,
+            errors: ErrorModel::default(),
+        };
+        simulate(&args, &robot).unwrap();
+        path
+    }
+
+    /// The report without what differs between two runs of the same input (time, paths).
+    fn comparable(r: &FuseReport) -> String {
+        let mut v = serde_json::to_value(r).unwrap();
+        v["seconds"] = 0.into();
+        v["output"] = "".into();
+        v.to_string()
+    }
+
+    /// Fuses `input` sequentially and in parallel; asserts both wrote the same bytes and the
+    /// same report, and returns the report.
+    fn same_both_ways(spec: &str, input: &Path, change: impl Fn(&mut FuseArgs)) -> FuseReport {
+        let robot = robot::load(Path::new(spec)).unwrap();
+        let dir = input.parent().unwrap();
+        let mut runs = Vec::new();
+        for sequential in [true, false] {
+            let out = dir.join(format!("out-{sequential}.mcap"));
+            let mut a = FuseArgs::new(input.to_path_buf(), spec.into(), out.clone());
+            // Small batches: many segments in flight, each estimator's warm start crossing
+            // many batch boundaries.
+            a.batch = 37;
+            a.sequential = sequential;
+            change(&mut a);
+            let r = fuse(&a, &robot).unwrap();
+            runs.push((std::fs::read(&out).unwrap(), r));
+        }
+        let (par, seq) = (runs.pop().unwrap(), runs.pop().unwrap());
+        assert!(seq.1.input_counts.samples > 0);
+        assert!(par.0 == seq.0, "the parallel run wrote different bytes");
+        assert_eq!(comparable(&par.1), comparable(&seq.1));
+        par.1
+    }
+
+    #[test]
+    fn parallel_writes_what_sequential_writes() {
+        let dir = tempfile::tempdir().unwrap();
+        let spec = "builtin:cogiro";
+        let sim = simulated(dir.path(), spec, 900, false);
+        let r = same_both_ways(spec, &sim, |_| {});
+        assert_eq!(r.ground_truth_matched, r.input_counts.samples);
+        assert!(r.estimators.iter().all(|e| e.converged > 800));
+        // Without copying, and with only two estimators.
+        same_both_ways(spec, &sim, |a| {
+            a.no_copy = true;
+            a.estimators = vec![Estimator::Fusion, Estimator::Lengths];
+        });
+    }
+
+    #[test]
+    fn parallel_matches_sequential_on_split_and_damaged_logs() {
+        let dir = tempfile::tempdir().unwrap();
+        let spec = "builtin:paper_planar";
+        let sim = simulated(dir.path(), spec, 700, true);
+        let topics = vec![
+            "/joint_states/lengths".into(),
+            "/joint_states/angles".into(),
+        ];
+        let r = same_both_ways(spec, &sim, |a| a.topic = topics.clone());
+        assert!(r.input_counts.paired_messages > 600);
+        // Cut: what was read is processed the same way, and the damage reported.
+        let bytes = std::fs::read(&sim).unwrap();
+        let cut = dir.path().join("cut.mcap");
+        std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+        let r = same_both_ways(spec, &cut, |a| a.topic = topics.clone());
+        assert!(r.read_error.is_some());
+        assert!(r.input_counts.samples > 100 && r.input_counts.samples < 700);
+    }
+}
