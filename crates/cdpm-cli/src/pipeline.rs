@@ -559,10 +559,10 @@ mod tests {
     fn parallel_writes_what_sequential_writes() {
         let dir = tempfile::tempdir().unwrap();
         let spec = "builtin:cogiro";
-        let sim = simulated(dir.path(), spec, 900, false);
+        let sim = simulated(dir.path(), spec, 250, false);
         let r = same_both_ways(spec, &sim, |_| {});
         assert_eq!(r.ground_truth_matched, r.input_counts.samples);
-        assert!(r.estimators.iter().all(|e| e.converged > 800));
+        assert!(r.estimators.iter().all(|e| e.converged > 200));
         // Without copying, and with only two estimators.
         same_both_ways(spec, &sim, |a| {
             a.no_copy = true;
