@@ -6,10 +6,11 @@
 //! ground truth they held. Each estimator is a warm-started sequence independent of the
 //! others, so in the pipeline each one solves the batches in order on its own thread
 //! ([`SolveStage`]), while the reader reads on. The [`OutputStage`] takes the segments in
-//! order, waits for every estimator's results of that segment's batch, and queues the
-//! copies, then the encoded estimates, for the writer thread, which compresses and writes.
-//! Threads are connected by bounded channels, so memory stays bounded when one stage is
-//! slower (the angles-only estimator, which restarts often, usually is).
+//! order, waits for every estimator's results of that segment's batch, and appends the
+//! copies, then the encoded estimates, to the output's open chunk; full chunks are compressed
+//! and written on other threads ([`crate::mcap_io::with_chunk_writer`]). Threads are
+//! connected by bounded channels, so memory stays bounded when one stage is slower (the
+//! angles-only estimator usually is: it takes about four times the iterations of the others).
 //!
 //! Every stage sees the same data in the same order whichever way it runs, and nothing
 //! depends on timing (the ground truth an evaluation sees is the truth read before its
@@ -29,7 +30,7 @@ use crate::error::CliError;
 use crate::fast_encode;
 use crate::foxglove;
 use crate::input::Partial;
-use crate::mcap_io::{WriteQueue, WriterStopped};
+use crate::mcap_io::{Chunker, WriterStopped};
 use crate::metrics::{ErrorAccumulator, Truth};
 use crate::robot;
 use crate::ros2::Time;
@@ -222,10 +223,10 @@ impl OutputStage {
         &mut self,
         seg: Segment<'a>,
         outs: &[BatchOutput],
-        q: &mut WriteQueue<'a>,
+        w: &mut Chunker<'_>,
     ) -> Result<(), CliError> {
-        for m in seg.copies {
-            q.copy_message(m).map_err(stopped)?;
+        for m in &seg.copies {
+            w.copy_message(m).map_err(stopped)?;
         }
         for (t, p) in seg.truth {
             self.truth.push(t, p);
@@ -233,7 +234,7 @@ impl OutputStage {
         if seg.last {
             self.truth.finish();
         }
-        self.encode(&seg.batch, outs, q)?;
+        self.encode(&seg.batch, outs, w)?;
         self.evaluate(seg.last);
         Ok(())
     }
@@ -242,7 +243,7 @@ impl OutputStage {
         &mut self,
         b: &Batch,
         outs: &[BatchOutput],
-        q: &mut WriteQueue<'_>,
+        w: &mut Chunker<'_>,
     ) -> Result<(), CliError> {
         let (s, n) = (b.len(), self.n);
         if s == 0 {
@@ -315,7 +316,7 @@ impl OutputStage {
                     quat,
                     &cov,
                 );
-                q.write_raw(st.pose_id, log_time, log_time, buf)
+                w.write_raw(st.pose_id, log_time, log_time, buf)
                     .map_err(stopped)?;
                 fast_encode::pose_in_frame(
                     buf,
@@ -324,7 +325,7 @@ impl OutputStage {
                     p,
                     quat,
                 );
-                q.write_raw(st.fox_id, log_time, log_time, buf)
+                w.write_raw(st.fox_id, log_time, log_time, buf)
                     .map_err(stopped)?;
             }
             fast_encode::diag_start(buf, t);
@@ -334,7 +335,7 @@ impl OutputStage {
                 fast_encode::diag_entry(buf, self.states[j].estimator.name(), &fields);
             }
             fast_encode::diag_end(buf);
-            q.write_raw(self.diag_id, log_time, log_time, buf)
+            w.write_raw(self.diag_id, log_time, log_time, buf)
                 .map_err(stopped)?;
             self.pending.push_back((t, positions));
         }
@@ -399,26 +400,26 @@ pub fn run<'a, R: Send>(
     parallel: bool,
     solvers: Vec<SolveStage<'_>>,
     output: &mut OutputStage,
-    q: &mut WriteQueue<'a>,
+    w: &mut Chunker<'_>,
     read: impl FnOnce(&mut Submit<'_, 'a>) -> R + Send,
 ) -> (R, Result<(), CliError>) {
     if parallel {
-        run_parallel(solvers, output, q, read)
+        run_parallel(solvers, output, w, read)
     } else {
-        run_sequential(solvers, output, q, read)
+        run_sequential(solvers, output, w, read)
     }
 }
 
 fn run_sequential<'a, R>(
     mut solvers: Vec<SolveStage<'_>>,
     output: &mut OutputStage,
-    q: &mut WriteQueue<'a>,
+    w: &mut Chunker<'_>,
     read: impl FnOnce(&mut Submit<'_, 'a>) -> R,
 ) -> (R, Result<(), CliError>) {
     let mut result = Ok(());
     let r = read(&mut |seg: Segment<'a>| {
         let outs: Vec<BatchOutput> = solvers.iter_mut().map(|s| s.solve(&seg.batch)).collect();
-        match output.write(seg, &outs, q) {
+        match output.write(seg, &outs, w) {
             Ok(()) => true,
             Err(e) => {
                 result = Err(e);
@@ -432,7 +433,7 @@ fn run_sequential<'a, R>(
 fn run_parallel<'a, R: Send>(
     solvers: Vec<SolveStage<'_>>,
     output: &mut OutputStage,
-    q: &mut WriteQueue<'a>,
+    w: &mut Chunker<'_>,
     read: impl FnOnce(&mut Submit<'_, 'a>) -> R + Send,
 ) -> (R, Result<(), CliError>) {
     std::thread::scope(|scope| {
@@ -477,7 +478,7 @@ fn run_parallel<'a, R: Send>(
                     }
                 }
             }
-            if let Err(e) = output.write(seg, &outs, q) {
+            if let Err(e) = output.write(seg, &outs, w) {
                 result = Err(e);
                 break;
             }

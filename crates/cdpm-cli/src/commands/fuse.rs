@@ -8,14 +8,16 @@ use std::time::Instant;
 use cdpm_analysis::DynRobot;
 use cdpm_core::{Method, SolverOptions};
 use clap::{Args, ValueEnum};
-use mcap::{Compression, WriteOptions};
 use serde::Serialize;
 
 use crate::cli::JointPatternArgs;
 use crate::error::{CliError, print_stdout};
 use crate::input::{JointMap, Partial};
 use crate::log_input::LogInput;
-use crate::mcap_io::{AtomicMcapWriter, McapEvent, McapFile, ReadError, with_writer_thread};
+use crate::mcap_io::{
+    ChunkCompression, ChunkOptions, McapEvent, McapFile, McapFileWriter, ReadError, WriterStopped,
+    with_chunk_writer,
+};
 use crate::metrics::EstimatorErrors;
 use crate::pipeline::{self, Batch, EstimatorState, OutputStage, Segment, SolveStage, Submit};
 use crate::robot;
@@ -139,6 +141,18 @@ pub struct FuseArgs {
     /// Output chunk compression.
     #[arg(long, value_enum, default_value_t = OutputCompression::Zstd)]
     pub compression: OutputCompression,
+    /// zstd compression level: higher is smaller and slower, negative levels are zstd's fast
+    /// modes (see the README for sizes and times).
+    #[arg(
+        long,
+        value_name = "LEVEL",
+        default_value_t = 1,
+        allow_negative_numbers = true
+    )]
+    pub compression_level: i32,
+    /// Uncompressed size of the output's chunks [bytes].
+    #[arg(long, value_name = "BYTES", default_value_t = 1 << 20)]
+    pub chunk_size: usize,
     /// Samples per solver batch.
     #[arg(long, default_value_t = 4096, hide = true)]
     pub batch: usize,
@@ -173,6 +187,8 @@ impl FuseArgs {
             align_samples: 1,
             no_copy: false,
             compression: OutputCompression::Zstd,
+            compression_level: 1,
+            chunk_size: 1 << 20,
             batch: 4096,
             sequential: false,
             quiet: false,
@@ -260,30 +276,25 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
         path: args.input.clone(),
         source: Box::new(source),
     })?;
-    let compression = match args.compression {
-        OutputCompression::Zstd => Some(Compression::Zstd),
-        OutputCompression::Lz4 => Some(Compression::Lz4),
-        OutputCompression::None => None,
+    let level = args.compression_level;
+    if !(zstd::compression_level_range().contains(&level)) {
+        return Err(CliError::Usage(format!(
+            "--compression-level {level}: zstd levels go from {} to {}",
+            zstd::compression_level_range().start(),
+            zstd::compression_level_range().end()
+        )));
+    }
+    let chunk_options = ChunkOptions {
+        compression: match args.compression {
+            OutputCompression::Zstd => ChunkCompression::Zstd(level),
+            OutputCompression::Lz4 => ChunkCompression::Lz4,
+            OutputCompression::None => ChunkCompression::None,
+        },
+        chunk_size: args.chunk_size.clamp(1 << 10, 1 << 28),
+        ..ChunkOptions::default()
     };
-    let options = WriteOptions::new()
-        .profile("ros2")
-        .library(concat!("cdpm/", env!("CARGO_PKG_VERSION")))
-        .compression(compression)
-        .compression_level(1)
-        .compression_threads(0);
-    let mut w = AtomicMcapWriter::create_with_options(&args.output, options)?;
     let mut solvers = Vec::new();
-    let mut states = Vec::new();
     for &est in &estimators {
-        let base = format!("/cdpm/{}", est.name());
-        let pose_id = w.add_ros2_channel::<PoseWithCovarianceStamped>(&base)?;
-        let fox_id = w.add_pose_in_frame_channel(&format!("{base}/foxglove"))?;
-        states.push(EstimatorState::new(
-            est,
-            pose_id,
-            fox_id,
-            args.align_samples,
-        ));
         solvers.push(SolveStage::new(
             robot,
             est,
@@ -291,19 +302,36 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
             x_init.clone(),
         ));
     }
-    let diag_id = w.add_json_channel("/cdpm/diagnostics", "cdpm.Diagnostics", DIAG_SCHEMA)?;
-    let mut output = OutputStage::new(robot, &desc.log.frame_id, states, diag_id, tol);
-
+    let parallel = !args.sequential;
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get().min(8));
+    let out_file = McapFileWriter::create(&args.output, &chunk_options)?;
     let progress = progress_bar(file.bytes().len() as u64);
     let input = LogInput::new(map, topics, gt_topic.clone(), tol);
     let file = &file;
-    let (written, ((input, read_error), looped)) = with_writer_thread(w, |q| {
-        pipeline::run(!args.sequential, solvers, &mut output, q, |submit| {
+    let (written, staged) = with_chunk_writer(out_file, &chunk_options, parallel, threads, |w| {
+        let mut states = Vec::new();
+        for &est in &estimators {
+            let base = format!("/cdpm/{}", est.name());
+            let pose_id = w.add_ros2_channel::<PoseWithCovarianceStamped>(&base)?;
+            let fox_id = w.add_pose_in_frame_channel(&format!("{base}/foxglove"))?;
+            states.push(EstimatorState::new(
+                est,
+                pose_id,
+                fox_id,
+                args.align_samples,
+            ));
+        }
+        let diag_id = w.add_json_channel("/cdpm/diagnostics", "cdpm.Diagnostics", DIAG_SCHEMA)?;
+        let mut output = OutputStage::new(robot, &desc.log.frame_id, states, diag_id, tol);
+        let (read, looped) = pipeline::run(parallel, solvers, &mut output, w, |submit| {
             read_segments(file, input, batch, args.no_copy, &progress, submit)
-        })
+        });
+        Ok::<_, WriterStopped>((output, read, looped))
     });
     // A write error stops the stages: the writer's error is the one to report.
     let out = written?;
+    let (output, (input, read_error), looped) =
+        staged.map_err(|_| CliError::Data("the output writer stopped".into()))?;
     looped?;
     let counts = input.counts;
     progress.finish_and_clear();
@@ -677,6 +705,8 @@ mod tests {
             align_samples: 1,
             no_copy: false,
             compression: OutputCompression::Zstd,
+            compression_level: 1,
+            chunk_size: 1 << 20,
             batch: 64,
             sequential: false,
             quiet: true,

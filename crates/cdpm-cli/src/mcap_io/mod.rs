@@ -1,16 +1,18 @@
 //! Reading and writing MCAP files: a damage-tolerant reader over memory-mapped files, one-pass
-//! statistics, and an atomic writer.
+//! statistics, an atomic writer (the mcap crate's), and a chunked one for large outputs.
 
 mod chunk;
+mod chunked;
 mod error;
-mod queue;
 mod reader;
 mod stats;
 mod writer;
 
 pub use chunk::MAX_CHUNK_SIZE;
+pub use chunked::{
+    ChunkCompression, ChunkOptions, Chunker, McapFileWriter, WriterStopped, with_chunk_writer,
+};
 pub use error::{ReadError, ReadErrorKind, opcode_name};
-pub use queue::{WriteQueue, WriterStopped, with_writer_thread};
 pub use reader::{McapEvent, McapFile, McapWalker};
 pub use stats::{ChannelStats, FileStats, scan};
 pub use writer::{AtomicMcapWriter, WriteError};

@@ -6,7 +6,7 @@
 //! unwinding — deletes the temporary file and leaves any previous output untouched.
 
 use std::collections::{BTreeMap, HashMap};
-use std::io::{BufWriter, Write};
+use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use mcap::records::MessageHeader;
@@ -38,6 +38,10 @@ pub enum WriteError {
     },
     #[error("channel ID {0} was not added to this writer")]
     UnknownChannel(u16),
+    #[error("too many {0} for one MCAP file (at most 65535)")]
+    TooMany(&'static str),
+    #[error("the output writer stopped unexpectedly")]
+    Stopped,
     #[error(transparent)]
     Cdr(#[from] ros2::CdrError),
     #[error(transparent)]
@@ -72,27 +76,7 @@ impl AtomicMcapWriter {
         options: WriteOptions,
     ) -> Result<Self, WriteError> {
         let target = path.as_ref().to_path_buf();
-        let dir = match target.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        let name = target
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "output".into());
-        let mut builder = tempfile::Builder::new();
-        let prefix = format!(".{name}.");
-        builder.prefix(&prefix).suffix(".partial");
-        // The output is an ordinary file: rw for everyone the umask allows, not tempfile's
-        // owner-only default.
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            builder.permissions(std::fs::Permissions::from_mode(0o666));
-        }
-        let temp = builder
-            .tempfile_in(&dir)
-            .map_err(|source| WriteError::CreateTemp { dir, source })?;
+        let temp = temp_file_for(&target)?;
         let writer = options
             .create(BufWriter::new(temp))
             .map_err(|source| WriteError::Mcap {
@@ -261,19 +245,47 @@ impl AtomicMcapWriter {
     /// Returns the output path.
     pub fn finish(mut self) -> Result<PathBuf, WriteError> {
         self.writer.finish().map_err(|e| self.mcap_err(e))?;
-        let target = self.target.clone();
-        let io = |source| WriteError::Io {
-            path: target.clone(),
-            source,
-        };
-        let mut buffered = self.writer.into_inner();
-        buffered.flush().map_err(io)?;
-        let temp = buffered.into_inner().map_err(|e| io(e.into_error()))?;
-        temp.as_file().sync_all().map_err(io)?;
-        temp.persist(&target).map_err(|e| WriteError::Persist {
-            path: target.clone(),
-            source: e.error,
-        })?;
-        Ok(target)
+        persist(self.writer.into_inner(), &self.target)?;
+        Ok(self.target)
     }
+}
+
+/// A temporary file next to `target`, to be [`persist`]ed onto it; deleted if dropped.
+pub(super) fn temp_file_for(target: &Path) -> Result<NamedTempFile, WriteError> {
+    let dir = match target.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "output".into());
+    let mut builder = tempfile::Builder::new();
+    let prefix = format!(".{name}.");
+    builder.prefix(&prefix).suffix(".partial");
+    // The output is an ordinary file: rw for everyone the umask allows, not tempfile's
+    // owner-only default.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    builder
+        .tempfile_in(&dir)
+        .map_err(|source| WriteError::CreateTemp { dir, source })
+}
+
+/// Flushes and syncs a finished temporary file, and moves it onto `target`.
+pub(super) fn persist(buffered: BufWriter<NamedTempFile>, target: &Path) -> Result<(), WriteError> {
+    let io = |source| WriteError::Io {
+        path: target.to_path_buf(),
+        source,
+    };
+    let temp = buffered.into_inner().map_err(|e| io(e.into_error()))?;
+    temp.as_file().sync_all().map_err(io)?;
+    temp.persist(target).map_err(|e| WriteError::Persist {
+        path: target.to_path_buf(),
+        source: e.error,
+    })?;
+    Ok(())
 }

@@ -1,0 +1,821 @@
+//! A chunked MCAP writer built for throughput: `cdpm fuse` writes some 3 KB per sample.
+//!
+//! [`AtomicMcapWriter`](super::AtomicMcapWriter) (the mcap crate's writer) serialises each
+//! record through a streaming compressor on the thread that writes. Here the producer appends
+//! records to an open chunk as plain bytes ([`Chunker`]); each full chunk is compressed in one
+//! call, which is cheaper than streaming, and, with [`with_chunk_writer`]'s `parallel`, on
+//! worker threads, several chunks at once and alongside the producer. A file thread writes the
+//! chunks in the order they were closed, each followed by its message indexes, and at the end
+//! the summary (schemas, channels, statistics, chunk indexes, summary offsets) and the footer,
+//! then moves the temporary file onto the output path, like `AtomicMcapWriter`: a failed or
+//! interrupted write leaves no partial file under the output's name. The file does not
+//! depend on the number of threads.
+//!
+//! The layout is the mcap crate's: schema and channel records go into the chunk that is open
+//! when they are added, every message is indexed, and the summary repeats every schema and
+//! channel.
+
+use std::collections::{BTreeMap, HashMap};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::sync::{Arc, Mutex};
+
+use mcap::records::{ChunkIndex, op};
+use mcap::{Channel, MAGIC, Message};
+use tempfile::NamedTempFile;
+
+use super::writer::{WriteError, persist, temp_file_for};
+use crate::foxglove;
+use crate::ros2::{self, Ros2Message};
+
+/// The writer has stopped (on an error, which [`with_chunk_writer`] returns).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("the output writer stopped")]
+pub struct WriterStopped;
+
+/// How chunks are compressed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ChunkCompression {
+    /// Uncompressed chunks.
+    None,
+    /// zstd at this level (negative levels are zstd's fast modes).
+    Zstd(i32),
+    /// lz4 frames, default (fast) level.
+    Lz4,
+}
+
+impl ChunkCompression {
+    /// The chunk record's compression name.
+    fn name(self) -> &'static str {
+        match self {
+            ChunkCompression::None => "",
+            ChunkCompression::Zstd(_) => "zstd",
+            ChunkCompression::Lz4 => "lz4",
+        }
+    }
+}
+
+/// What goes into the file's header record, and how chunks are made.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChunkOptions {
+    pub profile: String,
+    pub library: String,
+    pub compression: ChunkCompression,
+    /// A chunk is closed (before the next message) once its uncompressed records reach this
+    /// many bytes.
+    pub chunk_size: usize,
+}
+
+impl Default for ChunkOptions {
+    /// cdpm's output: profile `ros2`, zstd level 1, 1 MiB chunks (the mcap crate's default).
+    fn default() -> Self {
+        ChunkOptions {
+            profile: "ros2".into(),
+            library: concat!("cdpm/", env!("CARGO_PKG_VERSION")).into(),
+            compression: ChunkCompression::Zstd(1),
+            chunk_size: 1 << 20,
+        }
+    }
+}
+
+fn put_str(buf: &mut Vec<u8>, s: &str) {
+    buf.extend_from_slice(&(s.len() as u32).to_le_bytes());
+    buf.extend_from_slice(s.as_bytes());
+}
+
+/// Opcode and a length to fill in later; returns where the length is.
+fn open_record(buf: &mut Vec<u8>, opcode: u8) -> usize {
+    buf.push(opcode);
+    buf.extend_from_slice(&[0; 8]);
+    buf.len() - 8
+}
+
+fn close_record(buf: &mut [u8], at: usize) {
+    let len = (buf.len() - at - 8) as u64;
+    buf[at..at + 8].copy_from_slice(&len.to_le_bytes());
+}
+
+fn schema_record(buf: &mut Vec<u8>, id: u16, s: &SchemaDef) {
+    let at = open_record(buf, op::SCHEMA);
+    buf.extend_from_slice(&id.to_le_bytes());
+    put_str(buf, &s.name);
+    put_str(buf, &s.encoding);
+    buf.extend_from_slice(&(s.data.len() as u32).to_le_bytes());
+    buf.extend_from_slice(&s.data);
+    close_record(buf, at);
+}
+
+fn channel_record(buf: &mut Vec<u8>, id: u16, c: &ChannelDef) {
+    let at = open_record(buf, op::CHANNEL);
+    buf.extend_from_slice(&id.to_le_bytes());
+    buf.extend_from_slice(&c.schema_id.to_le_bytes());
+    put_str(buf, &c.topic);
+    put_str(buf, &c.message_encoding);
+    let mut map = Vec::new();
+    for (k, v) in &c.metadata {
+        put_str(&mut map, k);
+        put_str(&mut map, v);
+    }
+    buf.extend_from_slice(&(map.len() as u32).to_le_bytes());
+    buf.extend_from_slice(&map);
+    close_record(buf, at);
+}
+
+/// A map of u16 keys to u64 values, as MCAP stores it (byte length, then the entries).
+fn put_int_map(buf: &mut Vec<u8>, map: &BTreeMap<u16, u64>) {
+    buf.extend_from_slice(&((map.len() * 10) as u32).to_le_bytes());
+    for (k, v) in map {
+        buf.extend_from_slice(&k.to_le_bytes());
+        buf.extend_from_slice(&v.to_le_bytes());
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+struct SchemaDef {
+    name: String,
+    encoding: String,
+    data: Vec<u8>,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+struct ChannelDef {
+    schema_id: u16,
+    topic: String,
+    message_encoding: String,
+    metadata: BTreeMap<String, String>,
+}
+
+/// The records of a chunk, uncompressed, with what its header and message indexes need.
+#[derive(Debug, Default)]
+pub struct ClosedChunk {
+    records: Vec<u8>,
+    /// Smallest and largest message log time.
+    bounds: Option<(u64, u64)>,
+    /// Channel, log time and record offset of each message, in record order.
+    index: Vec<(u16, u64, u64)>,
+}
+
+/// A compressed chunk, its message index records laid out, ready to write.
+#[derive(Debug)]
+struct CompressedChunk {
+    /// The whole chunk record (opcode, length, header, compressed records).
+    record: Vec<u8>,
+    bounds: (u64, u64),
+    compression: &'static str,
+    compressed_size: u64,
+    uncompressed_size: u64,
+    /// The message index records, one per channel in channel order.
+    indexes: Vec<u8>,
+    /// Offset of each channel's message index within `indexes`.
+    index_offsets: Vec<(u16, u64)>,
+}
+
+/// Per-thread compression state (a reused zstd context).
+#[derive(Default)]
+struct Compressors {
+    zstd: Option<(i32, zstd::bulk::Compressor<'static>)>,
+}
+
+impl Compressors {
+    fn compress(&mut self, compression: ChunkCompression, data: &[u8]) -> std::io::Result<Vec<u8>> {
+        match compression {
+            ChunkCompression::None => Ok(data.to_vec()),
+            ChunkCompression::Zstd(level) => {
+                let ctx = match &mut self.zstd {
+                    Some((l, c)) if *l == level => c,
+                    slot => &mut slot.insert((level, zstd::bulk::Compressor::new(level)?)).1,
+                };
+                ctx.compress(data)
+            }
+            ChunkCompression::Lz4 => {
+                // As the mcap crate writes it: no block checksum (the chunk has a CRC), which
+                // some MCAP tools do not check correctly.
+                let mut enc = lz4::EncoderBuilder::new()
+                    .block_checksum(lz4::liblz4::BlockChecksum::NoBlockChecksum)
+                    .build(Vec::with_capacity(data.len() / 2))?;
+                enc.write_all(data)?;
+                let (out, result) = enc.finish();
+                result.map(|()| out)
+            }
+        }
+    }
+
+    /// Compresses a chunk and lays out its record and message indexes.
+    fn chunk(
+        &mut self,
+        compression: ChunkCompression,
+        c: ClosedChunk,
+    ) -> std::io::Result<CompressedChunk> {
+        let data = self.compress(compression, &c.records)?;
+        let bounds = c.bounds.unwrap_or((0, 0));
+        let name = compression.name();
+        let mut record = Vec::with_capacity(data.len() + 64);
+        let at = open_record(&mut record, op::CHUNK);
+        record.extend_from_slice(&bounds.0.to_le_bytes());
+        record.extend_from_slice(&bounds.1.to_le_bytes());
+        record.extend_from_slice(&(c.records.len() as u64).to_le_bytes());
+        record.extend_from_slice(&crc32fast::hash(&c.records).to_le_bytes());
+        put_str(&mut record, name);
+        record.extend_from_slice(&(data.len() as u64).to_le_bytes());
+        record.extend_from_slice(&data);
+        close_record(&mut record, at);
+        // One message index per channel, channels in ID order, entries in record order.
+        let mut index = c.index;
+        index.sort_by_key(|e| e.0);
+        let mut indexes = Vec::with_capacity(index.len() * 16 + 64);
+        let mut index_offsets = Vec::new();
+        for group in index.chunk_by(|a, b| a.0 == b.0) {
+            index_offsets.push((group[0].0, indexes.len() as u64));
+            let at = open_record(&mut indexes, op::MESSAGE_INDEX);
+            indexes.extend_from_slice(&group[0].0.to_le_bytes());
+            indexes.extend_from_slice(&((group.len() * 16) as u32).to_le_bytes());
+            for &(_, log_time, offset) in group {
+                indexes.extend_from_slice(&log_time.to_le_bytes());
+                indexes.extend_from_slice(&offset.to_le_bytes());
+            }
+            close_record(&mut indexes, at);
+        }
+        Ok(CompressedChunk {
+            record,
+            bounds,
+            compression: name,
+            compressed_size: data.len() as u64,
+            uncompressed_size: c.records.len() as u64,
+            indexes,
+            index_offsets,
+        })
+    }
+}
+
+/// The file end: writes chunks in order and, at the end, the summary.
+pub struct McapFileWriter {
+    target: PathBuf,
+    out: BufWriter<NamedTempFile>,
+    pos: u64,
+    /// CRC of the data section so far (from the magic on).
+    crc: crc32fast::Hasher,
+    chunk_indexes: Vec<ChunkIndex>,
+}
+
+impl McapFileWriter {
+    /// Starts writing `path` (a temporary file next to it, until [`McapFileWriter::finish`]).
+    pub fn create(path: impl AsRef<Path>, options: &ChunkOptions) -> Result<Self, WriteError> {
+        let target = path.as_ref().to_path_buf();
+        let temp = temp_file_for(&target)?;
+        let mut w = McapFileWriter {
+            target,
+            out: BufWriter::with_capacity(1 << 20, temp),
+            pos: 0,
+            crc: crc32fast::Hasher::new(),
+            chunk_indexes: Vec::new(),
+        };
+        let mut head = MAGIC.to_vec();
+        let at = open_record(&mut head, op::HEADER);
+        put_str(&mut head, &options.profile);
+        put_str(&mut head, &options.library);
+        close_record(&mut head, at);
+        w.put(&head)?;
+        Ok(w)
+    }
+
+    fn put(&mut self, bytes: &[u8]) -> Result<(), WriteError> {
+        self.crc.update(bytes);
+        self.pos += bytes.len() as u64;
+        self.out.write_all(bytes).map_err(|source| WriteError::Io {
+            path: self.target.clone(),
+            source,
+        })
+    }
+
+    fn chunk(&mut self, c: &CompressedChunk) -> Result<(), WriteError> {
+        let start = self.pos;
+        self.put(&c.record)?;
+        let index_start = self.pos;
+        self.put(&c.indexes)?;
+        self.chunk_indexes.push(ChunkIndex {
+            message_start_time: c.bounds.0,
+            message_end_time: c.bounds.1,
+            chunk_start_offset: start,
+            chunk_length: c.record.len() as u64,
+            message_index_offsets: c
+                .index_offsets
+                .iter()
+                .map(|&(ch, off)| (ch, index_start + off))
+                .collect(),
+            message_index_length: c.indexes.len() as u64,
+            compression: c.compression.into(),
+            compressed_size: c.compressed_size,
+            uncompressed_size: c.uncompressed_size,
+        });
+        Ok(())
+    }
+
+    /// Writes the data end, the summary and the footer, syncs the file and moves it onto
+    /// the output path; returns that path.
+    fn finish(mut self, summary: &SummaryContent) -> Result<PathBuf, WriteError> {
+        let mut end = Vec::new();
+        let at = open_record(&mut end, op::DATA_END);
+        end.extend_from_slice(&self.crc.clone().finalize().to_le_bytes());
+        close_record(&mut end, at);
+        self.put(&end)?;
+
+        let summary_start = self.pos;
+        let mut s = Vec::new();
+        let mut groups = Vec::new();
+        let mut group = |s: &mut Vec<u8>, opcode: u8, start: usize| {
+            if s.len() > start {
+                groups.push((opcode, start, s.len() - start));
+            }
+        };
+        let g = s.len();
+        for (&id, def) in &summary.schemas {
+            schema_record(&mut s, id, def);
+        }
+        group(&mut s, op::SCHEMA, g);
+        let g = s.len();
+        for (&id, def) in &summary.channels {
+            channel_record(&mut s, id, def);
+        }
+        group(&mut s, op::CHANNEL, g);
+        let g = s.len();
+        let at = open_record(&mut s, op::STATISTICS);
+        let st = &summary.stats;
+        s.extend_from_slice(
+            &st.channel_message_counts
+                .values()
+                .sum::<u64>()
+                .to_le_bytes(),
+        );
+        s.extend_from_slice(&(summary.schemas.len() as u16).to_le_bytes());
+        s.extend_from_slice(&(summary.channels.len() as u32).to_le_bytes());
+        s.extend_from_slice(&0u32.to_le_bytes()); // attachments
+        s.extend_from_slice(&0u32.to_le_bytes()); // metadata
+        s.extend_from_slice(&(self.chunk_indexes.len() as u32).to_le_bytes());
+        let bounds = st.bounds.unwrap_or((0, 0));
+        s.extend_from_slice(&bounds.0.to_le_bytes());
+        s.extend_from_slice(&bounds.1.to_le_bytes());
+        put_int_map(&mut s, &st.channel_message_counts);
+        close_record(&mut s, at);
+        group(&mut s, op::STATISTICS, g);
+        let g = s.len();
+        for c in &self.chunk_indexes {
+            let at = open_record(&mut s, op::CHUNK_INDEX);
+            s.extend_from_slice(&c.message_start_time.to_le_bytes());
+            s.extend_from_slice(&c.message_end_time.to_le_bytes());
+            s.extend_from_slice(&c.chunk_start_offset.to_le_bytes());
+            s.extend_from_slice(&c.chunk_length.to_le_bytes());
+            put_int_map(&mut s, &c.message_index_offsets);
+            s.extend_from_slice(&c.message_index_length.to_le_bytes());
+            put_str(&mut s, &c.compression);
+            s.extend_from_slice(&c.compressed_size.to_le_bytes());
+            s.extend_from_slice(&c.uncompressed_size.to_le_bytes());
+            close_record(&mut s, at);
+        }
+        group(&mut s, op::CHUNK_INDEX, g);
+        let offsets_start = s.len();
+        for (opcode, start, len) in groups {
+            let at = open_record(&mut s, op::SUMMARY_OFFSET);
+            s.push(opcode);
+            s.extend_from_slice(&(summary_start + start as u64).to_le_bytes());
+            s.extend_from_slice(&(len as u64).to_le_bytes());
+            close_record(&mut s, at);
+        }
+        // Written out, not closed later: the CRC below covers its length.
+        s.push(op::FOOTER);
+        s.extend_from_slice(&20u64.to_le_bytes());
+        s.extend_from_slice(&summary_start.to_le_bytes());
+        s.extend_from_slice(&(summary_start + offsets_start as u64).to_le_bytes());
+        // The summary CRC covers the summary section and the footer up to this field.
+        let crc = crc32fast::hash(&s);
+        s.extend_from_slice(&crc.to_le_bytes());
+        s.extend_from_slice(MAGIC);
+        self.put(&s)?;
+        persist(self.out, &self.target)?;
+        Ok(self.target)
+    }
+}
+
+/// What the summary needs from the producer.
+#[derive(Debug, Default)]
+struct SummaryContent {
+    schemas: BTreeMap<u16, SchemaDef>,
+    channels: BTreeMap<u16, ChannelDef>,
+    stats: Stats,
+}
+
+#[derive(Debug, Default)]
+struct Stats {
+    bounds: Option<(u64, u64)>,
+    channel_message_counts: BTreeMap<u16, u64>,
+}
+
+/// Where closed chunks go.
+trait ChunkSink {
+    fn put(&mut self, chunk: ClosedChunk) -> Result<(), WriterStopped>;
+}
+
+/// Compresses and writes on the producer's thread.
+struct InlineSink {
+    compression: ChunkCompression,
+    compressors: Compressors,
+    file: Option<McapFileWriter>,
+    error: Option<WriteError>,
+}
+
+impl ChunkSink for InlineSink {
+    fn put(&mut self, chunk: ClosedChunk) -> Result<(), WriterStopped> {
+        let Some(file) = &mut self.file else {
+            return Err(WriterStopped);
+        };
+        let done = self
+            .compressors
+            .chunk(self.compression, chunk)
+            .map_err(|source| WriteError::Io {
+                path: file.target.clone(),
+                source,
+            })
+            .and_then(|c| file.chunk(&c));
+        if let Err(e) = done {
+            self.error = Some(e);
+            self.file = None;
+            return Err(WriterStopped);
+        }
+        Ok(())
+    }
+}
+
+/// Hands chunks, numbered, to the compression threads.
+struct ThreadSink {
+    jobs: SyncSender<(u64, ClosedChunk)>,
+    next: u64,
+}
+
+impl ChunkSink for ThreadSink {
+    fn put(&mut self, chunk: ClosedChunk) -> Result<(), WriterStopped> {
+        self.jobs
+            .send((self.next, chunk))
+            .map_err(|_| WriterStopped)?;
+        self.next += 1;
+        Ok(())
+    }
+}
+
+/// The producer's end: appends records to the open chunk, hands full chunks on, and keeps
+/// what the summary needs. Channel IDs, schema IDs and sequence numbers are assigned as the
+/// mcap crate's writer does (from 1, identical definitions shared).
+pub struct Chunker<'s> {
+    chunk_size: usize,
+    open: ClosedChunk,
+    sink: Box<dyn ChunkSink + 's>,
+    schema_ids: HashMap<SchemaDef, u16>,
+    channel_ids: HashMap<ChannelDef, u16>,
+    summary: SummaryContent,
+    /// Input channel ID → output channel ID, for copied channels.
+    copied: HashMap<u16, u16>,
+    /// Next sequence number of each output channel (by ID).
+    sequences: Vec<u32>,
+    /// Messages per output channel (by ID).
+    counts: Vec<u64>,
+    /// Why writing stopped on the producer's side.
+    error: Option<WriteError>,
+}
+
+impl<'s> Chunker<'s> {
+    fn new(chunk_size: usize, sink: Box<dyn ChunkSink + 's>) -> Self {
+        Chunker {
+            chunk_size,
+            open: ClosedChunk::default(),
+            sink,
+            schema_ids: HashMap::new(),
+            channel_ids: HashMap::new(),
+            summary: SummaryContent::default(),
+            copied: HashMap::new(),
+            sequences: vec![0],
+            counts: vec![0],
+            error: None,
+        }
+    }
+
+    fn fail(&mut self, e: WriteError) -> WriterStopped {
+        self.error.get_or_insert(e);
+        WriterStopped
+    }
+
+    fn close(&mut self) -> Result<(), WriterStopped> {
+        if self.open.records.is_empty() {
+            return Ok(());
+        }
+        let cap = self.chunk_size + self.chunk_size / 8;
+        let next = ClosedChunk {
+            records: Vec::with_capacity(cap),
+            bounds: None,
+            index: Vec::with_capacity(self.open.index.len()),
+        };
+        let full = std::mem::replace(&mut self.open, next);
+        self.sink.put(full)
+    }
+
+    /// Adds a schema (or returns the ID of an identical one).
+    pub fn add_schema(
+        &mut self,
+        name: &str,
+        encoding: &str,
+        data: &[u8],
+    ) -> Result<u16, WriterStopped> {
+        let def = SchemaDef {
+            name: name.into(),
+            encoding: encoding.into(),
+            data: data.into(),
+        };
+        if let Some(&id) = self.schema_ids.get(&def) {
+            return Ok(id);
+        }
+        let id = match u16::try_from(self.summary.schemas.len() + 1) {
+            Ok(id) => id,
+            Err(_) => return Err(self.fail(WriteError::TooMany("schemas"))),
+        };
+        schema_record(&mut self.open.records, id, &def);
+        self.schema_ids.insert(def.clone(), id);
+        self.summary.schemas.insert(id, def);
+        Ok(id)
+    }
+
+    /// Adds a channel (or returns the ID of an identical one); `schema_id` 0 for none.
+    pub fn add_channel(
+        &mut self,
+        schema_id: u16,
+        topic: &str,
+        message_encoding: &str,
+        metadata: &BTreeMap<String, String>,
+    ) -> Result<u16, WriterStopped> {
+        let def = ChannelDef {
+            schema_id,
+            topic: topic.into(),
+            message_encoding: message_encoding.into(),
+            metadata: metadata.clone(),
+        };
+        if let Some(&id) = self.channel_ids.get(&def) {
+            return Ok(id);
+        }
+        let id = match u16::try_from(self.summary.channels.len() + 1) {
+            Ok(id) => id,
+            Err(_) => return Err(self.fail(WriteError::TooMany("channels"))),
+        };
+        channel_record(&mut self.open.records, id, &def);
+        self.channel_ids.insert(def.clone(), id);
+        self.summary.channels.insert(id, def);
+        self.sequences.resize(usize::from(id) + 1, 0);
+        self.counts.resize(usize::from(id) + 1, 0);
+        Ok(id)
+    }
+
+    /// Adds a ROS 2 channel (`ros2msg` schema of `T`, `cdr` messages).
+    pub fn add_ros2_channel<T: Ros2Message>(&mut self, topic: &str) -> Result<u16, WriterStopped> {
+        let text = ros2::schema_text::<T>();
+        let schema = self.add_schema(T::TYPE_NAME, ros2::SCHEMA_ENCODING, text.as_bytes())?;
+        self.add_channel(schema, topic, ros2::MESSAGE_ENCODING, &BTreeMap::new())
+    }
+
+    /// Adds a JSON channel with a JSON Schema (`jsonschema` schema, `json` messages).
+    pub fn add_json_channel(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        json_schema: &str,
+    ) -> Result<u16, WriterStopped> {
+        let schema = self.add_schema(
+            schema_name,
+            foxglove::SCHEMA_ENCODING,
+            json_schema.as_bytes(),
+        )?;
+        self.add_channel(schema, topic, foxglove::MESSAGE_ENCODING, &BTreeMap::new())
+    }
+
+    /// Adds a `foxglove.PoseInFrame` JSON channel.
+    pub fn add_pose_in_frame_channel(&mut self, topic: &str) -> Result<u16, WriterStopped> {
+        self.add_json_channel(
+            topic,
+            foxglove::POSE_IN_FRAME,
+            &foxglove::pose_in_frame_schema(),
+        )
+    }
+
+    /// Adds (once) the output copy of an input channel and its schema; returns its output ID.
+    pub fn copy_channel(&mut self, input: &Channel<'_>) -> Result<u16, WriterStopped> {
+        if let Some(&id) = self.copied.get(&input.id) {
+            return Ok(id);
+        }
+        let schema_id = match &input.schema {
+            Some(s) => self.add_schema(&s.name, &s.encoding, &s.data)?,
+            None => 0,
+        };
+        let id = self.add_channel(
+            schema_id,
+            &input.topic,
+            &input.message_encoding,
+            &input.metadata,
+        )?;
+        self.copied.insert(input.id, id);
+        Ok(id)
+    }
+
+    fn message(
+        &mut self,
+        channel_id: u16,
+        sequence: u32,
+        log_time: u64,
+        publish_time: u64,
+        data: &[u8],
+    ) -> Result<(), WriterStopped> {
+        // Closed before a message, as the mcap crate does, and never without a message (a
+        // chunk of only schemas has no message index, which some readers take for damage).
+        if self.open.records.len() >= self.chunk_size && !self.open.index.is_empty() {
+            self.close()?;
+        }
+        let open = &mut self.open;
+        let offset = open.records.len() as u64;
+        open.records.push(op::MESSAGE);
+        open.records
+            .extend_from_slice(&(22 + data.len() as u64).to_le_bytes());
+        open.records.extend_from_slice(&channel_id.to_le_bytes());
+        open.records.extend_from_slice(&sequence.to_le_bytes());
+        open.records.extend_from_slice(&log_time.to_le_bytes());
+        open.records.extend_from_slice(&publish_time.to_le_bytes());
+        open.records.extend_from_slice(data);
+        open.index.push((channel_id, log_time, offset));
+        let widen = |b: Option<(u64, u64)>| match b {
+            None => (log_time, log_time),
+            Some((a, b)) => (a.min(log_time), b.max(log_time)),
+        };
+        open.bounds = Some(widen(open.bounds));
+        self.summary.stats.bounds = Some(widen(self.summary.stats.bounds));
+        self.counts[usize::from(channel_id)] += 1;
+        Ok(())
+    }
+
+    /// Copies an input message through unchanged (times, sequence, payload).
+    pub fn copy_message(&mut self, m: &Message<'_>) -> Result<(), WriterStopped> {
+        let id = self.copy_channel(&m.channel)?;
+        self.message(id, m.sequence, m.log_time, m.publish_time, &m.data)
+    }
+
+    /// Writes raw payload bytes on an output channel; sequence numbers count up from 0.
+    pub fn write_raw(
+        &mut self,
+        channel_id: u16,
+        log_time: u64,
+        publish_time: u64,
+        data: &[u8],
+    ) -> Result<(), WriterStopped> {
+        let Some(seq) = self
+            .sequences
+            .get_mut(usize::from(channel_id))
+            .filter(|_| self.summary.channels.contains_key(&channel_id))
+        else {
+            return Err(self.fail(WriteError::UnknownChannel(channel_id)));
+        };
+        let sequence = *seq;
+        *seq = seq.wrapping_add(1);
+        self.message(channel_id, sequence, log_time, publish_time, data)
+    }
+
+    /// The summary's content, once everything is written.
+    fn finish_summary(&mut self) -> SummaryContent {
+        let mut s = std::mem::take(&mut self.summary);
+        for (id, &n) in self.counts.iter().enumerate() {
+            if n > 0 {
+                s.stats.channel_message_counts.insert(id as u16, n);
+            }
+        }
+        s
+    }
+}
+
+impl<T: ChunkSink + ?Sized> ChunkSink for &mut T {
+    fn put(&mut self, chunk: ClosedChunk) -> Result<(), WriterStopped> {
+        (**self).put(chunk)
+    }
+}
+
+/// Runs `f` with a [`Chunker`] writing into `file`, then finishes the file. Returns the
+/// file's outcome (the output path, or the first write error) and `f`'s. When writing fails,
+/// the chunker's calls fail with [`WriterStopped`] from then on.
+///
+/// `parallel`: chunks are compressed on `threads` worker threads and written on another,
+/// while `f` runs; otherwise all on the caller's thread. The file is the same either way.
+pub fn with_chunk_writer<R>(
+    file: McapFileWriter,
+    options: &ChunkOptions,
+    parallel: bool,
+    threads: usize,
+    f: impl FnOnce(&mut Chunker<'_>) -> R,
+) -> (Result<PathBuf, WriteError>, R) {
+    let compression = options.compression;
+    let chunk_size = options.chunk_size.max(1);
+    if !parallel {
+        let mut sink = InlineSink {
+            compression,
+            compressors: Compressors::default(),
+            file: Some(file),
+            error: None,
+        };
+        let (r, summary, error) = {
+            let mut c = Chunker::new(chunk_size, Box::new(&mut sink));
+            let r = f(&mut c);
+            let _ = c.close();
+            (r, c.finish_summary(), c.error.take())
+        };
+        let written = match (error, sink.error, sink.file) {
+            (Some(e), _, _) | (None, Some(e), _) => Err(e),
+            (None, None, Some(file)) => file.finish(&summary),
+            (None, None, None) => Err(WriteError::Stopped),
+        };
+        return (written, r);
+    }
+    std::thread::scope(|scope| {
+        let threads = threads.max(1);
+        let (job_tx, job_rx) = sync_channel::<(u64, ClosedChunk)>(2 * threads);
+        let job_rx = Arc::new(Mutex::new(job_rx));
+        let (done_tx, done_rx) =
+            sync_channel::<(u64, std::io::Result<CompressedChunk>)>(2 * threads);
+        for _ in 0..threads {
+            let jobs = Arc::clone(&job_rx);
+            let done = done_tx.clone();
+            scope.spawn(move || compress_worker(compression, &jobs, &done));
+        }
+        drop(done_tx);
+        let writer = scope.spawn(move || write_in_order(file, done_rx));
+        let (r, summary, error) = {
+            let sink = ThreadSink {
+                jobs: job_tx,
+                next: 0,
+            };
+            let mut c = Chunker::new(chunk_size, Box::new(sink));
+            let r = f(&mut c);
+            let _ = c.close();
+            (r, c.finish_summary(), c.error.take())
+            // The job sender drops here: the workers, then the file thread, finish.
+        };
+        let written = match writer.join() {
+            Ok(w) => w,
+            Err(panic) => std::panic::resume_unwind(panic),
+        };
+        let written = match (error, written) {
+            (Some(e), _) => Err(e),
+            (None, Err(e)) => Err(e),
+            (None, Ok(file)) => file.finish(&summary),
+        };
+        (written, r)
+    })
+}
+
+fn compress_worker(
+    compression: ChunkCompression,
+    jobs: &Mutex<Receiver<(u64, ClosedChunk)>>,
+    done: &SyncSender<(u64, std::io::Result<CompressedChunk>)>,
+) {
+    let mut compressors = Compressors::default();
+    loop {
+        let job = match jobs.lock() {
+            Ok(rx) => rx.recv(),
+            Err(_) => return,
+        };
+        let Ok((seq, chunk)) = job else { return };
+        if done
+            .send((seq, compressors.chunk(compression, chunk)))
+            .is_err()
+        {
+            return;
+        }
+    }
+}
+
+/// Writes the compressed chunks in their order; returns the file for its summary.
+fn write_in_order(
+    mut file: McapFileWriter,
+    done: Receiver<(u64, std::io::Result<CompressedChunk>)>,
+) -> Result<McapFileWriter, WriteError> {
+    let mut next = 0u64;
+    let mut waiting: BTreeMap<u64, CompressedChunk> = BTreeMap::new();
+    for (seq, chunk) in done {
+        let chunk = chunk.map_err(|source| WriteError::Io {
+            path: file.target.clone(),
+            source,
+        })?;
+        waiting.insert(seq, chunk);
+        while let Some(c) = waiting.remove(&next) {
+            file.chunk(&c)?;
+            next += 1;
+        }
+    }
+    if !waiting.is_empty() {
+        // A worker stopped without its chunk: only by panicking, which the scope re-raises.
+        return Err(WriteError::Stopped);
+    }
+    Ok(file)
+}
+
+#[cfg(test)]
+#[path = "chunked_tests.rs"]
+mod tests;
