@@ -3,6 +3,7 @@
 
 pub mod cli;
 pub mod commands;
+pub mod copy_through;
 pub mod error;
 pub mod fast_encode;
 pub mod format;

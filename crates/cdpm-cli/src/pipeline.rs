@@ -23,9 +23,9 @@ use std::sync::mpsc::sync_channel;
 
 use cdpm_analysis::{BatchInput, BatchOutput, DynRobot};
 use cdpm_core::{PoseModel, SolverOptions};
-use mcap::Message;
 
 use crate::commands::fuse::Estimator;
+use crate::copy_through::Copy;
 use crate::error::CliError;
 use crate::fast_encode;
 use crate::foxglove;
@@ -71,8 +71,8 @@ impl Batch {
 
 /// What the reader hands on: see the module documentation.
 pub struct Segment<'a> {
-    /// Input messages to copy through, in read order (empty with `--no-copy`).
-    pub copies: Vec<Message<'a>>,
+    /// The input to copy through, in read order (empty with `--no-copy`).
+    pub copies: Vec<Copy<'a>>,
     pub batch: Arc<Batch>,
     /// Ground truth read since the previous segment, in read order.
     pub truth: Vec<(u64, [f64; 3])>,
@@ -223,10 +223,19 @@ impl OutputStage {
         &mut self,
         seg: Segment<'a>,
         outs: &[BatchOutput],
-        w: &mut Chunker<'_>,
+        w: &mut Chunker<'a>,
     ) -> Result<(), CliError> {
-        for m in &seg.copies {
-            w.copy_message(m).map_err(stopped)?;
+        for c in seg.copies {
+            match c {
+                Copy::Channel {
+                    channel,
+                    id,
+                    schema_id,
+                } => w.copy_channel_as(&channel, id, schema_id),
+                Copy::Message(m) => w.copy_message(&m),
+                Copy::Chunk(raw) => w.copy_chunk(raw),
+            }
+            .map_err(stopped)?;
         }
         for (t, p) in seg.truth {
             self.truth.push(t, p);
@@ -400,7 +409,7 @@ pub fn run<'a, R: Send>(
     parallel: bool,
     solvers: Vec<SolveStage<'_>>,
     output: &mut OutputStage,
-    w: &mut Chunker<'_>,
+    w: &mut Chunker<'a>,
     read: impl FnOnce(&mut Submit<'_, 'a>) -> R + Send,
 ) -> (R, Result<(), CliError>) {
     if parallel {
@@ -413,7 +422,7 @@ pub fn run<'a, R: Send>(
 fn run_sequential<'a, R>(
     mut solvers: Vec<SolveStage<'_>>,
     output: &mut OutputStage,
-    w: &mut Chunker<'_>,
+    w: &mut Chunker<'a>,
     read: impl FnOnce(&mut Submit<'_, 'a>) -> R,
 ) -> (R, Result<(), CliError>) {
     let mut result = Ok(());
@@ -433,7 +442,7 @@ fn run_sequential<'a, R>(
 fn run_parallel<'a, R: Send>(
     solvers: Vec<SolveStage<'_>>,
     output: &mut OutputStage,
-    w: &mut Chunker<'_>,
+    w: &mut Chunker<'a>,
     read: impl FnOnce(&mut Submit<'_, 'a>) -> R + Send,
 ) -> (R, Result<(), CliError>) {
     std::thread::scope(|scope| {

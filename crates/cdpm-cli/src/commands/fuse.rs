@@ -11,12 +11,13 @@ use clap::{Args, ValueEnum};
 use serde::Serialize;
 
 use crate::cli::JointPatternArgs;
+use crate::copy_through::CopyThrough;
 use crate::error::{CliError, print_stdout};
 use crate::input::{JointMap, Partial};
 use crate::log_input::LogInput;
 use crate::mcap_io::{
-    ChunkCompression, ChunkOptions, McapEvent, McapFile, McapFileWriter, ReadError, WriterStopped,
-    with_chunk_writer,
+    ChunkCompression, ChunkOptions, CopyIds, McapEvent, McapFile, McapFileWriter, ReadError,
+    WriterStopped, summary_max_ids, with_chunk_writer,
 };
 use crate::metrics::EstimatorErrors;
 use crate::pipeline::{self, Batch, EstimatorState, OutputStage, Segment, SolveStage, Submit};
@@ -210,6 +211,14 @@ pub struct EstimatorReport {
     pub errors: Option<EstimatorErrors>,
 }
 
+/// How the input went into the output: its chunks as they were stored where their channels
+/// kept their IDs, else message by message.
+#[derive(Debug, Clone, Serialize)]
+pub struct CopyCounts {
+    pub chunks_copied_whole: u64,
+    pub messages_copied_one_by_one: u64,
+}
+
 /// Everything `fuse` reports (`--report` writes this).
 #[derive(Debug, Clone, Serialize)]
 pub struct FuseReport {
@@ -219,6 +228,8 @@ pub struct FuseReport {
     pub input_counts: InputCounts,
     pub ground_truth_topic: String,
     pub ground_truth_matched: u64,
+    /// How the input was copied into the output (none with `--no-copy`).
+    pub copied: Option<CopyCounts>,
     pub align_samples: usize,
     pub estimators: Vec<EstimatorReport>,
     pub seconds: f64,
@@ -309,6 +320,14 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
     let input = LogInput::new(map, topics, gt_topic.clone(), tol);
     let file = &file;
     let (written, staged) = with_chunk_writer(out_file, &chunk_options, parallel, threads, |w| {
+        if !args.no_copy
+            && let Some((schema, channel)) = summary_max_ids(file.bytes())
+            && schema.max(channel) < 60_000
+        {
+            // Ours after the input's: the input's channels keep their IDs, and its chunks can
+            // be copied whole.
+            w.first_ids(schema + 1, channel + 1);
+        }
         let mut states = Vec::new();
         for &est in &estimators {
             let base = format!("/cdpm/{}", est.name());
@@ -322,17 +341,23 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
             ));
         }
         let diag_id = w.add_json_channel("/cdpm/diagnostics", "cdpm.Diagnostics", DIAG_SCHEMA)?;
+        let copy = (!args.no_copy).then(|| CopyThrough::new(CopyIds::new(w.ids())));
         let mut output = OutputStage::new(robot, &desc.log.frame_id, states, diag_id, tol);
         let (read, looped) = pipeline::run(parallel, solvers, &mut output, w, |submit| {
-            read_segments(file, input, batch, args.no_copy, &progress, submit)
+            read_segments(file, input, batch, copy, &progress, submit)
         });
         Ok::<_, WriterStopped>((output, read, looped))
     });
     // A write error stops the stages: the writer's error is the one to report.
     let out = written?;
-    let (output, (input, read_error), looped) =
+    let (output, read, looped) =
         staged.map_err(|_| CliError::Data("the output writer stopped".into()))?;
     looped?;
+    let ReadOutcome {
+        input,
+        error: read_error,
+        copied,
+    } = read;
     let counts = input.counts;
     progress.finish_and_clear();
 
@@ -371,6 +396,7 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
         input_counts: counts,
         ground_truth_topic: gt_topic,
         ground_truth_matched: matched,
+        copied,
         align_samples: args.align_samples.max(1),
         estimators,
         seconds: started.elapsed().as_secs_f64(),
@@ -401,28 +427,44 @@ const DIAG_SCHEMA: &str = r##"{
   }
 }"##;
 
+/// What reading left: the reader (its counts), where reading stopped if the input is
+/// damaged, and how the input was copied.
+struct ReadOutcome {
+    input: LogInput,
+    error: Option<ReadError>,
+    copied: Option<CopyCounts>,
+}
+
 /// Reads the log, handing on a [`Segment`] each time `batch` samples are complete, and a last
-/// one at the end (or where reading stopped). Returns the reader (its counts) and the read
-/// error, if any.
+/// one at the end (or where reading stopped). `copy`: how to copy the input through (none
+/// with `--no-copy`).
 fn read_segments<'a>(
     file: &'a McapFile,
     mut input: LogInput,
     batch: usize,
-    no_copy: bool,
+    mut copy: Option<CopyThrough<'a>>,
     progress: &indicatif::ProgressBar,
     submit: &mut Submit<'_, 'a>,
-) -> (LogInput, Option<ReadError>) {
-    let mut walker = file.walk();
-    let mut read_error = None;
+) -> ReadOutcome {
+    let mut walker = match copy {
+        Some(_) => file.walk().with_chunk_ends(),
+        None => file.walk(),
+    };
+    let mut error = None;
     let mut ready: Vec<Partial> = Vec::new();
     let mut samples = Batch::default();
-    let mut copies = Vec::new();
     let mut k = 0u64;
+    let counts = |c: &Option<CopyThrough<'_>>| {
+        c.as_ref().map(|c| CopyCounts {
+            chunks_copied_whole: c.chunks,
+            messages_copied_one_by_one: c.messages,
+        })
+    };
     loop {
         let ev = match walker.next() {
             None => break,
             Some(Err(e)) => {
-                read_error = Some(e);
+                error = Some(e);
                 break;
             }
             Some(Ok(ev)) => ev,
@@ -430,6 +472,15 @@ fn read_segments<'a>(
         let msg = match ev {
             McapEvent::Channel(c) => {
                 input.channel(&c);
+                if let Some(cp) = &mut copy {
+                    cp.channel(&c);
+                }
+                continue;
+            }
+            McapEvent::ChunkEnd(span) => {
+                if let Some(cp) = &mut copy {
+                    cp.chunk_end(span);
+                }
                 continue;
             }
             McapEvent::Message(msg) => msg,
@@ -440,8 +491,8 @@ fn read_segments<'a>(
             progress.set_position(walker.position());
         }
         input.message(&msg, &mut ready);
-        if !no_copy {
-            copies.push(msg);
+        if let Some(cp) = &mut copy {
+            cp.message(msg, walker.record_offset());
         }
         if !ready.is_empty() {
             for p in ready.drain(..) {
@@ -449,17 +500,26 @@ fn read_segments<'a>(
             }
             if samples.len() >= batch {
                 let seg = Segment {
-                    copies: std::mem::take(&mut copies),
+                    copies: copy.as_mut().map(|c| c.take()).unwrap_or_default(),
                     batch: Arc::new(std::mem::take(&mut samples)),
                     truth: input.take_truth(),
                     last: false,
                 };
                 if !submit(seg) {
                     // The writer failed: it reports the error.
-                    return (input, read_error);
+                    let copied = counts(&copy);
+                    return ReadOutcome {
+                        input,
+                        error,
+                        copied,
+                    };
                 }
             }
         }
+    }
+    // What was read of a damaged chunk is copied message by message.
+    if let Some(cp) = &mut copy {
+        cp.interrupted();
     }
     // The truth first: finishing sorts what is left of it.
     let truth = input.take_truth();
@@ -468,12 +528,17 @@ fn read_segments<'a>(
         samples.push(&p);
     }
     submit(Segment {
-        copies,
+        copies: copy.as_mut().map(|c| c.take()).unwrap_or_default(),
         batch: Arc::new(samples),
         truth,
         last: true,
     });
-    (input, read_error)
+    let copied = counts(&copy);
+    ReadOutcome {
+        input,
+        error,
+        copied,
+    }
 }
 
 fn progress_bar(len: u64) -> indicatif::ProgressBar {

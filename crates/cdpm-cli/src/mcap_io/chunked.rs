@@ -15,7 +15,8 @@
 //! when they are added, every message is indexed, and the summary repeats every schema and
 //! channel.
 
-use std::collections::{BTreeMap, HashMap};
+use std::borrow::Cow;
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
@@ -25,6 +26,7 @@ use mcap::records::{ChunkIndex, op};
 use mcap::{Channel, MAGIC, Message};
 use tempfile::NamedTempFile;
 
+use super::reader::ChunkSpan;
 use super::writer::{WriteError, persist, temp_file_for};
 use crate::foxglove;
 use crate::ros2::{self, Ros2Message};
@@ -156,19 +158,63 @@ pub struct ClosedChunk {
     index: Vec<(u16, u64, u64)>,
 }
 
-/// A compressed chunk, its message index records laid out, ready to write.
+/// A chunk of the input, copied unchanged: its record as stored, and the channel, log time
+/// and record offset of each of its messages (for its message indexes).
 #[derive(Debug)]
-struct CompressedChunk {
+pub struct RawChunk<'a> {
+    pub span: ChunkSpan<'a>,
+    pub index: Vec<(u16, u64, u64)>,
+}
+
+/// What the producer hands on, in file order.
+enum Job<'a> {
+    /// A chunk to compress.
+    Compress(ClosedChunk),
+    /// A chunk to copy.
+    Raw(RawChunk<'a>),
+    /// Records to write as they are, outside chunks.
+    Records(Vec<u8>),
+}
+
+/// A job done: what the file thread writes.
+enum Ready<'a> {
+    Chunk(ReadyChunk<'a>),
+    Records(Vec<u8>),
+}
+
+/// A chunk record, its message index records laid out, ready to write.
+#[derive(Debug)]
+struct ReadyChunk<'a> {
     /// The whole chunk record (opcode, length, header, compressed records).
-    record: Vec<u8>,
+    record: Cow<'a, [u8]>,
     bounds: (u64, u64),
-    compression: &'static str,
+    compression: String,
     compressed_size: u64,
     uncompressed_size: u64,
     /// The message index records, one per channel in channel order.
     indexes: Vec<u8>,
     /// Offset of each channel's message index within `indexes`.
     index_offsets: Vec<(u16, u64)>,
+}
+
+/// One message index record per channel, channels in ID order, entries in record order;
+/// returns the records and where each channel's starts.
+fn message_indexes(mut index: Vec<(u16, u64, u64)>) -> (Vec<u8>, Vec<(u16, u64)>) {
+    index.sort_by_key(|e| e.0);
+    let mut indexes = Vec::with_capacity(index.len() * 16 + 64);
+    let mut offsets = Vec::new();
+    for group in index.chunk_by(|a, b| a.0 == b.0) {
+        offsets.push((group[0].0, indexes.len() as u64));
+        let at = open_record(&mut indexes, op::MESSAGE_INDEX);
+        indexes.extend_from_slice(&group[0].0.to_le_bytes());
+        indexes.extend_from_slice(&((group.len() * 16) as u32).to_le_bytes());
+        for &(_, log_time, offset) in group {
+            indexes.extend_from_slice(&log_time.to_le_bytes());
+            indexes.extend_from_slice(&offset.to_le_bytes());
+        }
+        close_record(&mut indexes, at);
+    }
+    (indexes, offsets)
 }
 
 /// Per-thread compression state (a reused zstd context).
@@ -201,50 +247,53 @@ impl Compressors {
         }
     }
 
-    /// Compresses a chunk and lays out its record and message indexes.
-    fn chunk(
+    /// Does a job: compresses a chunk, lays out the message indexes.
+    fn prepare<'a>(
         &mut self,
         compression: ChunkCompression,
-        c: ClosedChunk,
-    ) -> std::io::Result<CompressedChunk> {
-        let data = self.compress(compression, &c.records)?;
-        let bounds = c.bounds.unwrap_or((0, 0));
-        let name = compression.name();
-        let mut record = Vec::with_capacity(data.len() + 64);
-        let at = open_record(&mut record, op::CHUNK);
-        record.extend_from_slice(&bounds.0.to_le_bytes());
-        record.extend_from_slice(&bounds.1.to_le_bytes());
-        record.extend_from_slice(&(c.records.len() as u64).to_le_bytes());
-        record.extend_from_slice(&crc32fast::hash(&c.records).to_le_bytes());
-        put_str(&mut record, name);
-        record.extend_from_slice(&(data.len() as u64).to_le_bytes());
-        record.extend_from_slice(&data);
-        close_record(&mut record, at);
-        // One message index per channel, channels in ID order, entries in record order.
-        let mut index = c.index;
-        index.sort_by_key(|e| e.0);
-        let mut indexes = Vec::with_capacity(index.len() * 16 + 64);
-        let mut index_offsets = Vec::new();
-        for group in index.chunk_by(|a, b| a.0 == b.0) {
-            index_offsets.push((group[0].0, indexes.len() as u64));
-            let at = open_record(&mut indexes, op::MESSAGE_INDEX);
-            indexes.extend_from_slice(&group[0].0.to_le_bytes());
-            indexes.extend_from_slice(&((group.len() * 16) as u32).to_le_bytes());
-            for &(_, log_time, offset) in group {
-                indexes.extend_from_slice(&log_time.to_le_bytes());
-                indexes.extend_from_slice(&offset.to_le_bytes());
+        job: Job<'a>,
+    ) -> std::io::Result<Ready<'a>> {
+        match job {
+            Job::Records(r) => Ok(Ready::Records(r)),
+            Job::Raw(raw) => {
+                let (indexes, index_offsets) = message_indexes(raw.index);
+                let s = raw.span;
+                Ok(Ready::Chunk(ReadyChunk {
+                    record: Cow::Borrowed(s.record),
+                    bounds: (s.message_start_time, s.message_end_time),
+                    compression: s.compression,
+                    compressed_size: s.compressed_size,
+                    uncompressed_size: s.uncompressed_size,
+                    indexes,
+                    index_offsets,
+                }))
             }
-            close_record(&mut indexes, at);
+            Job::Compress(c) => {
+                let data = self.compress(compression, &c.records)?;
+                let bounds = c.bounds.unwrap_or((0, 0));
+                let name = compression.name();
+                let mut record = Vec::with_capacity(data.len() + 64);
+                let at = open_record(&mut record, op::CHUNK);
+                record.extend_from_slice(&bounds.0.to_le_bytes());
+                record.extend_from_slice(&bounds.1.to_le_bytes());
+                record.extend_from_slice(&(c.records.len() as u64).to_le_bytes());
+                record.extend_from_slice(&crc32fast::hash(&c.records).to_le_bytes());
+                put_str(&mut record, name);
+                record.extend_from_slice(&(data.len() as u64).to_le_bytes());
+                record.extend_from_slice(&data);
+                close_record(&mut record, at);
+                let (indexes, index_offsets) = message_indexes(c.index);
+                Ok(Ready::Chunk(ReadyChunk {
+                    record: Cow::Owned(record),
+                    bounds,
+                    compression: name.into(),
+                    compressed_size: data.len() as u64,
+                    uncompressed_size: c.records.len() as u64,
+                    indexes,
+                    index_offsets,
+                }))
+            }
         }
-        Ok(CompressedChunk {
-            record,
-            bounds,
-            compression: name,
-            compressed_size: data.len() as u64,
-            uncompressed_size: c.records.len() as u64,
-            indexes,
-            index_offsets,
-        })
     }
 }
 
@@ -288,7 +337,11 @@ impl McapFileWriter {
         })
     }
 
-    fn chunk(&mut self, c: &CompressedChunk) -> Result<(), WriteError> {
+    fn write(&mut self, r: &Ready<'_>) -> Result<(), WriteError> {
+        let c = match r {
+            Ready::Records(bytes) => return self.put(bytes),
+            Ready::Chunk(c) => c,
+        };
         let start = self.pos;
         self.put(&c.record)?;
         let index_start = self.pos;
@@ -304,7 +357,7 @@ impl McapFileWriter {
                 .map(|&(ch, off)| (ch, index_start + off))
                 .collect(),
             message_index_length: c.indexes.len() as u64,
-            compression: c.compression.into(),
+            compression: c.compression.clone(),
             compressed_size: c.compressed_size,
             uncompressed_size: c.uncompressed_size,
         });
@@ -410,9 +463,11 @@ struct Stats {
     channel_message_counts: BTreeMap<u16, u64>,
 }
 
-/// Where closed chunks go.
-trait ChunkSink {
-    fn put(&mut self, chunk: ClosedChunk) -> Result<(), WriterStopped>;
+/// Where the producer's jobs go, in file order.
+trait ChunkSink<'a> {
+    fn put(&mut self, job: Job<'a>) -> Result<(), WriterStopped>;
+    /// The file, for a sink that writes it itself (or its error).
+    fn into_file(self: Box<Self>) -> Option<Result<McapFileWriter, WriteError>>;
 }
 
 /// Compresses and writes on the producer's thread.
@@ -423,19 +478,19 @@ struct InlineSink {
     error: Option<WriteError>,
 }
 
-impl ChunkSink for InlineSink {
-    fn put(&mut self, chunk: ClosedChunk) -> Result<(), WriterStopped> {
+impl<'a> ChunkSink<'a> for InlineSink {
+    fn put(&mut self, job: Job<'a>) -> Result<(), WriterStopped> {
         let Some(file) = &mut self.file else {
             return Err(WriterStopped);
         };
         let done = self
             .compressors
-            .chunk(self.compression, chunk)
+            .prepare(self.compression, job)
             .map_err(|source| WriteError::Io {
                 path: file.target.clone(),
                 source,
             })
-            .and_then(|c| file.chunk(&c));
+            .and_then(|r| file.write(&r));
         if let Err(e) = done {
             self.error = Some(e);
             self.file = None;
@@ -443,56 +498,75 @@ impl ChunkSink for InlineSink {
         }
         Ok(())
     }
+
+    fn into_file(self: Box<Self>) -> Option<Result<McapFileWriter, WriteError>> {
+        Some(match (self.error, self.file) {
+            (Some(e), _) => Err(e),
+            (None, Some(file)) => Ok(file),
+            (None, None) => Err(WriteError::Stopped),
+        })
+    }
 }
 
-/// Hands chunks, numbered, to the compression threads.
-struct ThreadSink {
-    jobs: SyncSender<(u64, ClosedChunk)>,
+/// Hands jobs, numbered, to the compression threads.
+struct ThreadSink<'a> {
+    jobs: SyncSender<(u64, Job<'a>)>,
     next: u64,
 }
 
-impl ChunkSink for ThreadSink {
-    fn put(&mut self, chunk: ClosedChunk) -> Result<(), WriterStopped> {
+impl<'a> ChunkSink<'a> for ThreadSink<'a> {
+    fn put(&mut self, job: Job<'a>) -> Result<(), WriterStopped> {
         self.jobs
-            .send((self.next, chunk))
+            .send((self.next, job))
             .map_err(|_| WriterStopped)?;
         self.next += 1;
         Ok(())
     }
+
+    fn into_file(self: Box<Self>) -> Option<Result<McapFileWriter, WriteError>> {
+        // Dropping the sender lets the workers, then the file thread, finish.
+        None
+    }
 }
 
-/// The producer's end: appends records to the open chunk, hands full chunks on, and keeps
-/// what the summary needs. Channel IDs, schema IDs and sequence numbers are assigned as the
-/// mcap crate's writer does (from 1, identical definitions shared).
-pub struct Chunker<'s> {
+/// The producer's end: appends records to the open chunk, hands full chunks (and copied
+/// chunks) on, and keeps what the summary needs. Channel IDs, schema IDs and sequence
+/// numbers are assigned as the mcap crate's writer does (the first free ID from 1, or from
+/// [`Chunker::first_ids`]; identical definitions shared), except for copies that keep their
+/// input IDs ([`Chunker::copy_channel_as`]).
+pub struct Chunker<'a> {
     chunk_size: usize,
     open: ClosedChunk,
-    sink: Box<dyn ChunkSink + 's>,
+    sink: Box<dyn ChunkSink<'a> + 'a>,
     schema_ids: HashMap<SchemaDef, u16>,
     channel_ids: HashMap<ChannelDef, u16>,
+    next_schema: u16,
+    next_channel: u16,
     summary: SummaryContent,
     /// Input channel ID → output channel ID, for copied channels.
     copied: HashMap<u16, u16>,
     /// Next sequence number of each output channel (by ID).
-    sequences: Vec<u32>,
-    /// Messages per output channel (by ID).
-    counts: Vec<u64>,
+    sequences: HashMap<u16, u32>,
+    /// Messages per output channel.
+    counts: BTreeMap<u16, u64>,
     /// Why writing stopped on the producer's side.
     error: Option<WriteError>,
 }
 
-impl<'s> Chunker<'s> {
-    fn new(chunk_size: usize, sink: Box<dyn ChunkSink + 's>) -> Self {
+impl<'a> Chunker<'a> {
+    fn new(chunk_size: usize, sink: Box<dyn ChunkSink<'a> + 'a>) -> Self {
         Chunker {
             chunk_size,
             open: ClosedChunk::default(),
             sink,
             schema_ids: HashMap::new(),
             channel_ids: HashMap::new(),
+            next_schema: 1,
+            next_channel: 1,
             summary: SummaryContent::default(),
             copied: HashMap::new(),
-            sequences: vec![0],
-            counts: vec![0],
+            sequences: HashMap::new(),
+            counts: BTreeMap::new(),
             error: None,
         }
     }
@@ -513,7 +587,32 @@ impl<'s> Chunker<'s> {
             index: Vec::with_capacity(self.open.index.len()),
         };
         let full = std::mem::replace(&mut self.open, next);
-        self.sink.put(full)
+        self.sink.put(Job::Compress(full))
+    }
+
+    /// Where automatic IDs start (both at least 1): above a copied input's own IDs, so that
+    /// they can be kept.
+    pub fn first_ids(&mut self, schema: u16, channel: u16) {
+        self.next_schema = schema.max(1);
+        self.next_channel = channel.max(1);
+    }
+
+    /// The schema and channel IDs in use.
+    pub fn ids(&self) -> (BTreeSet<u16>, BTreeSet<u16>) {
+        (
+            self.summary.schemas.keys().copied().collect(),
+            self.summary.channels.keys().copied().collect(),
+        )
+    }
+
+    /// The first free ID from `next` on.
+    fn free_id<T>(next: &mut u16, taken: &BTreeMap<u16, T>) -> Option<u16> {
+        while taken.contains_key(next) {
+            *next = next.checked_add(1)?;
+        }
+        let id = *next;
+        *next = next.saturating_add(1);
+        Some(id)
     }
 
     /// Adds a schema (or returns the ID of an identical one).
@@ -531,9 +630,8 @@ impl<'s> Chunker<'s> {
         if let Some(&id) = self.schema_ids.get(&def) {
             return Ok(id);
         }
-        let id = match u16::try_from(self.summary.schemas.len() + 1) {
-            Ok(id) => id,
-            Err(_) => return Err(self.fail(WriteError::TooMany("schemas"))),
+        let Some(id) = Self::free_id(&mut self.next_schema, &self.summary.schemas) else {
+            return Err(self.fail(WriteError::TooMany("schemas")));
         };
         schema_record(&mut self.open.records, id, &def);
         self.schema_ids.insert(def.clone(), id);
@@ -558,15 +656,12 @@ impl<'s> Chunker<'s> {
         if let Some(&id) = self.channel_ids.get(&def) {
             return Ok(id);
         }
-        let id = match u16::try_from(self.summary.channels.len() + 1) {
-            Ok(id) => id,
-            Err(_) => return Err(self.fail(WriteError::TooMany("channels"))),
+        let Some(id) = Self::free_id(&mut self.next_channel, &self.summary.channels) else {
+            return Err(self.fail(WriteError::TooMany("channels")));
         };
         channel_record(&mut self.open.records, id, &def);
         self.channel_ids.insert(def.clone(), id);
         self.summary.channels.insert(id, def);
-        self.sequences.resize(usize::from(id) + 1, 0);
-        self.counts.resize(usize::from(id) + 1, 0);
         Ok(id)
     }
 
@@ -601,7 +696,8 @@ impl<'s> Chunker<'s> {
         )
     }
 
-    /// Adds (once) the output copy of an input channel and its schema; returns its output ID.
+    /// Adds (once) the output copy of an input channel and its schema, with new IDs; returns
+    /// its output ID.
     pub fn copy_channel(&mut self, input: &Channel<'_>) -> Result<u16, WriterStopped> {
         if let Some(&id) = self.copied.get(&input.id) {
             return Ok(id);
@@ -618,6 +714,53 @@ impl<'s> Chunker<'s> {
         )?;
         self.copied.insert(input.id, id);
         Ok(id)
+    }
+
+    /// Adds the output copy of an input channel as channel `id` with schema `schema_id` (IDs
+    /// from a [`CopyIds`]), its records written ahead of anything that uses them. Adding it
+    /// again is a no-op; an ID already used otherwise is an error.
+    pub fn copy_channel_as(
+        &mut self,
+        input: &Channel<'_>,
+        id: u16,
+        schema_id: u16,
+    ) -> Result<(), WriterStopped> {
+        let mut records = Vec::new();
+        let schema = input.schema.as_ref().filter(|_| schema_id != 0);
+        if let Some(s) = schema {
+            let def = SchemaDef {
+                name: s.name.clone(),
+                encoding: s.encoding.clone(),
+                data: s.data.to_vec(),
+            };
+            match self.summary.schemas.get(&schema_id) {
+                Some(known) if *known == def => {}
+                Some(_) => return Err(self.fail(WriteError::IdTaken("schema", schema_id))),
+                None => {
+                    schema_record(&mut records, schema_id, &def);
+                    self.summary.schemas.insert(schema_id, def);
+                }
+            }
+        }
+        let def = ChannelDef {
+            schema_id: if schema.is_some() { schema_id } else { 0 },
+            topic: input.topic.clone(),
+            message_encoding: input.message_encoding.clone(),
+            metadata: input.metadata.clone(),
+        };
+        match self.summary.channels.get(&id) {
+            Some(known) if *known == def => {}
+            Some(_) => return Err(self.fail(WriteError::IdTaken("channel", id))),
+            None => {
+                channel_record(&mut records, id, &def);
+                self.summary.channels.insert(id, def);
+            }
+        }
+        self.copied.insert(input.id, id);
+        if records.is_empty() {
+            return Ok(());
+        }
+        self.sink.put(Job::Records(records))
     }
 
     fn message(
@@ -644,13 +787,9 @@ impl<'s> Chunker<'s> {
         open.records.extend_from_slice(&publish_time.to_le_bytes());
         open.records.extend_from_slice(data);
         open.index.push((channel_id, log_time, offset));
-        let widen = |b: Option<(u64, u64)>| match b {
-            None => (log_time, log_time),
-            Some((a, b)) => (a.min(log_time), b.max(log_time)),
-        };
-        open.bounds = Some(widen(open.bounds));
-        self.summary.stats.bounds = Some(widen(self.summary.stats.bounds));
-        self.counts[usize::from(channel_id)] += 1;
+        open.bounds = Some(widen(open.bounds, log_time, log_time));
+        self.summary.stats.bounds = Some(widen(self.summary.stats.bounds, log_time, log_time));
+        *self.counts.entry(channel_id).or_insert(0) += 1;
         Ok(())
     }
 
@@ -658,6 +797,19 @@ impl<'s> Chunker<'s> {
     pub fn copy_message(&mut self, m: &Message<'_>) -> Result<(), WriterStopped> {
         let id = self.copy_channel(&m.channel)?;
         self.message(id, m.sequence, m.log_time, m.publish_time, &m.data)
+    }
+
+    /// Copies a chunk of the input unchanged. Its channels must have been added with their
+    /// input IDs ([`Chunker::copy_channel_as`]).
+    pub fn copy_chunk(&mut self, raw: RawChunk<'a>) -> Result<(), WriterStopped> {
+        for &(channel, log_time, _) in &raw.index {
+            if self.copied.get(&channel) != Some(&channel) {
+                return Err(self.fail(WriteError::UnknownChannel(channel)));
+            }
+            *self.counts.entry(channel).or_insert(0) += 1;
+            self.summary.stats.bounds = Some(widen(self.summary.stats.bounds, log_time, log_time));
+        }
+        self.sink.put(Job::Raw(raw))
     }
 
     /// Writes raw payload bytes on an output channel; sequence numbers count up from 0.
@@ -668,13 +820,10 @@ impl<'s> Chunker<'s> {
         publish_time: u64,
         data: &[u8],
     ) -> Result<(), WriterStopped> {
-        let Some(seq) = self
-            .sequences
-            .get_mut(usize::from(channel_id))
-            .filter(|_| self.summary.channels.contains_key(&channel_id))
-        else {
+        if !self.summary.channels.contains_key(&channel_id) {
             return Err(self.fail(WriteError::UnknownChannel(channel_id)));
-        };
+        }
+        let seq = self.sequences.entry(channel_id).or_insert(0);
         let sequence = *seq;
         *seq = seq.wrapping_add(1);
         self.message(channel_id, sequence, log_time, publish_time, data)
@@ -683,18 +832,81 @@ impl<'s> Chunker<'s> {
     /// The summary's content, once everything is written.
     fn finish_summary(&mut self) -> SummaryContent {
         let mut s = std::mem::take(&mut self.summary);
-        for (id, &n) in self.counts.iter().enumerate() {
-            if n > 0 {
-                s.stats.channel_message_counts.insert(id as u16, n);
-            }
-        }
+        s.stats.channel_message_counts = std::mem::take(&mut self.counts);
         s
     }
 }
 
-impl<T: ChunkSink + ?Sized> ChunkSink for &mut T {
-    fn put(&mut self, chunk: ClosedChunk) -> Result<(), WriterStopped> {
-        (**self).put(chunk)
+fn widen(b: Option<(u64, u64)>, lo: u64, hi: u64) -> (u64, u64) {
+    match b {
+        None => (lo, hi),
+        Some((a, b)) => (a.min(lo), b.max(hi)),
+    }
+}
+
+/// Output IDs for the channels and schemas of a copied input: each keeps its input ID where
+/// that is free (so that the input's chunks can be copied unchanged), else takes the next
+/// free one. Decided once per input ID, in the order the reader meets them, on the reader's
+/// side, so that it knows which chunks it may hand on whole.
+#[derive(Debug, Clone)]
+pub struct CopyIds {
+    taken_schemas: BTreeSet<u16>,
+    taken_channels: BTreeSet<u16>,
+    schemas: HashMap<u16, u16>,
+    channels: HashMap<u16, (u16, u16)>,
+}
+
+impl CopyIds {
+    /// Around the IDs of a [`Chunker`]'s own channels ([`Chunker::ids`]).
+    pub fn new(ids: (BTreeSet<u16>, BTreeSet<u16>)) -> Self {
+        CopyIds {
+            taken_schemas: ids.0,
+            taken_channels: ids.1,
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+        }
+    }
+
+    fn pick(taken: &mut BTreeSet<u16>, want: u16) -> Option<u16> {
+        let id = if taken.contains(&want) {
+            (1..=u16::MAX).find(|i| !taken.contains(i))?
+        } else {
+            want
+        };
+        taken.insert(id);
+        Some(id)
+    }
+
+    /// The output IDs (channel, schema; 0 for none) of an input channel; `None` when every
+    /// ID is taken.
+    pub fn channel(&mut self, c: &Channel<'_>) -> Option<(u16, u16)> {
+        if let Some(&ids) = self.channels.get(&c.id) {
+            return Some(ids);
+        }
+        let schema = match &c.schema {
+            None => 0,
+            Some(s) => match self.schemas.get(&s.id) {
+                Some(&id) => id,
+                None => {
+                    let id = Self::pick(&mut self.taken_schemas, s.id)?;
+                    self.schemas.insert(s.id, id);
+                    id
+                }
+            },
+        };
+        let id = Self::pick(&mut self.taken_channels, c.id)?;
+        self.channels.insert(c.id, (id, schema));
+        Some((id, schema))
+    }
+
+    /// Whether the input's channel `id` was given its own ID (and so was its schema).
+    pub fn kept_channel(&self, id: u16) -> bool {
+        self.channels.get(&id).is_some_and(|&(out, _)| out == id)
+    }
+
+    /// Whether the input's schema `id` was given its own ID.
+    pub fn kept_schema(&self, id: u16) -> bool {
+        self.schemas.get(&id) == Some(&id)
     }
 }
 
@@ -704,41 +916,48 @@ impl<T: ChunkSink + ?Sized> ChunkSink for &mut T {
 ///
 /// `parallel`: chunks are compressed on `threads` worker threads and written on another,
 /// while `f` runs; otherwise all on the caller's thread. The file is the same either way.
-pub fn with_chunk_writer<R>(
+pub fn with_chunk_writer<'a, R>(
     file: McapFileWriter,
     options: &ChunkOptions,
     parallel: bool,
     threads: usize,
-    f: impl FnOnce(&mut Chunker<'_>) -> R,
+    f: impl FnOnce(&mut Chunker<'a>) -> R,
 ) -> (Result<PathBuf, WriteError>, R) {
     let compression = options.compression;
     let chunk_size = options.chunk_size.max(1);
+    // Runs `f`, flushes the open chunk; returns f's result, the summary, the first error on
+    // the producer's side, and the file if the sink wrote it itself.
+    let run = |sink: Box<dyn ChunkSink<'a> + 'a>| {
+        let mut c = Chunker::new(chunk_size, sink);
+        let r = f(&mut c);
+        let _ = c.close();
+        let summary = c.finish_summary();
+        let error = c.error.take();
+        (r, summary, error, c.sink.into_file())
+    };
+    let finish =
+        |error: Option<WriteError>, file: Result<McapFileWriter, WriteError>, summary| match (
+            error, file,
+        ) {
+            (Some(e), _) | (None, Err(e)) => Err(e),
+            (None, Ok(file)) => file.finish(&summary),
+        };
     if !parallel {
-        let mut sink = InlineSink {
+        let sink = InlineSink {
             compression,
             compressors: Compressors::default(),
             file: Some(file),
             error: None,
         };
-        let (r, summary, error) = {
-            let mut c = Chunker::new(chunk_size, Box::new(&mut sink));
-            let r = f(&mut c);
-            let _ = c.close();
-            (r, c.finish_summary(), c.error.take())
-        };
-        let written = match (error, sink.error, sink.file) {
-            (Some(e), _, _) | (None, Some(e), _) => Err(e),
-            (None, None, Some(file)) => file.finish(&summary),
-            (None, None, None) => Err(WriteError::Stopped),
-        };
-        return (written, r);
+        let (r, summary, error, file) = run(Box::new(sink));
+        let file = file.unwrap_or(Err(WriteError::Stopped));
+        return (finish(error, file, summary), r);
     }
     std::thread::scope(|scope| {
         let threads = threads.max(1);
-        let (job_tx, job_rx) = sync_channel::<(u64, ClosedChunk)>(2 * threads);
+        let (job_tx, job_rx) = sync_channel::<(u64, Job<'a>)>(2 * threads);
         let job_rx = Arc::new(Mutex::new(job_rx));
-        let (done_tx, done_rx) =
-            sync_channel::<(u64, std::io::Result<CompressedChunk>)>(2 * threads);
+        let (done_tx, done_rx) = sync_channel::<Done<'a>>(2 * threads);
         for _ in 0..threads {
             let jobs = Arc::clone(&job_rx);
             let done = done_tx.clone();
@@ -746,34 +965,25 @@ pub fn with_chunk_writer<R>(
         }
         drop(done_tx);
         let writer = scope.spawn(move || write_in_order(file, done_rx));
-        let (r, summary, error) = {
-            let sink = ThreadSink {
-                jobs: job_tx,
-                next: 0,
-            };
-            let mut c = Chunker::new(chunk_size, Box::new(sink));
-            let r = f(&mut c);
-            let _ = c.close();
-            (r, c.finish_summary(), c.error.take())
-            // The job sender drops here: the workers, then the file thread, finish.
+        let sink = ThreadSink {
+            jobs: job_tx,
+            next: 0,
         };
-        let written = match writer.join() {
+        let (r, summary, error, _) = run(Box::new(sink));
+        let file = match writer.join() {
             Ok(w) => w,
             Err(panic) => std::panic::resume_unwind(panic),
         };
-        let written = match (error, written) {
-            (Some(e), _) => Err(e),
-            (None, Err(e)) => Err(e),
-            (None, Ok(file)) => file.finish(&summary),
-        };
-        (written, r)
+        (finish(error, file, summary), r)
     })
 }
 
-fn compress_worker(
+type Done<'a> = (u64, std::io::Result<Ready<'a>>);
+
+fn compress_worker<'a>(
     compression: ChunkCompression,
-    jobs: &Mutex<Receiver<(u64, ClosedChunk)>>,
-    done: &SyncSender<(u64, std::io::Result<CompressedChunk>)>,
+    jobs: &Mutex<Receiver<(u64, Job<'a>)>>,
+    done: &SyncSender<Done<'a>>,
 ) {
     let mut compressors = Compressors::default();
     loop {
@@ -781,9 +991,9 @@ fn compress_worker(
             Ok(rx) => rx.recv(),
             Err(_) => return,
         };
-        let Ok((seq, chunk)) = job else { return };
+        let Ok((seq, job)) = job else { return };
         if done
-            .send((seq, compressors.chunk(compression, chunk)))
+            .send((seq, compressors.prepare(compression, job)))
             .is_err()
         {
             return;
@@ -791,26 +1001,26 @@ fn compress_worker(
     }
 }
 
-/// Writes the compressed chunks in their order; returns the file for its summary.
+/// Writes the jobs' results in their order; returns the file for its summary.
 fn write_in_order(
     mut file: McapFileWriter,
-    done: Receiver<(u64, std::io::Result<CompressedChunk>)>,
+    done: Receiver<Done<'_>>,
 ) -> Result<McapFileWriter, WriteError> {
     let mut next = 0u64;
-    let mut waiting: BTreeMap<u64, CompressedChunk> = BTreeMap::new();
-    for (seq, chunk) in done {
-        let chunk = chunk.map_err(|source| WriteError::Io {
+    let mut waiting = BTreeMap::new();
+    for (seq, ready) in done {
+        let ready = ready.map_err(|source| WriteError::Io {
             path: file.target.clone(),
             source,
         })?;
-        waiting.insert(seq, chunk);
-        while let Some(c) = waiting.remove(&next) {
-            file.chunk(&c)?;
+        waiting.insert(seq, ready);
+        while let Some(r) = waiting.remove(&next) {
+            file.write(&r)?;
             next += 1;
         }
     }
     if !waiting.is_empty() {
-        // A worker stopped without its chunk: only by panicking, which the scope re-raises.
+        // A worker stopped without its job: only by panicking, which the scope re-raises.
         return Err(WriteError::Stopped);
     }
     Ok(file)

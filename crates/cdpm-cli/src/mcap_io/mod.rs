@@ -10,10 +10,11 @@ mod writer;
 
 pub use chunk::MAX_CHUNK_SIZE;
 pub use chunked::{
-    ChunkCompression, ChunkOptions, Chunker, McapFileWriter, WriterStopped, with_chunk_writer,
+    ChunkCompression, ChunkOptions, Chunker, CopyIds, McapFileWriter, RawChunk, WriterStopped,
+    with_chunk_writer,
 };
 pub use error::{ReadError, ReadErrorKind, opcode_name};
-pub use reader::{McapEvent, McapFile, McapWalker};
+pub use reader::{ChunkSpan, McapEvent, McapFile, McapWalker, summary_max_ids};
 pub use stats::{ChannelStats, FileStats, scan};
 pub use writer::{AtomicMcapWriter, WriteError};
 

@@ -68,6 +68,40 @@ impl McapFile {
     }
 }
 
+/// The largest schema and channel IDs listed in the file's summary, if it has a readable
+/// one. A hint only (the summary is not otherwise trusted): e.g. for numbering new channels
+/// after the file's own.
+pub fn summary_max_ids(bytes: &[u8]) -> Option<(u16, u16)> {
+    // The footer: opcode, length, summary start, summary offset start, CRC; then the magic.
+    const FOOTER: usize = 1 + 8 + 8 + 8 + 4;
+    let n = bytes.len();
+    if n < 2 * MAGIC.len() + FOOTER || !bytes.ends_with(MAGIC) {
+        return None;
+    }
+    let footer = n - MAGIC.len() - FOOTER;
+    if bytes[footer] != op::FOOTER {
+        return None;
+    }
+    let start = u64::from_le_bytes(bytes[footer + 9..footer + 17].try_into().ok()?);
+    let start = usize::try_from(start)
+        .ok()
+        .filter(|&s| s >= MAGIC.len() && s < footer)?;
+    let (mut schemas, mut channels, mut pos) = (0u16, 0u16, start);
+    while pos < footer {
+        let (opcode, body, end) = split_record(&bytes[..footer], pos).ok()?;
+        if let (op::SCHEMA | op::CHANNEL, [a, b, ..]) = (opcode, body) {
+            let id = u16::from_le_bytes([*a, *b]);
+            if opcode == op::SCHEMA {
+                schemas = schemas.max(id);
+            } else {
+                channels = channels.max(id);
+            }
+        }
+        pos = end;
+    }
+    Some((schemas, channels))
+}
+
 /// What the walker hands out.
 #[derive(Debug)]
 pub enum McapEvent<'a> {
@@ -79,6 +113,9 @@ pub enum McapEvent<'a> {
     Channel(Arc<Channel<'a>>),
     /// A message, linked to its channel (and the channel to its schema).
     Message(Message<'a>),
+    /// The end of a chunk whose every record was read (only with
+    /// [`McapWalker::with_chunk_ends`]).
+    ChunkEnd(ChunkSpan<'a>),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -89,12 +126,32 @@ enum Phase {
     Done,
 }
 
-struct ChunkCursor {
+struct ChunkCursor<'a> {
     data: Vec<u8>,
     pos: usize,
     offset: usize,
     compression: String,
     records: u64,
+    /// Where the last record handed out starts in `data`.
+    last_record: usize,
+    /// The chunk as stored, and what a copy of it needs (with chunk ends reported).
+    span: Option<ChunkSpan<'a>>,
+}
+
+/// A chunk read to its end without damage ([`McapWalker::with_chunk_ends`]): its record as
+/// stored (for copying it unchanged) and its header, and the IDs of the schema and channel
+/// records inside it, repeats included.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChunkSpan<'a> {
+    /// The whole chunk record: opcode, length, header and compressed records.
+    pub record: &'a [u8],
+    pub message_start_time: u64,
+    pub message_end_time: u64,
+    pub compression: String,
+    pub compressed_size: u64,
+    pub uncompressed_size: u64,
+    pub schema_ids: Vec<u16>,
+    pub channel_ids: Vec<u16>,
 }
 
 /// An iterator over the schemas, channels and messages of MCAP bytes, in file order.
@@ -105,7 +162,8 @@ pub struct McapWalker<'a> {
     pos: usize,
     records: u64,
     phase: Phase,
-    chunk: Option<ChunkCursor>,
+    chunk: Option<ChunkCursor<'a>>,
+    chunk_ends: bool,
     schemas: HashMap<u16, Arc<Schema<'a>>>,
     channels: HashMap<u16, Arc<Channel<'a>>>,
     messages_read: u64,
@@ -121,11 +179,24 @@ impl<'a> McapWalker<'a> {
             records: 0,
             phase: Phase::Start,
             chunk: None,
+            chunk_ends: false,
             schemas: HashMap::new(),
             channels: HashMap::new(),
             messages_read: 0,
             last_log_time: None,
         }
+    }
+
+    /// Also hands out a [`McapEvent::ChunkEnd`] after the last record of each chunk.
+    pub fn with_chunk_ends(mut self) -> Self {
+        self.chunk_ends = true;
+        self
+    }
+
+    /// Where the last record handed out starts within the uncompressed records of its
+    /// chunk; `None` for a record outside chunks.
+    pub fn record_offset(&self) -> Option<u64> {
+        self.chunk.as_ref().map(|c| c.last_record as u64)
     }
 
     /// Offset of the next top-level record to read.
@@ -258,10 +329,11 @@ impl<'a> McapWalker<'a> {
         let chunk = self.chunk.as_mut()?;
         let at = chunk.pos;
         if at >= chunk.data.len() {
+            let span = chunk.span.take();
             self.chunk = None;
-            return Some(None);
+            return Some(span.map(|s| Ok(McapEvent::ChunkEnd(s))));
         }
-        let in_chunk = |chunk: &ChunkCursor, what: String| ReadErrorKind::InChunk {
+        let in_chunk = |chunk: &ChunkCursor<'_>, what: String| ReadErrorKind::InChunk {
             compression: display_compression(&chunk.compression),
             records_in_chunk: chunk.records,
             detail: format!(
@@ -290,6 +362,14 @@ impl<'a> McapWalker<'a> {
             }
         };
         chunk.records += 1;
+        chunk.last_record = at;
+        if let Some(span) = &mut chunk.span {
+            match &record {
+                Record::Schema { header, .. } => span.schema_ids.push(header.id),
+                Record::Channel(c) => span.channel_ids.push(c.id),
+                _ => {}
+            }
+        }
         match self.link(record) {
             Ok(Some(event)) => Some(Some(Ok(event))),
             Ok(None) => Some(None),
@@ -375,12 +455,24 @@ impl<'a> Iterator for McapWalker<'a> {
                 Record::Header(h) => return Some(Ok(McapEvent::Header(h))),
                 Record::Chunk { header, data } => match decompress(&header, &data) {
                     Ok(data) => {
+                        let span = self.chunk_ends.then(|| ChunkSpan {
+                            record: &buf[at..end],
+                            message_start_time: header.message_start_time,
+                            message_end_time: header.message_end_time,
+                            compression: header.compression.clone(),
+                            compressed_size: header.compressed_size,
+                            uncompressed_size: header.uncompressed_size,
+                            schema_ids: Vec::new(),
+                            channel_ids: Vec::new(),
+                        });
                         self.chunk = Some(ChunkCursor {
                             data,
                             pos: 0,
                             offset: at,
                             compression: header.compression,
                             records: 0,
+                            last_record: 0,
+                            span,
                         })
                     }
                     Err(detail) => {

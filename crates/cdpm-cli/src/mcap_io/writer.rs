@@ -42,6 +42,8 @@ pub enum WriteError {
     TooMany(&'static str),
     #[error("the output writer stopped unexpectedly")]
     Stopped,
+    #[error("{0} ID {1} is already used by another definition")]
+    IdTaken(&'static str, u16),
     #[error(transparent)]
     Cdr(#[from] ros2::CdrError),
     #[error(transparent)]

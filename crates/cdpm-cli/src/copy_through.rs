@@ -1,0 +1,117 @@
+//! The input's messages in `fuse`'s output: whole chunks where possible.
+//!
+//! Copying a message means writing it again and compressing it again, about a quarter of
+//! `fuse`'s output bytes. An input chunk whose channels and schemas keep their IDs in the
+//! output can instead be written as it is stored, still compressed (and checked: the reader
+//! has decompressed it and verified its CRC). [`CopyThrough`] decides, chunk by chunk, as the
+//! reader reads: the input's channels get output IDs from a [`CopyIds`] (their own where
+//! free), the messages of the open chunk wait, and at the chunk's end they go on as the
+//! chunk, or one by one when some channel or schema in it had to be renumbered, or when
+//! reading stopped inside it.
+
+use std::sync::Arc;
+
+use mcap::{Channel, Message};
+
+use crate::mcap_io::{ChunkSpan, CopyIds, RawChunk};
+
+/// One step of the copy, in output order.
+#[derive(Debug)]
+pub enum Copy<'a> {
+    /// An input channel, with its output channel and schema IDs: add it before what follows.
+    Channel {
+        channel: Arc<Channel<'a>>,
+        id: u16,
+        schema_id: u16,
+    },
+    /// A message to write again.
+    Message(Message<'a>),
+    /// A chunk to write as it is.
+    Chunk(RawChunk<'a>),
+}
+
+/// Turns what the reader reads into [`Copy`] steps; see the module documentation.
+pub struct CopyThrough<'a> {
+    ids: CopyIds,
+    /// The open chunk's messages, and their index entries (channel, log time, offset).
+    pending: Vec<Message<'a>>,
+    index: Vec<(u16, u64, u64)>,
+    /// Every channel and schema met in the open chunk kept its ID.
+    whole: bool,
+    out: Vec<Copy<'a>>,
+    /// Chunks copied whole, and messages copied one by one.
+    pub chunks: u64,
+    pub messages: u64,
+}
+
+impl<'a> CopyThrough<'a> {
+    pub fn new(ids: CopyIds) -> Self {
+        CopyThrough {
+            ids,
+            pending: Vec::new(),
+            index: Vec::new(),
+            whole: true,
+            out: Vec::new(),
+            chunks: 0,
+            messages: 0,
+        }
+    }
+
+    /// A channel, the first time the reader meets it.
+    pub fn channel(&mut self, c: &Arc<Channel<'a>>) {
+        // `None`: every ID is taken; the message path then renumbers (and fails alike).
+        if let Some((id, schema_id)) = self.ids.channel(c) {
+            self.out.push(Copy::Channel {
+                channel: Arc::clone(c),
+                id,
+                schema_id,
+            });
+        }
+    }
+
+    /// A message, at `record_offset` in its chunk's records (`None` outside chunks).
+    pub fn message(&mut self, m: Message<'a>, record_offset: Option<u64>) {
+        match record_offset {
+            Some(offset) => {
+                self.whole &= self.ids.kept_channel(m.channel.id);
+                self.index.push((m.channel.id, m.log_time, offset));
+                self.pending.push(m);
+            }
+            None => {
+                self.messages += 1;
+                self.out.push(Copy::Message(m));
+            }
+        }
+    }
+
+    /// The end of a chunk read without damage.
+    pub fn chunk_end(&mut self, span: ChunkSpan<'a>) {
+        let ids = &self.ids;
+        let whole = self.whole
+            && !self.pending.is_empty()
+            && span.schema_ids.iter().all(|&s| ids.kept_schema(s))
+            && span.channel_ids.iter().all(|&c| ids.kept_channel(c));
+        if whole {
+            self.chunks += 1;
+            self.pending.clear();
+            let index = std::mem::take(&mut self.index);
+            self.out.push(Copy::Chunk(RawChunk { span, index }));
+        } else {
+            self.interrupted();
+        }
+        self.whole = true;
+    }
+
+    /// Reading stopped (or the open chunk cannot go whole): its messages go one by one.
+    pub fn interrupted(&mut self) {
+        self.messages += self.pending.len() as u64;
+        self.out.extend(self.pending.drain(..).map(Copy::Message));
+        self.index.clear();
+        self.whole = true;
+    }
+
+    /// The steps decided so far.
+    pub fn take(&mut self) -> Vec<Copy<'a>> {
+        std::mem::take(&mut self.out)
+    }
+}
