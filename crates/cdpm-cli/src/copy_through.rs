@@ -115,3 +115,91 @@ impl<'a> CopyThrough<'a> {
         std::mem::take(&mut self.out)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use crate::commands::fuse::{FuseArgs, fuse};
+    use crate::commands::simulate::{ErrorModel, SimulateArgs, Trajectory, simulate};
+    use crate::mcap_io::chunked::tests::{Seen, check_structure, seen};
+    use crate::robot;
+
+    /// The input's messages in `output`, and the structure of `output` checked.
+    fn copied(output: &[u8], topics: &[&str]) -> Vec<Seen> {
+        let all = seen(output);
+        check_structure(output, &all);
+        let mut v: Vec<Seen> = all
+            .into_iter()
+            .filter(|m| topics.contains(&m.0.as_str()))
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn chunks_go_whole_when_ids_are_free_else_message_by_message() {
+        let dir = tempfile::tempdir().unwrap();
+        let spec = "builtin:paper_planar";
+        let robot = robot::load(Path::new(spec)).unwrap();
+        let sim = dir.path().join("sim.mcap");
+        let args = SimulateArgs {
+            robot: spec.into(),
+            output: sim.clone(),
+            trajectory: Trajectory::Circle,
+            seed: 5,
+            rate: 100.0,
+            samples: 12_000,
+            period: 10.0,
+            amplitude: None,
+            split_topics: false,
+            split_jitter_ms: 0.2,
+            json: false,
+            start_ns: 1_700_000_000_000_000_000,
+            errors: ErrorModel::default(),
+        };
+        simulate(&args, &robot).unwrap();
+        let input = std::fs::read(&sim).unwrap();
+        let topics = ["/joint_states", "/ground_truth"];
+        let mut expected = seen(&input);
+        expected.sort();
+
+        // A complete log: its summary lists its channels, ours are numbered after them, and
+        // every chunk is copied as stored.
+        let out = dir.path().join("out.mcap");
+        let r = fuse(
+            &FuseArgs::new(sim.clone(), spec.into(), out.clone()),
+            &robot,
+        )
+        .unwrap();
+        let c = r.copied.as_ref().unwrap();
+        assert!(c.chunks_copied_whole >= 2, "{c:?}");
+        assert_eq!(c.messages_copied_one_by_one, 0);
+        let output = std::fs::read(&out).unwrap();
+        assert_eq!(copied(&output, &topics), expected);
+        // Byte for byte: the input's second chunk record is in the output.
+        let chunk = crate::mcap_io::McapWalker::new(&input)
+            .with_chunk_ends()
+            .filter_map(|e| match e {
+                Ok(crate::mcap_io::McapEvent::ChunkEnd(s)) => Some(s.record.to_vec()),
+                _ => None,
+            })
+            .nth(1)
+            .unwrap();
+        assert!(output.windows(chunk.len()).any(|w| w == chunk));
+
+        // A cut log has no summary: ours take IDs 1.., the input's channels are renumbered and
+        // copied message by message; what was read is all there.
+        let cut = dir.path().join("cut.mcap");
+        std::fs::write(&cut, &input[..input.len() * 3 / 4]).unwrap();
+        let out = dir.path().join("out-cut.mcap");
+        let r = fuse(&FuseArgs::new(cut, spec.into(), out.clone()), &robot).unwrap();
+        assert!(r.read_error.is_some());
+        let c = r.copied.as_ref().unwrap();
+        assert_eq!(c.chunks_copied_whole, 0);
+        assert_eq!(c.messages_copied_one_by_one, r.input_counts.messages);
+        let got = copied(&std::fs::read(&out).unwrap(), &topics);
+        assert_eq!(got.len() as u64, r.input_counts.messages);
+        assert!(got.iter().all(|m| expected.binary_search(m).is_ok()));
+    }
+}

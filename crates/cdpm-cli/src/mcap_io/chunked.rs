@@ -1028,4 +1028,4 @@ fn write_in_order(
 
 #[cfg(test)]
 #[path = "chunked_tests.rs"]
-mod tests;
+pub(crate) mod tests;

@@ -50,9 +50,9 @@ fn input() -> Vec<u8> {
 }
 
 /// What a reader sees of a message.
-type Seen = (String, Option<String>, String, u32, u64, u64, Vec<u8>);
+pub(crate) type Seen = (String, Option<String>, String, u32, u64, u64, Vec<u8>);
 
-fn seen(bytes: &[u8]) -> Vec<Seen> {
+pub(crate) fn seen(bytes: &[u8]) -> Vec<Seen> {
     mcap::MessageStream::new(bytes)
         .unwrap()
         .map(|m| {
@@ -132,7 +132,7 @@ fn le_u64(b: &[u8]) -> u64 {
 }
 
 /// The summary, the indexes and both CRCs check out, and lead to every message.
-fn check_structure(bytes: &[u8], messages: &[Seen]) {
+pub(crate) fn check_structure(bytes: &[u8], messages: &[Seen]) {
     let summary = mcap::Summary::read(bytes).unwrap().unwrap();
     let stats = summary.stats.as_ref().unwrap();
     assert_eq!(stats.message_count as usize, messages.len());
@@ -151,19 +151,35 @@ fn check_structure(bytes: &[u8], messages: &[Seen]) {
     for (id, &n) in &stats.channel_message_counts {
         assert_eq!(n, per_topic(&summary.channels[id].topic));
     }
-    // Every message is reachable through the chunk and message indexes.
+    // Every message is reachable through the chunk and message indexes: each entry points
+    // at a message record of its channel and time in its (decompressed) chunk.
     let mut indexed = Vec::new();
     for ci in &summary.chunk_indexes {
+        let start = ci.chunk_start_offset as usize;
+        let end = start + ci.chunk_length as usize;
+        assert_eq!(bytes[start], op::CHUNK);
+        let Record::Chunk { header, data } =
+            mcap::parse_record(op::CHUNK, &bytes[start + 9..end]).unwrap()
+        else {
+            panic!("no chunk at {start}")
+        };
+        let records = crate::mcap_io::chunk::decompress(&header, &data).unwrap();
         for (channel, entries) in summary.read_message_indexes(bytes, ci).unwrap() {
             for e in entries {
-                let m = summary.seek_message(bytes, ci, &e).unwrap();
-                assert_eq!(m.channel.id, channel.id);
-                assert_eq!(m.log_time, e.log_time);
+                let at = e.offset as usize;
+                let len = le_u64(&records[at + 1..]) as usize;
+                let Record::Message { header, data } =
+                    mcap::parse_record(records[at], &records[at + 9..at + 9 + len]).unwrap()
+                else {
+                    panic!("no message at {at}")
+                };
+                assert_eq!(header.channel_id, channel.id);
+                assert_eq!(header.log_time, e.log_time);
                 indexed.push((
-                    m.channel.topic.clone(),
-                    m.sequence,
-                    m.log_time,
-                    m.data.to_vec(),
+                    channel.topic.clone(),
+                    header.sequence,
+                    header.log_time,
+                    data.to_vec(),
                 ));
             }
         }

@@ -2,7 +2,7 @@
 //! statistics, an atomic writer (the mcap crate's), and a chunked one for large outputs.
 
 mod chunk;
-mod chunked;
+pub(crate) mod chunked;
 mod error;
 mod reader;
 mod stats;
