@@ -142,8 +142,9 @@ pub struct FuseArgs {
     /// Output chunk compression.
     #[arg(long, value_enum, default_value_t = OutputCompression::Zstd)]
     pub compression: OutputCompression,
-    /// zstd compression level: higher is smaller and slower, negative levels are zstd's fast
-    /// modes (see the README for sizes and times).
+    /// zstd level of the chunks of JSON messages (Foxglove poses, diagnostics) and of input
+    /// messages copied one by one: higher is smaller and slower, negative levels are zstd's
+    /// fast modes (see the README for sizes and times).
     #[arg(
         long,
         value_name = "LEVEL",
@@ -151,6 +152,11 @@ pub struct FuseArgs {
         allow_negative_numbers = true
     )]
     pub compression_level: i32,
+    /// zstd level of the chunks of /cdpm/<estimator> poses. They are mostly the covariance's
+    /// 36 doubles, which compress little at any level, so they get chunks of their own at a
+    /// fast level.
+    #[arg(long, value_name = "LEVEL", default_value_t = -3, allow_negative_numbers = true)]
+    pub pose_compression_level: i32,
     /// Uncompressed size of the output's chunks [bytes].
     #[arg(long, value_name = "BYTES", default_value_t = 1 << 20)]
     pub chunk_size: usize,
@@ -189,6 +195,7 @@ impl FuseArgs {
             no_copy: false,
             compression: OutputCompression::Zstd,
             compression_level: 1,
+            pose_compression_level: -3,
             chunk_size: 1 << 20,
             batch: 4096,
             sequential: false,
@@ -287,20 +294,27 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
         path: args.input.clone(),
         source: Box::new(source),
     })?;
-    let level = args.compression_level;
-    if !(zstd::compression_level_range().contains(&level)) {
-        return Err(CliError::Usage(format!(
-            "--compression-level {level}: zstd levels go from {} to {}",
-            zstd::compression_level_range().start(),
-            zstd::compression_level_range().end()
-        )));
+    let levels = zstd::compression_level_range();
+    for (flag, level) in [
+        ("--compression-level", args.compression_level),
+        ("--pose-compression-level", args.pose_compression_level),
+    ] {
+        if !levels.contains(&level) {
+            return Err(CliError::Usage(format!(
+                "{flag} {level}: zstd levels go from {} to {}",
+                levels.start(),
+                levels.end()
+            )));
+        }
     }
+    let compression = |level| match args.compression {
+        OutputCompression::Zstd => ChunkCompression::Zstd(level),
+        OutputCompression::Lz4 => ChunkCompression::Lz4,
+        OutputCompression::None => ChunkCompression::None,
+    };
+    let pose_compression = compression(args.pose_compression_level);
     let chunk_options = ChunkOptions {
-        compression: match args.compression {
-            OutputCompression::Zstd => ChunkCompression::Zstd(level),
-            OutputCompression::Lz4 => ChunkCompression::Lz4,
-            OutputCompression::None => ChunkCompression::None,
-        },
+        compression: compression(args.compression_level),
         chunk_size: args.chunk_size.clamp(1 << 10, 1 << 28),
         ..ChunkOptions::default()
     };
@@ -329,9 +343,11 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
             w.first_ids(schema + 1, channel + 1);
         }
         let mut states = Vec::new();
+        let poses = w.add_group(pose_compression);
         for &est in &estimators {
             let base = format!("/cdpm/{}", est.name());
             let pose_id = w.add_ros2_channel::<PoseWithCovarianceStamped>(&base)?;
+            w.set_group(pose_id, poses);
             let fox_id = w.add_pose_in_frame_channel(&format!("{base}/foxglove"))?;
             states.push(EstimatorState::new(
                 est,
@@ -771,6 +787,7 @@ mod tests {
             no_copy: false,
             compression: OutputCompression::Zstd,
             compression_level: 1,
+            pose_compression_level: -3,
             chunk_size: 1 << 20,
             batch: 64,
             sequential: false,

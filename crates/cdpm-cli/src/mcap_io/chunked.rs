@@ -11,9 +11,11 @@
 //! interrupted write leaves no partial file under the output's name. The file does not
 //! depend on the number of threads.
 //!
-//! The layout is the mcap crate's: schema and channel records go into the chunk that is open
-//! when they are added, every message is indexed, and the summary repeats every schema and
-//! channel.
+//! The layout follows the mcap crate's (every message indexed, the summary repeating every
+//! schema and channel), with two differences: schema and channel records are written outside
+//! chunks, as they are added; and channels can be put in groups ([`Chunker::add_group`]),
+//! each with its own open chunk and compression, so that messages that compress alike are
+//! compressed together.
 
 use std::borrow::Cow;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
@@ -149,13 +151,25 @@ struct ChannelDef {
 }
 
 /// The records of a chunk, uncompressed, with what its header and message indexes need.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct ClosedChunk {
+    compression: ChunkCompression,
     records: Vec<u8>,
     /// Smallest and largest message log time.
     bounds: Option<(u64, u64)>,
     /// Channel, log time and record offset of each message, in record order.
     index: Vec<(u16, u64, u64)>,
+}
+
+impl ClosedChunk {
+    fn empty(compression: ChunkCompression, capacity: usize) -> Self {
+        ClosedChunk {
+            compression,
+            records: Vec::with_capacity(capacity),
+            bounds: None,
+            index: Vec::new(),
+        }
+    }
 }
 
 /// A chunk of the input, copied unchanged: its record as stored, and the channel, log time
@@ -248,11 +262,7 @@ impl Compressors {
     }
 
     /// Does a job: compresses a chunk, lays out the message indexes.
-    fn prepare<'a>(
-        &mut self,
-        compression: ChunkCompression,
-        job: Job<'a>,
-    ) -> std::io::Result<Ready<'a>> {
+    fn prepare<'a>(&mut self, job: Job<'a>) -> std::io::Result<Ready<'a>> {
         match job {
             Job::Records(r) => Ok(Ready::Records(r)),
             Job::Raw(raw) => {
@@ -269,9 +279,9 @@ impl Compressors {
                 }))
             }
             Job::Compress(c) => {
-                let data = self.compress(compression, &c.records)?;
+                let data = self.compress(c.compression, &c.records)?;
                 let bounds = c.bounds.unwrap_or((0, 0));
-                let name = compression.name();
+                let name = c.compression.name();
                 let mut record = Vec::with_capacity(data.len() + 64);
                 let at = open_record(&mut record, op::CHUNK);
                 record.extend_from_slice(&bounds.0.to_le_bytes());
@@ -472,7 +482,6 @@ trait ChunkSink<'a> {
 
 /// Compresses and writes on the producer's thread.
 struct InlineSink {
-    compression: ChunkCompression,
     compressors: Compressors,
     file: Option<McapFileWriter>,
     error: Option<WriteError>,
@@ -485,7 +494,7 @@ impl<'a> ChunkSink<'a> for InlineSink {
         };
         let done = self
             .compressors
-            .prepare(self.compression, job)
+            .prepare(job)
             .map_err(|source| WriteError::Io {
                 path: file.target.clone(),
                 source,
@@ -529,14 +538,19 @@ impl<'a> ChunkSink<'a> for ThreadSink<'a> {
     }
 }
 
-/// The producer's end: appends records to the open chunk, hands full chunks (and copied
-/// chunks) on, and keeps what the summary needs. Channel IDs, schema IDs and sequence
+/// The producer's end: appends messages to the open chunk of their channel's group, hands
+/// full chunks (and copied chunks) on, and keeps what the summary needs. Schema and channel
+/// records are written outside chunks as they are added, ahead of any chunk that uses them
+/// whichever group closes first. Channel IDs, schema IDs and sequence
 /// numbers are assigned as the mcap crate's writer does (the first free ID from 1, or from
 /// [`Chunker::first_ids`]; identical definitions shared), except for copies that keep their
 /// input IDs ([`Chunker::copy_channel_as`]).
 pub struct Chunker<'a> {
     chunk_size: usize,
-    open: ClosedChunk,
+    /// The open chunk of each group of channels, and the group's compression.
+    groups: Vec<ClosedChunk>,
+    /// The group of each channel that is not in the first.
+    group_of: HashMap<u16, usize>,
     sink: Box<dyn ChunkSink<'a> + 'a>,
     schema_ids: HashMap<SchemaDef, u16>,
     channel_ids: HashMap<ChannelDef, u16>,
@@ -554,10 +568,15 @@ pub struct Chunker<'a> {
 }
 
 impl<'a> Chunker<'a> {
-    fn new(chunk_size: usize, sink: Box<dyn ChunkSink<'a> + 'a>) -> Self {
+    fn new(
+        chunk_size: usize,
+        compression: ChunkCompression,
+        sink: Box<dyn ChunkSink<'a> + 'a>,
+    ) -> Self {
         Chunker {
             chunk_size,
-            open: ClosedChunk::default(),
+            groups: vec![ClosedChunk::empty(compression, 0)],
+            group_of: HashMap::new(),
             sink,
             schema_ids: HashMap::new(),
             channel_ids: HashMap::new(),
@@ -576,18 +595,43 @@ impl<'a> Chunker<'a> {
         WriterStopped
     }
 
-    fn close(&mut self) -> Result<(), WriterStopped> {
-        if self.open.records.is_empty() {
+    /// Hands on group `g`'s open chunk, if it holds anything.
+    fn close(&mut self, g: usize) -> Result<(), WriterStopped> {
+        let open = &self.groups[g];
+        if open.records.is_empty() {
             return Ok(());
         }
-        let cap = self.chunk_size + self.chunk_size / 8;
-        let next = ClosedChunk {
-            records: Vec::with_capacity(cap),
-            bounds: None,
-            index: Vec::with_capacity(self.open.index.len()),
-        };
-        let full = std::mem::replace(&mut self.open, next);
+        let next = ClosedChunk::empty(open.compression, self.chunk_size + self.chunk_size / 8);
+        let full = std::mem::replace(&mut self.groups[g], next);
         self.sink.put(Job::Compress(full))
+    }
+
+    fn close_all(&mut self) -> Result<(), WriterStopped> {
+        (0..self.groups.len()).try_for_each(|g| self.close(g))
+    }
+
+    /// A new group of channels whose chunks are compressed with `compression` (the first
+    /// group, of every channel not put elsewhere, has the [`ChunkOptions`]' compression).
+    /// Messages that compress alike are better compressed together: e.g. poses with
+    /// covariances (mostly incompressible doubles) apart from JSON text, at a faster setting.
+    pub fn add_group(&mut self, compression: ChunkCompression) -> usize {
+        self.groups.push(ClosedChunk::empty(compression, 0));
+        self.groups.len() - 1
+    }
+
+    /// Puts a channel's messages into group `group` (from [`Chunker::add_group`]).
+    pub fn set_group(&mut self, channel_id: u16, group: usize) {
+        if group < self.groups.len() {
+            self.group_of.insert(channel_id, group);
+        }
+    }
+
+    /// Writes records outside chunks, next in file order.
+    fn records(&mut self, records: Vec<u8>) -> Result<(), WriterStopped> {
+        if records.is_empty() {
+            return Ok(());
+        }
+        self.sink.put(Job::Records(records))
     }
 
     /// Where automatic IDs start (both at least 1): above a copied input's own IDs, so that
@@ -633,9 +677,11 @@ impl<'a> Chunker<'a> {
         let Some(id) = Self::free_id(&mut self.next_schema, &self.summary.schemas) else {
             return Err(self.fail(WriteError::TooMany("schemas")));
         };
-        schema_record(&mut self.open.records, id, &def);
+        let mut records = Vec::new();
+        schema_record(&mut records, id, &def);
         self.schema_ids.insert(def.clone(), id);
         self.summary.schemas.insert(id, def);
+        self.records(records)?;
         Ok(id)
     }
 
@@ -659,9 +705,11 @@ impl<'a> Chunker<'a> {
         let Some(id) = Self::free_id(&mut self.next_channel, &self.summary.channels) else {
             return Err(self.fail(WriteError::TooMany("channels")));
         };
-        channel_record(&mut self.open.records, id, &def);
+        let mut records = Vec::new();
+        channel_record(&mut records, id, &def);
         self.channel_ids.insert(def.clone(), id);
         self.summary.channels.insert(id, def);
+        self.records(records)?;
         Ok(id)
     }
 
@@ -757,10 +805,7 @@ impl<'a> Chunker<'a> {
             }
         }
         self.copied.insert(input.id, id);
-        if records.is_empty() {
-            return Ok(());
-        }
-        self.sink.put(Job::Records(records))
+        self.records(records)
     }
 
     fn message(
@@ -771,12 +816,13 @@ impl<'a> Chunker<'a> {
         publish_time: u64,
         data: &[u8],
     ) -> Result<(), WriterStopped> {
-        // Closed before a message, as the mcap crate does, and never without a message (a
-        // chunk of only schemas has no message index, which some readers take for damage).
-        if self.open.records.len() >= self.chunk_size && !self.open.index.is_empty() {
-            self.close()?;
+        // Closed before a message, as the mcap crate does: every chunk holds messages (a
+        // chunk without any has no message index, which some readers take for damage).
+        let g = self.group_of.get(&channel_id).copied().unwrap_or(0);
+        if self.groups[g].records.len() >= self.chunk_size {
+            self.close(g)?;
         }
-        let open = &mut self.open;
+        let open = &mut self.groups[g];
         let offset = open.records.len() as u64;
         open.records.push(op::MESSAGE);
         open.records
@@ -928,9 +974,9 @@ pub fn with_chunk_writer<'a, R>(
     // Runs `f`, flushes the open chunk; returns f's result, the summary, the first error on
     // the producer's side, and the file if the sink wrote it itself.
     let run = |sink: Box<dyn ChunkSink<'a> + 'a>| {
-        let mut c = Chunker::new(chunk_size, sink);
+        let mut c = Chunker::new(chunk_size, compression, sink);
         let r = f(&mut c);
-        let _ = c.close();
+        let _ = c.close_all();
         let summary = c.finish_summary();
         let error = c.error.take();
         (r, summary, error, c.sink.into_file())
@@ -944,7 +990,6 @@ pub fn with_chunk_writer<'a, R>(
         };
     if !parallel {
         let sink = InlineSink {
-            compression,
             compressors: Compressors::default(),
             file: Some(file),
             error: None,
@@ -961,7 +1006,7 @@ pub fn with_chunk_writer<'a, R>(
         for _ in 0..threads {
             let jobs = Arc::clone(&job_rx);
             let done = done_tx.clone();
-            scope.spawn(move || compress_worker(compression, &jobs, &done));
+            scope.spawn(move || compress_worker(&jobs, &done));
         }
         drop(done_tx);
         let writer = scope.spawn(move || write_in_order(file, done_rx));
@@ -980,11 +1025,7 @@ pub fn with_chunk_writer<'a, R>(
 
 type Done<'a> = (u64, std::io::Result<Ready<'a>>);
 
-fn compress_worker<'a>(
-    compression: ChunkCompression,
-    jobs: &Mutex<Receiver<(u64, Job<'a>)>>,
-    done: &SyncSender<Done<'a>>,
-) {
+fn compress_worker<'a>(jobs: &Mutex<Receiver<(u64, Job<'a>)>>, done: &SyncSender<Done<'a>>) {
     let mut compressors = Compressors::default();
     loop {
         let job = match jobs.lock() {
@@ -992,10 +1033,7 @@ fn compress_worker<'a>(
             Err(_) => return,
         };
         let Ok((seq, job)) = job else { return };
-        if done
-            .send((seq, compressors.prepare(compression, job)))
-            .is_err()
-        {
+        if done.send((seq, compressors.prepare(job))).is_err() {
             return;
         }
     }

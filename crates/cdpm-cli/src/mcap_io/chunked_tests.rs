@@ -85,6 +85,12 @@ fn write(
         let pose = c
             .add_ros2_channel::<PoseWithCovarianceStamped>("/cdpm/fusion")
             .unwrap();
+        // The poses in chunks of their own, compressed otherwise.
+        let group = c.add_group(match options.compression {
+            ChunkCompression::Zstd(_) => ChunkCompression::Zstd(-3),
+            _ => ChunkCompression::None,
+        });
+        c.set_group(pose, group);
         let fox = c
             .add_pose_in_frame_channel("/cdpm/fusion/foxglove")
             .unwrap();
@@ -234,7 +240,28 @@ fn same_messages_as_the_mcap_writer_and_valid_indexes() {
         };
         let bytes = write(dir.path(), "inline.mcap", &input, &options, false, 1);
         let messages = seen(&bytes);
-        assert_eq!(messages, reference, "{compression:?}");
+        // The same messages; in file order, each channel's in order (the groups' chunks
+        // interleave).
+        let sorted = |m: &[Seen]| {
+            let mut v = m.to_vec();
+            v.sort();
+            v
+        };
+        assert!(sorted(&messages) == sorted(&reference), "{compression:?}");
+        for topic in [
+            "/joint_states",
+            "/raw",
+            "/cdpm/fusion",
+            "/cdpm/fusion/foxglove",
+        ] {
+            let of = |m: &[Seen]| {
+                m.iter()
+                    .filter(|x| x.0 == topic)
+                    .cloned()
+                    .collect::<Vec<_>>()
+            };
+            assert!(of(&messages) == of(&reference), "{topic} {compression:?}");
+        }
         check_structure(&bytes, &messages);
         // Our own reader reads it to the end, chunk CRCs included.
         let stats = crate::mcap_io::scan(&bytes);
