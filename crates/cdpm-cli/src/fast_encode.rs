@@ -3,8 +3,6 @@
 //! `serde_json` of the diagnostics), without the per-message allocations and serde
 //! machinery. The tests check the bytes against the serde encoders.
 
-use std::io::Write as _;
-
 /// `geometry_msgs/msg/PoseWithCovarianceStamped` as CDR little endian (encapsulation header
 /// included), appended to `buf` (cleared first).
 pub fn pose_with_covariance_stamped(
@@ -31,6 +29,22 @@ pub fn pose_with_covariance_stamped(
     }
 }
 
+/// An unsigned integer in decimal, as `Display` writes it (without `core::fmt`, which costs
+/// more than the digits at some ten integers per sample).
+fn put_uint(buf: &mut Vec<u8>, mut v: u64) {
+    let mut digits = [0u8; 20];
+    let mut i = digits.len();
+    loop {
+        i -= 1;
+        digits[i] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    buf.extend_from_slice(&digits[i..]);
+}
+
 /// A number as serde_json writes it (`null` when not finite).
 fn json_f64(buf: &mut Vec<u8>, v: f64) {
     // Writing to a Vec cannot fail.
@@ -52,11 +66,11 @@ pub fn pose_in_frame(
     orientation: [f64; 4],
 ) {
     buf.clear();
-    let _ = write!(
-        buf,
-        "{{\"timestamp\":{{\"sec\":{},\"nsec\":{}}},\"frame_id\":",
-        timestamp.sec, timestamp.nsec
-    );
+    buf.extend_from_slice(b"{\"timestamp\":{\"sec\":");
+    put_uint(buf, u64::from(timestamp.sec));
+    buf.extend_from_slice(b",\"nsec\":");
+    put_uint(buf, u64::from(timestamp.nsec));
+    buf.extend_from_slice(b"},\"frame_id\":");
     buf.extend_from_slice(frame_json);
     buf.extend_from_slice(b",\"pose\":{\"position\":{\"x\":");
     json_f64(buf, position[0]);
@@ -89,7 +103,8 @@ pub struct DiagFields<'a> {
 /// Starts the diagnostics message (`buf` cleared first).
 pub fn diag_start(buf: &mut Vec<u8>, timestamp_ns: u64) {
     buf.clear();
-    let _ = write!(buf, "{{\"timestamp_ns\":{timestamp_ns}");
+    buf.extend_from_slice(b"{\"timestamp_ns\":");
+    put_uint(buf, timestamp_ns);
 }
 
 /// Adds an estimator's entry; entries must come in the order of their names (as the
@@ -97,11 +112,13 @@ pub fn diag_start(buf: &mut Vec<u8>, timestamp_ns: u64) {
 pub fn diag_entry(buf: &mut Vec<u8>, name: &str, e: &DiagFields<'_>) {
     buf.push(b',');
     json_string(buf, name);
-    let _ = write!(
-        buf,
-        ":{{\"converged\":{},\"iterations\":{},\"cost\":",
-        e.converged, e.iterations
-    );
+    buf.extend_from_slice(if e.converged {
+        b":{\"converged\":true,\"iterations\":"
+    } else {
+        b":{\"converged\":false,\"iterations\":"
+    });
+    put_uint(buf, u64::from(e.iterations));
+    buf.extend_from_slice(b",\"cost\":");
     match e.cost {
         Some(c) => json_f64(buf, c),
         None => buf.extend_from_slice(b"null"),
@@ -129,6 +146,26 @@ mod tests {
     use crate::ros2::{
         self, Header, Point, Pose, PoseWithCovariance, PoseWithCovarianceStamped, Quaternion, Time,
     };
+
+    #[test]
+    fn integers_as_display_writes_them() {
+        let mut buf = Vec::new();
+        for v in [
+            0,
+            1,
+            9,
+            10,
+            99,
+            100,
+            4_294_967_295,
+            1_700_000_000_000_000_001,
+            u64::MAX,
+        ] {
+            buf.clear();
+            put_uint(&mut buf, v);
+            assert_eq!(String::from_utf8_lossy(&buf), v.to_string());
+        }
+    }
 
     #[test]
     fn cdr_matches_serde() {

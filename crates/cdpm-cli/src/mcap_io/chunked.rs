@@ -549,20 +549,17 @@ pub struct Chunker<'a> {
     chunk_size: usize,
     /// The open chunk of each group of channels, and the group's compression.
     groups: Vec<ClosedChunk>,
-    /// The group of each channel that is not in the first.
-    group_of: HashMap<u16, usize>,
+    /// Per output channel ID: its group, next sequence number and message count (a vector,
+    /// not a map: several lookups per message).
+    channels: Vec<ChannelState>,
     sink: Box<dyn ChunkSink<'a> + 'a>,
     schema_ids: HashMap<SchemaDef, u16>,
     channel_ids: HashMap<ChannelDef, u16>,
     next_schema: u16,
     next_channel: u16,
     summary: SummaryContent,
-    /// Input channel ID → output channel ID, for copied channels.
-    copied: HashMap<u16, u16>,
-    /// Next sequence number of each output channel (by ID).
-    sequences: HashMap<u16, u32>,
-    /// Messages per output channel.
-    counts: BTreeMap<u16, u64>,
+    /// Input channel ID → output channel ID (0: not copied yet).
+    copied: Vec<u16>,
     /// Why writing stopped on the producer's side.
     error: Option<WriteError>,
 }
@@ -576,16 +573,14 @@ impl<'a> Chunker<'a> {
         Chunker {
             chunk_size,
             groups: vec![ClosedChunk::empty(compression, 0)],
-            group_of: HashMap::new(),
+            channels: Vec::new(),
             sink,
             schema_ids: HashMap::new(),
             channel_ids: HashMap::new(),
             next_schema: 1,
             next_channel: 1,
             summary: SummaryContent::default(),
-            copied: HashMap::new(),
-            sequences: HashMap::new(),
-            counts: BTreeMap::new(),
+            copied: Vec::new(),
             error: None,
         }
     }
@@ -622,8 +617,32 @@ impl<'a> Chunker<'a> {
     /// Puts a channel's messages into group `group` (from [`Chunker::add_group`]).
     pub fn set_group(&mut self, channel_id: u16, group: usize) {
         if group < self.groups.len() {
-            self.group_of.insert(channel_id, group);
+            self.state(channel_id).group = group;
         }
+    }
+
+    fn state(&mut self, channel_id: u16) -> &mut ChannelState {
+        let i = usize::from(channel_id);
+        if i >= self.channels.len() {
+            self.channels.resize(i + 1, ChannelState::default());
+        }
+        &mut self.channels[i]
+    }
+
+    /// The output ID of a copied input channel.
+    fn copied_as(&self, input: u16) -> Option<u16> {
+        self.copied
+            .get(usize::from(input))
+            .copied()
+            .filter(|&id| id != 0)
+    }
+
+    fn set_copied(&mut self, input: u16, id: u16) {
+        let i = usize::from(input);
+        if i >= self.copied.len() {
+            self.copied.resize(i + 1, 0);
+        }
+        self.copied[i] = id;
     }
 
     /// Writes records outside chunks, next in file order.
@@ -709,6 +728,7 @@ impl<'a> Chunker<'a> {
         channel_record(&mut records, id, &def);
         self.channel_ids.insert(def.clone(), id);
         self.summary.channels.insert(id, def);
+        self.state(id).defined = true;
         self.records(records)?;
         Ok(id)
     }
@@ -747,7 +767,7 @@ impl<'a> Chunker<'a> {
     /// Adds (once) the output copy of an input channel and its schema, with new IDs; returns
     /// its output ID.
     pub fn copy_channel(&mut self, input: &Channel<'_>) -> Result<u16, WriterStopped> {
-        if let Some(&id) = self.copied.get(&input.id) {
+        if let Some(id) = self.copied_as(input.id) {
             return Ok(id);
         }
         let schema_id = match &input.schema {
@@ -760,7 +780,7 @@ impl<'a> Chunker<'a> {
             &input.message_encoding,
             &input.metadata,
         )?;
-        self.copied.insert(input.id, id);
+        self.set_copied(input.id, id);
         Ok(id)
     }
 
@@ -802,9 +822,10 @@ impl<'a> Chunker<'a> {
             None => {
                 channel_record(&mut records, id, &def);
                 self.summary.channels.insert(id, def);
+                self.state(id).defined = true;
             }
         }
-        self.copied.insert(input.id, id);
+        self.set_copied(input.id, id);
         self.records(records)
     }
 
@@ -818,7 +839,9 @@ impl<'a> Chunker<'a> {
     ) -> Result<(), WriterStopped> {
         // Closed before a message, as the mcap crate does: every chunk holds messages (a
         // chunk without any has no message index, which some readers take for damage).
-        let g = self.group_of.get(&channel_id).copied().unwrap_or(0);
+        let state = self.state(channel_id);
+        state.messages += 1;
+        let g = state.group;
         if self.groups[g].records.len() >= self.chunk_size {
             self.close(g)?;
         }
@@ -835,7 +858,6 @@ impl<'a> Chunker<'a> {
         open.index.push((channel_id, log_time, offset));
         open.bounds = Some(widen(open.bounds, log_time, log_time));
         self.summary.stats.bounds = Some(widen(self.summary.stats.bounds, log_time, log_time));
-        *self.counts.entry(channel_id).or_insert(0) += 1;
         Ok(())
     }
 
@@ -849,10 +871,10 @@ impl<'a> Chunker<'a> {
     /// input IDs ([`Chunker::copy_channel_as`]).
     pub fn copy_chunk(&mut self, raw: RawChunk<'a>) -> Result<(), WriterStopped> {
         for &(channel, log_time, _) in &raw.index {
-            if self.copied.get(&channel) != Some(&channel) {
+            if self.copied_as(channel) != Some(channel) {
                 return Err(self.fail(WriteError::UnknownChannel(channel)));
             }
-            *self.counts.entry(channel).or_insert(0) += 1;
+            self.state(channel).messages += 1;
             self.summary.stats.bounds = Some(widen(self.summary.stats.bounds, log_time, log_time));
         }
         self.sink.put(Job::Raw(raw))
@@ -866,21 +888,40 @@ impl<'a> Chunker<'a> {
         publish_time: u64,
         data: &[u8],
     ) -> Result<(), WriterStopped> {
-        if !self.summary.channels.contains_key(&channel_id) {
+        let defined = self
+            .channels
+            .get(usize::from(channel_id))
+            .is_some_and(|c| c.defined);
+        if !defined {
             return Err(self.fail(WriteError::UnknownChannel(channel_id)));
         }
-        let seq = self.sequences.entry(channel_id).or_insert(0);
-        let sequence = *seq;
-        *seq = seq.wrapping_add(1);
+        let state = self.state(channel_id);
+        let sequence = state.sequence;
+        state.sequence = sequence.wrapping_add(1);
         self.message(channel_id, sequence, log_time, publish_time, data)
     }
 
     /// The summary's content, once everything is written.
     fn finish_summary(&mut self) -> SummaryContent {
         let mut s = std::mem::take(&mut self.summary);
-        s.stats.channel_message_counts = std::mem::take(&mut self.counts);
+        s.stats.channel_message_counts = self
+            .channels
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.messages > 0)
+            .map(|(id, c)| (id as u16, c.messages))
+            .collect();
         s
     }
+}
+
+/// What the chunker tracks per output channel.
+#[derive(Debug, Clone, Copy, Default)]
+struct ChannelState {
+    defined: bool,
+    group: usize,
+    sequence: u32,
+    messages: u64,
 }
 
 fn widen(b: Option<(u64, u64)>, lo: u64, hi: u64) -> (u64, u64) {
