@@ -3,6 +3,7 @@
 
 pub mod cli;
 pub mod commands;
+pub mod copy_through;
 pub mod error;
 pub mod fast_encode;
 pub mod format;
@@ -12,6 +13,7 @@ pub mod joint_names;
 pub mod log_input;
 pub mod mcap_io;
 pub mod metrics;
+pub mod pipeline;
 pub mod robot;
 pub mod ros2;
 pub mod svg;

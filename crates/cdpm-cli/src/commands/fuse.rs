@@ -1,28 +1,28 @@
 //! `cdpm fuse`: pose estimates over a log, written next to the input's messages.
 
-use std::collections::VecDeque;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
-use cdpm_analysis::{BatchInput, BatchOutput, DynRobot};
-use cdpm_core::{Method, PoseModel, SolverOptions};
+use cdpm_analysis::DynRobot;
+use cdpm_core::{Method, SolverOptions};
 use clap::{Args, ValueEnum};
-use mcap::{Compression, WriteOptions};
 use serde::Serialize;
 
 use crate::cli::JointPatternArgs;
+use crate::copy_through::CopyThrough;
 use crate::error::{CliError, print_stdout};
-use crate::fast_encode;
-use crate::foxglove;
 use crate::input::{JointMap, Partial};
 use crate::log_input::LogInput;
 use crate::mcap_io::{
-    AtomicMcapWriter, McapEvent, McapFile, ReadError, WriteQueue, WriterStopped, with_writer_thread,
+    ChunkCompression, ChunkOptions, CopyIds, McapEvent, McapFile, McapFileWriter, ReadError,
+    WriterStopped, summary_max_ids, with_chunk_writer,
 };
-use crate::metrics::{ErrorAccumulator, EstimatorErrors, Truth};
+use crate::metrics::EstimatorErrors;
+use crate::pipeline::{self, Batch, EstimatorState, OutputStage, Segment, SolveStage, Submit};
 use crate::robot;
-use crate::ros2::{PoseWithCovarianceStamped, Time};
+use crate::ros2::PoseWithCovarianceStamped;
 
 /// Help text after the options.
 pub const AFTER_HELP: &str = "\
@@ -142,9 +142,31 @@ pub struct FuseArgs {
     /// Output chunk compression.
     #[arg(long, value_enum, default_value_t = OutputCompression::Zstd)]
     pub compression: OutputCompression,
+    /// zstd level of the chunks of JSON messages (Foxglove poses, diagnostics) and of input
+    /// messages copied one by one: higher is smaller and slower, negative levels are zstd's
+    /// fast modes (see the README for sizes and times).
+    #[arg(
+        long,
+        value_name = "LEVEL",
+        default_value_t = 1,
+        allow_negative_numbers = true
+    )]
+    pub compression_level: i32,
+    /// zstd level of the chunks of /cdpm/<estimator> poses. They are mostly the covariance's
+    /// 36 doubles, which compress little at any level, so they get chunks of their own at a
+    /// fast level.
+    #[arg(long, value_name = "LEVEL", default_value_t = -3, allow_negative_numbers = true)]
+    pub pose_compression_level: i32,
+    /// Uncompressed size of the output's chunks [bytes].
+    #[arg(long, value_name = "BYTES", default_value_t = 1 << 20)]
+    pub chunk_size: usize,
     /// Samples per solver batch.
     #[arg(long, default_value_t = 4096, hide = true)]
     pub batch: usize,
+    /// Run every stage on one thread. The output is the same, byte for byte; by default the
+    /// reader, each estimator and the writer run on their own threads.
+    #[arg(long)]
+    pub sequential: bool,
     /// Print nothing on stdout but the final summary line.
     #[arg(short, long)]
     pub quiet: bool,
@@ -172,7 +194,11 @@ impl FuseArgs {
             align_samples: 1,
             no_copy: false,
             compression: OutputCompression::Zstd,
+            compression_level: 1,
+            pose_compression_level: -3,
+            chunk_size: 1 << 20,
             batch: 4096,
+            sequential: false,
             quiet: false,
         }
     }
@@ -192,6 +218,14 @@ pub struct EstimatorReport {
     pub errors: Option<EstimatorErrors>,
 }
 
+/// How the input went into the output: its chunks as they were stored where their channels
+/// kept their IDs, else message by message.
+#[derive(Debug, Clone, Serialize)]
+pub struct CopyCounts {
+    pub chunks_copied_whole: u64,
+    pub messages_copied_one_by_one: u64,
+}
+
 /// Everything `fuse` reports (`--report` writes this).
 #[derive(Debug, Clone, Serialize)]
 pub struct FuseReport {
@@ -201,23 +235,13 @@ pub struct FuseReport {
     pub input_counts: InputCounts,
     pub ground_truth_topic: String,
     pub ground_truth_matched: u64,
+    /// How the input was copied into the output (none with `--no-copy`).
+    pub copied: Option<CopyCounts>,
     pub align_samples: usize,
     pub estimators: Vec<EstimatorReport>,
     pub seconds: f64,
     /// Where reading stopped, if the input is damaged.
     pub read_error: Option<String>,
-}
-
-struct EstState {
-    est: Estimator,
-    pose_id: u16,
-    fox_id: u16,
-    x0: Vec<f64>,
-    acc: ErrorAccumulator,
-    converged: u64,
-    not_converged: u64,
-    failed: u64,
-    iterations: u64,
 }
 
 /// Runs the estimators over a log; returns the report (also when the input is damaged: then
@@ -226,7 +250,7 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
     let started = Instant::now();
     let desc = robot.description();
     let model = robot.model();
-    let (m, n) = (robot.cables(), robot.dof());
+    let n = robot.dof();
     let patterns = args.joints.patterns()?;
     let map = JointMap::new(desc, &patterns);
     let topics: Vec<String> = if args.topic.is_empty() {
@@ -270,135 +294,102 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
         path: args.input.clone(),
         source: Box::new(source),
     })?;
-    let compression = match args.compression {
-        OutputCompression::Zstd => Some(Compression::Zstd),
-        OutputCompression::Lz4 => Some(Compression::Lz4),
-        OutputCompression::None => None,
-    };
-    let options = WriteOptions::new()
-        .profile("ros2")
-        .library(concat!("cdpm/", env!("CARGO_PKG_VERSION")))
-        .compression(compression)
-        .compression_level(1)
-        .compression_threads(0);
-    let mut w = AtomicMcapWriter::create_with_options(&args.output, options)?;
-    let mut states = Vec::new();
-    for &est in &estimators {
-        let base = format!("/cdpm/{}", est.name());
-        let pose_id = w.add_ros2_channel::<PoseWithCovarianceStamped>(&base)?;
-        let fox_id = w.add_pose_in_frame_channel(&format!("{base}/foxglove"))?;
-        states.push(EstState {
-            est,
-            pose_id,
-            fox_id,
-            x0: x_init.clone(),
-            acc: ErrorAccumulator::new(args.align_samples),
-            converged: 0,
-            not_converged: 0,
-            failed: 0,
-            iterations: 0,
-        });
+    let levels = zstd::compression_level_range();
+    for (flag, level) in [
+        ("--compression-level", args.compression_level),
+        ("--pose-compression-level", args.pose_compression_level),
+    ] {
+        if !levels.contains(&level) {
+            return Err(CliError::Usage(format!(
+                "{flag} {level}: zstd levels go from {} to {}",
+                levels.start(),
+                levels.end()
+            )));
+        }
     }
-    let diag_id = w.add_json_channel("/cdpm/diagnostics", "cdpm.Diagnostics", DIAG_SCHEMA)?;
-
-    let progress = progress_bar(file.bytes().len() as u64);
-    let mut input = LogInput::new(map, topics, gt_topic.clone(), tol);
-    let mut ready: Vec<Partial> = Vec::new();
-    let mut pending_eval: VecDeque<(u64, Vec<[f64; 3]>)> = VecDeque::new();
-    let mut matched = 0u64;
-    let mut read_error: Option<ReadError> = None;
-    let mut solver = Solver {
-        robot,
-        model,
-        m,
-        n,
-        frame: desc.log.frame_id.clone(),
-        batch,
-        buf: Batch::default(),
-        enc: Encoder {
-            buf: Vec::new(),
-            frame_json: {
-                let mut f = Vec::new();
-                fast_encode::json_string(&mut f, &desc.log.frame_id);
-                f
-            },
-        },
+    let compression = |level| match args.compression {
+        OutputCompression::Zstd => ChunkCompression::Zstd(level),
+        OutputCompression::Lz4 => ChunkCompression::Lz4,
+        OutputCompression::None => ChunkCompression::None,
     };
-
-    let (written, looped) = with_writer_thread(w, |q| -> Result<(), CliError> {
-        let mut walker = file.walk();
-        let mut k = 0u64;
-        loop {
-            let ev = match walker.next() {
-                None => break,
-                Some(Err(e)) => {
-                    read_error = Some(e);
-                    break;
-                }
-                Some(Ok(ev)) => ev,
-            };
-            let msg = match ev {
-                McapEvent::Channel(c) => {
-                    input.channel(&c);
-                    continue;
-                }
-                McapEvent::Message(msg) => msg,
-                _ => continue,
-            };
-            k += 1;
-            if k.is_multiple_of(8192) {
-                progress.set_position(walker.position());
-            }
-            input.message(&msg, &mut ready);
-            if !args.no_copy {
-                q.copy_message(msg).map_err(stopped)?;
-            }
-            if !ready.is_empty() {
-                for p in ready.drain(..) {
-                    solver.buf.push(p);
-                }
-                if solver.buf.len() >= batch {
-                    solver.run(&mut states, q, diag_id, &mut pending_eval)?;
-                    evaluate(
-                        &mut pending_eval,
-                        &input.truth,
-                        &mut states,
-                        tol,
-                        false,
-                        &mut matched,
-                    );
-                }
-            }
+    let pose_compression = compression(args.pose_compression_level);
+    let chunk_options = ChunkOptions {
+        compression: compression(args.compression_level),
+        chunk_size: args.chunk_size.clamp(1 << 10, 1 << 28),
+        ..ChunkOptions::default()
+    };
+    let mut solvers = Vec::new();
+    for &est in &estimators {
+        solvers.push(SolveStage::new(
+            robot,
+            est,
+            SolverOptions::default(),
+            x_init.clone(),
+        ));
+    }
+    let parallel = !args.sequential;
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get().min(8));
+    let out_file = McapFileWriter::create(&args.output, &chunk_options)?;
+    let progress = progress_bar(file.bytes().len() as u64);
+    let input = LogInput::new(map, topics, gt_topic.clone(), tol);
+    let file = &file;
+    let (written, staged) = with_chunk_writer(out_file, &chunk_options, parallel, threads, |w| {
+        if !args.no_copy
+            && let Some((schema, channel)) = summary_max_ids(file.bytes())
+            && schema.max(channel) < 60_000
+        {
+            // Ours after the input's: the input's channels keep their IDs, and its chunks can
+            // be copied whole.
+            w.first_ids(schema + 1, channel + 1);
         }
-        input.finish(&mut ready);
-        for p in ready.drain(..) {
-            solver.buf.push(p);
+        let mut states = Vec::new();
+        let poses = w.add_group(pose_compression);
+        for &est in &estimators {
+            let base = format!("/cdpm/{}", est.name());
+            let pose_id = w.add_ros2_channel::<PoseWithCovarianceStamped>(&base)?;
+            w.set_group(pose_id, poses);
+            let fox_id = w.add_pose_in_frame_channel(&format!("{base}/foxglove"))?;
+            states.push(EstimatorState::new(
+                est,
+                pose_id,
+                fox_id,
+                args.align_samples,
+            ));
         }
-        solver.run(&mut states, q, diag_id, &mut pending_eval)?;
-        evaluate(
-            &mut pending_eval,
-            &input.truth,
-            &mut states,
-            tol,
-            true,
-            &mut matched,
-        );
-        Ok(())
+        let diag_id = w.add_json_channel("/cdpm/diagnostics", "cdpm.Diagnostics", DIAG_SCHEMA)?;
+        let copy = (!args.no_copy).then(|| CopyThrough::new(CopyIds::new(w.ids())));
+        let mut output = OutputStage::new(robot, &desc.log.frame_id, states, diag_id, tol);
+        let (read, looped) = pipeline::run(parallel, solvers, &mut output, w, |submit| {
+            read_segments(file, input, batch, copy, &progress, submit)
+        });
+        Ok::<_, WriterStopped>((output, read, looped))
     });
-    // A write error stops the loop: the writer's error is the one to report.
+    // A write error stops the stages: the writer's error is the one to report.
     let out = written?;
+    let (output, read, looped) =
+        staged.map_err(|_| CliError::Data("the output writer stopped".into()))?;
     looped?;
-
-    let LogInput { counts, truth, .. } = input;
+    let ReadOutcome {
+        input,
+        error: read_error,
+        copied,
+    } = read;
+    let counts = input.counts;
     progress.finish_and_clear();
 
+    let OutputStage {
+        states,
+        truth,
+        matched,
+        ..
+    } = output;
     let has_truth = !truth.is_empty();
     let estimators = states
         .into_iter()
         .map(|s| {
             let solved = s.converged + s.not_converged;
             EstimatorReport {
-                estimator: s.est,
+                estimator: s.estimator,
                 converged: s.converged,
                 not_converged: s.not_converged,
                 failed: s.failed,
@@ -421,6 +412,7 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
         input_counts: counts,
         ground_truth_topic: gt_topic,
         ground_truth_matched: matched,
+        copied,
         align_samples: args.align_samples.max(1),
         estimators,
         seconds: started.elapsed().as_secs_f64(),
@@ -451,233 +443,117 @@ const DIAG_SCHEMA: &str = r##"{
   }
 }"##;
 
-/// Matches estimates to ground truth once the truth around them has been read.
-fn evaluate(
-    pending: &mut VecDeque<(u64, Vec<[f64; 3]>)>,
-    truth: &Truth,
-    states: &mut [EstState],
-    tol: u64,
-    all: bool,
-    matched: &mut u64,
-) {
-    if truth.is_empty() && !all {
-        // Keep nothing while no truth has been seen: estimates before the first truth
-        // message are matched at the end.
-        if pending.len() > 1 << 16 {
-            // Logs without ground truth: do not hold estimates forever.
-            let newest = pending.back().map_or(0, |p| p.0);
-            while pending
-                .front()
-                .is_some_and(|p| p.0 + 10_000_000_000 < newest)
-            {
-                pending.pop_front();
-            }
-        }
-        return;
-    }
-    let latest = truth.samples.last().map_or(0, |s| s.0);
-    while let Some((t, _)) = pending.front() {
-        if !all && t.saturating_add(tol) >= latest {
-            break;
-        }
-        let Some((t, poses)) = pending.pop_front() else {
-            break;
-        };
-        let Some(g) = truth.nearest(t, tol) else {
-            continue;
-        };
-        *matched += 1;
-        for (s, p) in states.iter_mut().zip(&poses) {
-            s.acc.add([p[0] - g[0], p[1] - g[1], p[2] - g[2]]);
-        }
-    }
+/// What reading left: the reader (its counts), where reading stopped if the input is
+/// damaged, and how the input was copied.
+struct ReadOutcome {
+    input: LogInput,
+    error: Option<ReadError>,
+    copied: Option<CopyCounts>,
 }
 
-fn stopped(_: WriterStopped) -> CliError {
-    CliError::Data("the output writer stopped".into())
-}
-
-/// Samples waiting for the solver, as the row-major arrays of a [`BatchInput`].
-#[derive(Default)]
-struct Batch {
-    t: Vec<u64>,
-    log_time: Vec<u64>,
-    lengths: Vec<f64>,
-    theta: Vec<f64>,
-    phi: Vec<f64>,
-    total: u64,
-}
-
-impl Batch {
-    fn len(&self) -> usize {
-        self.t.len()
-    }
-    fn push(&mut self, p: Partial) {
-        self.total += 1;
-        self.t.push(p.t);
-        self.log_time.push(p.log_time);
-        for i in 0..p.values.len() / 3 {
-            self.lengths.push(p.values[3 * i]);
-            self.theta.push(p.values[3 * i + 1]);
-            self.phi.push(p.values[3 * i + 2]);
-        }
-    }
-    fn clear(&mut self) {
-        self.t.clear();
-        self.log_time.clear();
-        self.lengths.clear();
-        self.theta.clear();
-        self.phi.clear();
-    }
-}
-
-struct Solver<'r> {
-    robot: &'r DynRobot,
-    model: PoseModel,
-    m: usize,
-    n: usize,
-    frame: String,
+/// Reads the log, handing on a [`Segment`] each time `batch` samples are complete, and a last
+/// one at the end (or where reading stopped). `copy`: how to copy the input through (none
+/// with `--no-copy`).
+fn read_segments<'a>(
+    file: &'a McapFile,
+    mut input: LogInput,
     batch: usize,
-    buf: Batch,
-    enc: Encoder,
-}
-
-/// Reused output buffers.
-struct Encoder {
-    buf: Vec<u8>,
-    /// The frame id as JSON.
-    frame_json: Vec<u8>,
-}
-
-impl Solver<'_> {
-    fn run(
-        &mut self,
-        states: &mut [EstState],
-        w: &mut WriteQueue<'_>,
-        diag_id: u16,
-        pending: &mut VecDeque<(u64, Vec<[f64; 3]>)>,
-    ) -> Result<(), CliError> {
-        let s = self.buf.len();
-        if s == 0 {
-            return Ok(());
-        }
-        let _ = self.batch;
-        let planar = self.model.is_planar();
-        let outs: Vec<BatchOutput> = states
-            .iter()
-            .map(|st| {
-                let input = BatchInput {
-                    samples: s,
-                    lengths: Some(&self.buf.lengths),
-                    theta: (!planar).then_some(&self.buf.theta[..]),
-                    phi: Some(&self.buf.phi),
-                    x0: &st.x0,
-                    warm_start: true,
-                    method: st.est.method(),
-                    options: SolverOptions::default(),
-                };
-                self.robot.estimate(&input).unwrap_or_default()
-            })
-            .collect();
-        let n = self.n;
-        let axes = robot::covariance_axes(self.model);
-        for (st, out) in states.iter_mut().zip(&outs) {
-            if out.poses.len() != s * n {
-                st.failed += s as u64;
+    mut copy: Option<CopyThrough<'a>>,
+    progress: &indicatif::ProgressBar,
+    submit: &mut Submit<'_, 'a>,
+) -> ReadOutcome {
+    let mut walker = match copy {
+        Some(_) => file.walk().with_chunk_ends(),
+        None => file.walk(),
+    };
+    let mut error = None;
+    let mut ready: Vec<Partial> = Vec::new();
+    let mut samples = Batch::default();
+    let mut k = 0u64;
+    let counts = |c: &Option<CopyThrough<'_>>| {
+        c.as_ref().map(|c| CopyCounts {
+            chunks_copied_whole: c.chunks,
+            messages_copied_one_by_one: c.messages,
+        })
+    };
+    loop {
+        let ev = match walker.next() {
+            None => break,
+            Some(Err(e)) => {
+                error = Some(e);
+                break;
+            }
+            Some(Ok(ev)) => ev,
+        };
+        let msg = match ev {
+            McapEvent::Channel(c) => {
+                input.channel(&c);
+                if let Some(cp) = &mut copy {
+                    cp.channel(&c);
+                }
                 continue;
             }
-            // Warm start of the next batch: the last converged pose.
-            if let Some(k) = (0..s).rev().find(|&k| out.converged(k)) {
-                st.x0 = out.poses[k * n..(k + 1) * n].to_vec();
-            }
-        }
-        let _ = self.m;
-        let enc = &mut self.enc;
-        for k in 0..s {
-            let t = self.buf.t[k];
-            let log_time = self.buf.log_time[k];
-            let mut positions = Vec::with_capacity(states.len());
-            // Entries in name order, as the diagnostics message lists them.
-            let mut diag: [Option<(usize, fast_encode::DiagFields)>; 3] = [None; 3];
-            for (j, (st, out)) in states.iter_mut().zip(&outs).enumerate() {
-                if out.poses.len() != s * n {
-                    positions.push([f64::NAN; 3]);
-                    continue;
+            McapEvent::ChunkEnd(span) => {
+                if let Some(cp) = &mut copy {
+                    cp.chunk_end(span);
                 }
-                let x = &out.poses[k * n..(k + 1) * n];
-                let err = out.errors[k];
-                let conv = out.converged(k);
-                let rank = match st.est {
-                    Estimator::Angles => 0,
-                    Estimator::Fusion => 1,
-                    Estimator::Lengths => 2,
+                continue;
+            }
+            McapEvent::Message(msg) => msg,
+            _ => continue,
+        };
+        k += 1;
+        if k.is_multiple_of(8192) {
+            progress.set_position(walker.position());
+        }
+        input.message(&msg, &mut ready);
+        if let Some(cp) = &mut copy {
+            cp.message(msg, walker.record_offset());
+        }
+        if !ready.is_empty() {
+            for p in ready.drain(..) {
+                samples.push(&p);
+            }
+            if samples.len() >= batch {
+                let seg = Segment {
+                    copies: copy.as_mut().map(|c| c.take()).unwrap_or_default(),
+                    batch: Arc::new(std::mem::take(&mut samples)),
+                    truth: input.take_truth(),
+                    last: false,
                 };
-                diag[rank] = Some((
-                    j,
-                    fast_encode::DiagFields {
-                        converged: conv,
-                        iterations: out.iterations[k],
-                        cost: out.cost[k].is_finite().then_some(out.cost[k]),
-                        error: None,
-                    },
-                ));
-                if err.is_some() || !x.iter().all(|v| v.is_finite()) {
-                    st.failed += 1;
-                    positions.push([f64::NAN; 3]);
-                    continue;
+                if !submit(seg) {
+                    // The writer failed: it reports the error.
+                    let copied = counts(&copy);
+                    return ReadOutcome {
+                        input,
+                        error,
+                        copied,
+                    };
                 }
-                if conv {
-                    st.converged += 1;
-                } else {
-                    st.not_converged += 1;
-                }
-                st.iterations += u64::from(out.iterations[k]);
-                let (p, q) = robot::to_position_quaternion(self.model, x);
-                positions.push(if conv { p } else { [f64::NAN; 3] });
-                let mut cov = [0.0; 36];
-                let c = &out.covariance[k * n * n..(k + 1) * n * n];
-                for (a, &ia) in axes.iter().enumerate() {
-                    for (b, &ib) in axes.iter().enumerate() {
-                        let v = c[a * n + b];
-                        cov[ia * 6 + ib] = if v.is_finite() { v } else { 0.0 };
-                    }
-                }
-                if !c.iter().all(|v| v.is_finite()) {
-                    cov[0] = -1.0; // ROS: "covariance unknown"
-                }
-                fast_encode::pose_with_covariance_stamped(
-                    &mut enc.buf,
-                    Time::from_nanos(t),
-                    &self.frame,
-                    p,
-                    q,
-                    &cov,
-                );
-                w.write_raw(st.pose_id, log_time, log_time, &enc.buf)
-                    .map_err(stopped)?;
-                fast_encode::pose_in_frame(
-                    &mut enc.buf,
-                    foxglove::Timestamp::from_nanos(t),
-                    &enc.frame_json,
-                    p,
-                    q,
-                );
-                w.write_raw(st.fox_id, log_time, log_time, &enc.buf)
-                    .map_err(stopped)?;
             }
-            fast_encode::diag_start(&mut enc.buf, t);
-            for (j, mut fields) in diag.into_iter().flatten() {
-                let err = outs[j].errors[k].map(|e| e.to_string());
-                fields.error = err.as_deref();
-                fast_encode::diag_entry(&mut enc.buf, states[j].est.name(), &fields);
-            }
-            fast_encode::diag_end(&mut enc.buf);
-            w.write_raw(diag_id, log_time, log_time, &enc.buf)
-                .map_err(stopped)?;
-            pending.push_back((t, positions));
         }
-        self.buf.clear();
-        Ok(())
+    }
+    // What was read of a damaged chunk is copied message by message.
+    if let Some(cp) = &mut copy {
+        cp.interrupted();
+    }
+    // The truth first: finishing sorts what is left of it.
+    let truth = input.take_truth();
+    input.finish(&mut ready);
+    for p in ready.drain(..) {
+        samples.push(&p);
+    }
+    submit(Segment {
+        copies: copy.as_mut().map(|c| c.take()).unwrap_or_default(),
+        batch: Arc::new(samples),
+        truth,
+        last: true,
+    });
+    let copied = counts(&copy);
+    ReadOutcome {
+        input,
+        error,
+        copied,
     }
 }
 
@@ -910,7 +786,11 @@ mod tests {
             align_samples: 1,
             no_copy: false,
             compression: OutputCompression::Zstd,
+            compression_level: 1,
+            pose_compression_level: -3,
+            chunk_size: 1 << 20,
             batch: 64,
+            sequential: false,
             quiet: true,
         }
     }
