@@ -35,7 +35,17 @@ Output: every input message copied through (unless --no-copy), and per estimator
 /cdpm/<estimator> (geometry_msgs/msg/PoseWithCovarianceStamped, cdr), \
 /cdpm/<estimator>/foxglove (foxglove.PoseInFrame, json), and /cdpm/diagnostics (json: \
 converged, iterations, cost per estimator). The output is written to a temporary file next to \
-it and renamed when complete.
+it and renamed when complete. The input's chunks are copied as they are stored (still \
+compressed) when its channels can keep their IDs, which is the usual case; otherwise, and for \
+a damaged chunk, message by message. The poses get chunks of their own.
+
+Speed and size: the reader, each estimator, the chunk compressors and the file writer run on \
+their own threads; --sequential runs them in turn on one thread and writes the same bytes. \
+After the solver, compression is most of the work. Measured on a CoGiRo log (README), \
+relative to the defaults (zstd level 1 for JSON chunks, -3 for pose chunks: 1.3 KB per \
+sample): --pose-compression-level 1: 10 % more work, 2 % smaller; --compression-level -3 \
+--pose-compression-level -7: 8 % less work, 19 % larger; --compression lz4: as much work, \
+24 % larger; --compression none: 29 % less work, 2.1 x the size.
 
 Ground truth: with a geometry_msgs/msg/PoseStamped topic (default /ground_truth), the rms and \
 max position error per estimator are printed, raw (Table I of the paper) and after removing the \
@@ -157,7 +167,8 @@ pub struct FuseArgs {
     /// fast level.
     #[arg(long, value_name = "LEVEL", default_value_t = -3, allow_negative_numbers = true)]
     pub pose_compression_level: i32,
-    /// Uncompressed size of the output's chunks [bytes].
+    /// Uncompressed size of the output's chunks [bytes] (from 256 KiB to 4 MiB, size and time
+    /// change by less than 1 %).
     #[arg(long, value_name = "BYTES", default_value_t = 1 << 20)]
     pub chunk_size: usize,
     /// Samples per solver batch.
