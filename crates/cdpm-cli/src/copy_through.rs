@@ -121,7 +121,7 @@ mod tests {
     use std::path::Path;
 
     use crate::commands::fuse::{FuseArgs, fuse};
-    use crate::commands::simulate::{ErrorModel, SimulateArgs, Trajectory, simulate};
+    use crate::commands::simulate::{SimulateArgs, Trajectory, simulate};
     use crate::mcap_io::chunked::tests::{Seen, check_structure, seen};
     use crate::robot;
 
@@ -144,19 +144,11 @@ mod tests {
         let robot = robot::load(Path::new(spec)).unwrap();
         let sim = dir.path().join("sim.mcap");
         let args = SimulateArgs {
-            robot: spec.into(),
-            output: sim.clone(),
             trajectory: Trajectory::Circle,
             seed: 5,
-            rate: 100.0,
             samples: 12_000,
             period: 10.0,
-            amplitude: None,
-            split_topics: false,
-            split_jitter_ms: 0.2,
-            json: false,
-            start_ns: 1_700_000_000_000_000_000,
-            errors: ErrorModel::default(),
+            ..SimulateArgs::new(spec, sim.clone())
         };
         simulate(&args, &robot).unwrap();
         let input = std::fs::read(&sim).unwrap();

@@ -509,25 +509,19 @@ mod tests {
 
     use super::*;
     use crate::commands::fuse::{FuseArgs, FuseReport, fuse};
-    use crate::commands::simulate::{ErrorModel, SimulateArgs, Trajectory, simulate};
+    use crate::commands::simulate::{SimulateArgs, Trajectory, simulate};
 
     fn simulated(dir: &Path, spec: &str, samples: u64, split: bool) -> PathBuf {
         let robot = robot::load(Path::new(spec)).unwrap();
         let path = dir.join(format!("sim-{samples}-{split}.mcap"));
         let args = SimulateArgs {
-            robot: spec.into(),
-            output: path.clone(),
             trajectory: Trajectory::Steps,
             seed: 11,
             rate: 200.0,
             samples,
             period: 10.0,
-            amplitude: None,
             split_topics: split,
-            split_jitter_ms: 0.2,
-            json: false,
-            start_ns: 1_700_000_000_000_000_000,
-            errors: ErrorModel::default(),
+            ..SimulateArgs::new(spec, path.clone())
         };
         simulate(&args, &robot).unwrap();
         path

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 
 use crate::commands::fuse::{self, FuseArgs};
-use crate::commands::simulate::{self, ErrorModel, SimulateArgs, Trajectory};
+use crate::commands::simulate::{self, SimulateArgs};
 use crate::error::{CliError, print_stdout};
 use crate::mcap_io::{McapEvent, McapFile};
 use crate::robot;
@@ -59,19 +59,9 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
     let fused = args.out.join("fused.mcap");
     let report_path = args.out.join("report.json");
     let sargs = SimulateArgs {
-        robot: robot_path.clone(),
-        output: sim.clone(),
-        trajectory: Trajectory::Lissajous,
         seed: args.seed,
-        rate: 100.0,
         samples: args.samples,
-        period: 30.0,
-        amplitude: None,
-        split_topics: false,
-        split_jitter_ms: 0.2,
-        json: false,
-        start_ns: 1_700_000_000_000_000_000,
-        errors: ErrorModel::default(),
+        ..SimulateArgs::new(robot_path.clone(), sim.clone())
     };
     let s = simulate::simulate(&sargs, &robot)?;
     let fargs = FuseArgs {

@@ -758,23 +758,16 @@ pub fn finish_status(report: &FuseReport) -> Result<(), CliError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::commands::simulate::{ErrorModel, SimulateArgs, Trajectory, simulate};
+    use crate::commands::simulate::{ErrorModel, SimulateArgs, simulate};
 
     fn sim_args(robot: &str, out: PathBuf, errors: ErrorModel, split: bool) -> SimulateArgs {
         SimulateArgs {
-            robot: robot.into(),
-            output: out,
-            trajectory: Trajectory::Lissajous,
             seed: 3,
-            rate: 100.0,
             samples: 300,
             period: 10.0,
-            amplitude: None,
             split_topics: split,
-            split_jitter_ms: 0.2,
-            json: false,
-            start_ns: 1_700_000_000_000_000_000,
             errors,
+            ..SimulateArgs::new(robot, out)
         }
     }
 

@@ -13,7 +13,7 @@ use serde::Serialize;
 use crate::commands::demo;
 use crate::commands::fuse::{self, Estimator, FuseArgs, FuseReport};
 use crate::commands::regions::{self, RegionsArgs, RegionsReport};
-use crate::commands::simulate::{self, ErrorModel, SimulateArgs, Trajectory};
+use crate::commands::simulate::{self, ErrorModel, SimulateArgs};
 use crate::error::{CliError, print_stdout};
 use crate::robot;
 
@@ -195,19 +195,10 @@ fn run_once(
     let sim = dir.join(format!("sim{seed}.mcap"));
     let fused = dir.join(format!("fused{seed}.mcap"));
     let sargs = SimulateArgs {
-        robot: robot_path.clone(),
-        output: sim.clone(),
-        trajectory: Trajectory::Lissajous,
         seed,
-        rate: 100.0,
         samples: args.samples,
         period: args.period,
-        amplitude: None,
-        split_topics: false,
-        split_jitter_ms: 0.2,
-        json: false,
-        start_ns: 1_700_000_000_000_000_000,
-        errors: ErrorModel::default(),
+        ..SimulateArgs::new(robot_path.clone(), sim.clone())
     };
     simulate::simulate(&sargs, &robot)?;
     let fargs = FuseArgs {

@@ -186,6 +186,26 @@ pub struct SimulateArgs {
     pub errors: ErrorModel,
 }
 
+impl SimulateArgs {
+    /// `cdpm simulate --robot ROBOT -o OUTPUT` with every other flag at its command-line
+    /// default, read from the clap definition itself (for `demo`, `reproduce` and tests,
+    /// which override what they need).
+    pub fn new(robot: impl Into<PathBuf>, output: impl Into<PathBuf>) -> Self {
+        use clap::FromArgMatches;
+        let argv: [std::ffi::OsString; 4] = [
+            "--robot".into(),
+            robot.into().into_os_string(),
+            "--output".into(),
+            output.into().into_os_string(),
+        ];
+        let matches = SimulateArgs::augment_args(clap::Command::new("simulate"))
+            .no_binary_name(true)
+            .try_get_matches_from(argv)
+            .expect("two paths are all `cdpm simulate` requires");
+        SimulateArgs::from_arg_matches(&matches).expect("clap's own defaults are valid")
+    }
+}
+
 /// A small seeded generator (SplitMix64) and normal deviates (Box–Muller): the stream
 /// depends only on the seed, on every platform.
 #[derive(Debug, Clone)]
@@ -562,4 +582,24 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         r.dropped_messages,
         r.dropped_joints
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn new_takes_the_command_line_defaults() {
+        let a = SimulateArgs::new("builtin:paper_planar", "sim.mcap");
+        assert_eq!(a.robot, PathBuf::from("builtin:paper_planar"));
+        assert_eq!(a.output, PathBuf::from("sim.mcap"));
+        assert_eq!(a.trajectory, Trajectory::Lissajous);
+        assert_eq!((a.seed, a.rate, a.samples, a.period), (1, 100.0, 6000, 30.0));
+        assert_eq!(a.amplitude, None);
+        assert!(!a.split_topics && !a.json);
+        assert_eq!(a.split_jitter_ms, 0.2);
+        assert_eq!(a.start_ns, 1_700_000_000_000_000_000);
+        // The error model's flags default to what `ErrorModel::default()` holds.
+        assert_eq!(format!("{:?}", a.errors), format!("{:?}", ErrorModel::default()));
+    }
 }
