@@ -594,12 +594,18 @@ mod tests {
         assert_eq!(a.robot, PathBuf::from("builtin:paper_planar"));
         assert_eq!(a.output, PathBuf::from("sim.mcap"));
         assert_eq!(a.trajectory, Trajectory::Lissajous);
-        assert_eq!((a.seed, a.rate, a.samples, a.period), (1, 100.0, 6000, 30.0));
+        assert_eq!(
+            (a.seed, a.rate, a.samples, a.period),
+            (1, 100.0, 6000, 30.0)
+        );
         assert_eq!(a.amplitude, None);
         assert!(!a.split_topics && !a.json);
         assert_eq!(a.split_jitter_ms, 0.2);
         assert_eq!(a.start_ns, 1_700_000_000_000_000_000);
         // The error model's flags default to what `ErrorModel::default()` holds.
-        assert_eq!(format!("{:?}", a.errors), format!("{:?}", ErrorModel::default()));
+        assert_eq!(
+            format!("{:?}", a.errors),
+            format!("{:?}", ErrorModel::default())
+        );
     }
 }
