@@ -315,6 +315,9 @@ pub struct McapFileWriter {
     /// CRC of the data section so far (from the magic on).
     crc: crc32fast::Hasher,
     chunk_indexes: Vec<ChunkIndex>,
+    /// Tests: writing fails past this many bytes, as on a full disk.
+    #[cfg(test)]
+    fail_after: Option<u64>,
 }
 
 impl McapFileWriter {
@@ -328,6 +331,8 @@ impl McapFileWriter {
             pos: 0,
             crc: crc32fast::Hasher::new(),
             chunk_indexes: Vec::new(),
+            #[cfg(test)]
+            fail_after: None,
         };
         let mut head = MAGIC.to_vec();
         let at = open_record(&mut head, op::HEADER);
@@ -339,6 +344,16 @@ impl McapFileWriter {
     }
 
     fn put(&mut self, bytes: &[u8]) -> Result<(), WriteError> {
+        #[cfg(test)]
+        if self
+            .fail_after
+            .is_some_and(|limit| self.pos + bytes.len() as u64 > limit)
+        {
+            return Err(WriteError::Io {
+                path: self.target.clone(),
+                source: std::io::Error::other("no space left (test)"),
+            });
+        }
         self.crc.update(bytes);
         self.pos += bytes.len() as u64;
         self.out.write_all(bytes).map_err(|source| WriteError::Io {
@@ -1049,6 +1064,9 @@ pub fn with_chunk_writer<'a, R>(
             let done = done_tx.clone();
             scope.spawn(move || compress_worker(&jobs, &done));
         }
+        // Only the workers hold the job queue: when they stop (the file thread failed), the
+        // chunker's sends fail instead of waiting for room forever.
+        drop(job_rx);
         drop(done_tx);
         let writer = scope.spawn(move || write_in_order(file, done_rx));
         let sink = ThreadSink {

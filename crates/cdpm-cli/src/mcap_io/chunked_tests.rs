@@ -299,3 +299,37 @@ fn errors_leave_no_output() {
         assert_eq!(left.len(), 1);
     }
 }
+
+#[test]
+fn a_full_disk_stops_everything_and_leaves_no_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.mcap");
+    let options = ChunkOptions {
+        chunk_size: 4096,
+        ..ChunkOptions::default()
+    };
+    for parallel in [false, true] {
+        let mut file = McapFileWriter::create(&out, &options).unwrap();
+        file.fail_after = Some(50_000);
+        // The producer writes until told the writer stopped; it must be told (a writer that
+        // stops while the queue to it is full must not leave the producer waiting).
+        let (written, sent) = with_chunk_writer(file, &options, parallel, 2, |c| {
+            let id = c.add_ros2_channel::<JointState>("/j").unwrap();
+            let payload: Vec<u8> = (0..200u32).map(|i| (i * 7919 % 251) as u8).collect();
+            let mut sent = 0u64;
+            while c.write_raw(id, T0 + sent, T0 + sent, &payload).is_ok() {
+                sent += 1;
+                assert!(
+                    sent < 10_000_000,
+                    "the writer's failure never reached the producer"
+                );
+            }
+            sent
+        });
+        assert!(sent > 100, "{sent}");
+        let err = written.unwrap_err();
+        assert!(err.to_string().contains("no space left"), "{err}");
+        assert!(!out.exists());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+}
