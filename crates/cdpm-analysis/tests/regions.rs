@@ -273,13 +273,7 @@ fn both_2d_box_paths_fail_alike() {
 fn lp_box_exact_at_degenerate_vertices() {
     // At the centre of a symmetric 4-cable spatial robot more than three constraint planes
     // meet at the extreme vertices; the LP answer must still be the exact vertex.
-    let robot = Robot::<f64, 4, 3>::spatial_point([
-        [0.0, 0.0, 2.0],
-        [2.0, 0.0, 2.0],
-        [2.0, 2.0, 2.0],
-        [0.0, 2.0, 2.0],
-    ])
-    .unwrap();
+    let robot = square_spatial_point();
     let pose = Pose::from_position(Vector3::new(1.0, 1.0, 0.6));
     for bounds in [
         ErrorBounds::paper(),
@@ -531,13 +525,7 @@ fn paper_robot_sensitivity_near_the_anchor_line() {
 
 #[test]
 fn spatial_point_box_lp_vs_vertices() {
-    let robot = Robot::<f64, 4, 3>::spatial_point([
-        [0.0, 0.0, 2.0],
-        [2.0, 0.0, 2.0],
-        [2.0, 2.0, 2.0],
-        [0.0, 2.0, 2.0],
-    ])
-    .unwrap();
+    let robot = square_spatial_point();
     let pose = Pose::from_position(Vector3::new(0.7, 1.1, 0.5));
     let b = ErrorBounds::paper();
     for m in Method::ALL {
@@ -624,4 +612,15 @@ fn workspace_map_fig5() {
         .unwrap();
     let hw = |e: &MapEntry| e.lengths.half_widths().unwrap()[1];
     assert!(hw(shallow) > hw(deep));
+}
+
+/// A 4-cable spatial point robot with its anchors on a 2 m square at 2 m height.
+fn square_spatial_point() -> Robot<f64, 4, 3> {
+    Robot::<f64, 4, 3>::spatial_point([
+        [0.0, 0.0, 2.0],
+        [2.0, 0.0, 2.0],
+        [2.0, 2.0, 2.0],
+        [0.0, 2.0, 2.0],
+    ])
+    .unwrap()
 }
