@@ -185,33 +185,22 @@ pub struct FuseArgs {
 
 impl FuseArgs {
     /// The arguments `cdpm fuse INPUT --robot ROBOT -o OUTPUT` gets with every other flag at
-    /// its command-line default (for `demo` and `reproduce`, which fuse their own logs).
+    /// its command-line default, read from the clap definition itself (for `demo`,
+    /// `reproduce` and tests, which fuse their own logs and override what they need).
     pub fn new(input: PathBuf, robot: PathBuf, output: PathBuf) -> Self {
-        FuseArgs {
-            input,
-            robot,
-            output,
-            estimators: Estimator::ALL.to_vec(),
-            topic: vec![],
-            ground_truth: None,
-            pairing_tolerance_ms: None,
-            joints: JointPatternArgs {
-                length_joint: "cable<i>_length".into(),
-                theta_joint: "cable<i>_theta".into(),
-                phi_joint: "cable<i>_phi".into(),
-            },
-            initial: None,
-            report: None,
-            align_samples: 1,
-            no_copy: false,
-            compression: OutputCompression::Zstd,
-            compression_level: 1,
-            pose_compression_level: -3,
-            chunk_size: 1 << 20,
-            batch: 4096,
-            sequential: false,
-            quiet: false,
-        }
+        use clap::FromArgMatches;
+        let argv: [std::ffi::OsString; 5] = [
+            input.into_os_string(),
+            "--robot".into(),
+            robot.into_os_string(),
+            "--output".into(),
+            output.into_os_string(),
+        ];
+        let matches = FuseArgs::augment_args(clap::Command::new("fuse"))
+            .no_binary_name(true)
+            .try_get_matches_from(argv)
+            .expect("three paths are all `cdpm fuse` requires");
+        FuseArgs::from_arg_matches(&matches).expect("clap's own defaults are valid")
     }
 }
 
@@ -771,31 +760,31 @@ mod tests {
         }
     }
 
+    #[test]
+    fn new_takes_the_command_line_defaults() {
+        let a = FuseArgs::new("in.mcap".into(), "builtin:cogiro".into(), "out.mcap".into());
+        assert_eq!(a.input, PathBuf::from("in.mcap"));
+        assert_eq!(a.robot, PathBuf::from("builtin:cogiro"));
+        assert_eq!(a.output, PathBuf::from("out.mcap"));
+        assert_eq!(a.estimators, Estimator::ALL.to_vec());
+        assert!(a.topic.is_empty() && a.ground_truth.is_none() && a.initial.is_none());
+        assert!(a.pairing_tolerance_ms.is_none() && a.report.is_none());
+        assert_eq!(a.joints.length_joint, "cable<i>_length");
+        assert_eq!(a.joints.theta_joint, "cable<i>_theta");
+        assert_eq!(a.joints.phi_joint, "cable<i>_phi");
+        assert_eq!(a.align_samples, 1);
+        assert!(!a.no_copy && !a.sequential && !a.quiet);
+        assert_eq!(a.compression, OutputCompression::Zstd);
+        assert_eq!((a.compression_level, a.pose_compression_level), (1, -3));
+        assert_eq!((a.chunk_size, a.batch), (1 << 20, 4096));
+    }
+
     fn fuse_args(robot: &str, input: PathBuf, output: PathBuf, topics: &[&str]) -> FuseArgs {
         FuseArgs {
-            input,
-            robot: robot.into(),
-            output,
-            estimators: Estimator::ALL.to_vec(),
             topic: topics.iter().map(|s| s.to_string()).collect(),
-            ground_truth: None,
-            pairing_tolerance_ms: None,
-            joints: JointPatternArgs {
-                length_joint: "cable<i>_length".into(),
-                theta_joint: "cable<i>_theta".into(),
-                phi_joint: "cable<i>_phi".into(),
-            },
-            initial: None,
-            report: None,
-            align_samples: 1,
-            no_copy: false,
-            compression: OutputCompression::Zstd,
-            compression_level: 1,
-            pose_compression_level: -3,
-            chunk_size: 1 << 20,
             batch: 64,
-            sequential: false,
             quiet: true,
+            ..FuseArgs::new(input, robot.into(), output)
         }
     }
 
