@@ -33,6 +33,7 @@
 
 pub mod catalog;
 mod closed_form;
+mod equations;
 mod error;
 mod euler;
 mod fd;
@@ -46,6 +47,7 @@ mod sensors;
 mod solver;
 mod trig;
 
+pub use equations::NormalEquations;
 pub use error::{CoreError, Degeneracy, Measurement, Result};
 pub use euler::{euler_rate_map, euler_zyx_to_rotation, rotation_to_euler_zyx};
 pub use jacobian::Jacobian;

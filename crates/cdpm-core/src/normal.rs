@@ -46,6 +46,7 @@ pub(crate) struct Sample<T: RealField + Copy, const M: usize> {
 /// `AᵀW²A`, `AᵀW²r` and `‖Wr‖²` at one pose.
 #[derive(Clone, Copy)]
 pub(crate) struct Normal<T: RealField + Copy, const N: usize> {
+    /// The Gauss–Newton matrix `AᵀW²A`.
     pub h: SMatrix<T, N, N>,
     pub g: SVector<T, N>,
     pub cost: T,
@@ -57,91 +58,100 @@ pub(crate) struct Normal<T: RealField + Copy, const N: usize> {
 /// respect to `u_i` and `B_i = [1; [s]×]` (from `u̇ = ṗ + ω × s`, eqs. 9–11, `s = Q r_i`).
 /// So the cable adds `B S Bᵀ` to `H` and `B c` to `g`, with `S = Σ w² d dᵀ` (3 × 3) and
 /// `c = Σ w² r d`: its rows cost a 3-D rank-one update each, and the 6-D algebra is done
-/// once per cable instead of once per row.
+/// once per cable instead of once per row. The Newton matrix folds `S − T` instead, with
+/// `T = Σ w² r ∇²_u h` the rows' second derivatives (see [`second_order`]).
 #[derive(Clone, Copy)]
 struct CableSum<T> {
     /// Upper triangle of `S`: `[s00, s01, s02, s11, s12, s22]`.
     s: [T; 6],
+    /// Upper triangle of `S − T`.
+    sn: [T; 6],
     c: Vector3<T>,
 }
 
 impl<T: RealField + Copy, const N: usize> Normal<T, N> {
-    /// Add `B S Bᵀ` and `B c` in the model's coordinates (upper triangle of `H`). `N` is a
-    /// constant after monomorphisation: the match costs nothing and no index is out of range.
+    /// Add `B S Bᵀ` and `B c` in the model's coordinates (upper triangles of `H` and of
+    /// the Newton matrix), for the models with `N` ∈ {2, 3}; the rigid body has
+    /// [`fold_rigid`]. `N` is a constant after monomorphisation: the matches cost nothing
+    /// and no index is out of range.
     #[inline(always)]
     fn fold(&mut self, model: PoseModel, s: &Vector3<T>, acc: &CableSum<T>) {
-        let [s00, s01, s02, s11, s12, s22] = acc.s;
+        fold_h(&mut self.h, model, s, &acc.s);
         let c = &acc.c;
-        let h = &mut self.h;
         let g = &mut self.g;
         match N {
             2 => {
-                h[(0, 0)] += s00;
-                h[(0, 1)] += s01;
-                h[(1, 1)] += s11;
                 g[0] += c.x;
                 g[1] += c.y;
             }
             3 if model == PoseModel::PlanarRigid => {
-                // Third row of B: b = (−s_y, s_x, 0), since (s × d)_z = s_x d_y − s_y d_x.
-                let (bx, by) = (-s.y, s.x);
-                h[(0, 0)] += s00;
-                h[(0, 1)] += s01;
-                h[(1, 1)] += s11;
-                let sb0 = s00 * bx + s01 * by;
-                let sb1 = s01 * bx + s11 * by;
-                h[(0, 2)] += sb0;
-                h[(1, 2)] += sb1;
-                h[(2, 2)] += bx * sb0 + by * sb1;
                 g[0] += c.x;
                 g[1] += c.y;
-                g[2] += bx * c.x + by * c.y;
+                g[2] += s.x * c.y - s.y * c.x;
             }
             3 => {
-                h[(0, 0)] += s00;
-                h[(0, 1)] += s01;
-                h[(0, 2)] += s02;
-                h[(1, 1)] += s11;
-                h[(1, 2)] += s12;
-                h[(2, 2)] += s22;
                 g[0] += c.x;
                 g[1] += c.y;
                 g[2] += c.z;
             }
-            6 => {
-                // K = [s]×. Columns of K S are s × S_j; the position–rotation block of
-                // B S Bᵀ is S Kᵀ = (K S)ᵀ and the rotation block is K S Kᵀ.
-                let sm = Matrix3::new(s00, s01, s02, s01, s11, s12, s02, s12, s22);
-                let ks = Matrix3::from_columns(&[
-                    s.cross(&sm.column(0).into_owned()),
-                    s.cross(&sm.column(1).into_owned()),
-                    s.cross(&sm.column(2).into_owned()),
-                ]);
-                // K S Kᵀ = K (K S)ᵀ: column j is s × (row j of K S).
-                let kskt = Matrix3::from_columns(&[
-                    s.cross(&ks.row(0).transpose()),
-                    s.cross(&ks.row(1).transpose()),
-                    s.cross(&ks.row(2).transpose()),
-                ]);
-                for col in 0..3 {
-                    for row in 0..=col {
-                        h[(row, col)] += sm[(row, col)];
-                        h[(row + 3, col + 3)] += kskt[(row, col)];
-                    }
-                    for row in 0..3 {
-                        // Upper-right block (p rows, ω columns): (S Kᵀ)[row, col] = (K S)[col, row].
-                        h[(row, col + 3)] += ks[(col, row)];
-                    }
-                }
-                let w = s.cross(c);
-                for k in 0..3 {
-                    g[k] += c[k];
-                    g[k + 3] += w[k];
-                }
-            }
-            // Robot constructors only accept N ∈ {2, 3, 6}.
             _ => {}
         }
+    }
+}
+
+/// The Newton matrix's share of a cable for the models with `N` ∈ {2, 3}: `B (S − T) Bᵀ`,
+/// less the turn's own curvature for the planar rigid body (see [`fold_rigid`]; its zz
+/// entry is `c_z s_z − c·s` with `s_z = 0`).
+#[inline(always)]
+fn fold_newton<T: RealField + Copy, const N: usize>(
+    hn: &mut SMatrix<T, N, N>,
+    model: PoseModel,
+    s: &Vector3<T>,
+    acc: &CableSum<T>,
+) {
+    fold_h(hn, model, s, &acc.sn);
+    if N == 3 && model == PoseModel::PlanarRigid {
+        hn[(2, 2)] += s.x * acc.c.x + s.y * acc.c.y;
+    }
+}
+
+/// `h += B S Bᵀ` (upper triangle) for the models with `N` ∈ {2, 3}.
+#[inline(always)]
+fn fold_h<T: RealField + Copy, const N: usize>(
+    h: &mut SMatrix<T, N, N>,
+    model: PoseModel,
+    s: &Vector3<T>,
+    acc: &[T; 6],
+) {
+    let [s00, s01, s02, s11, s12, s22] = *acc;
+    match N {
+        2 => {
+            h[(0, 0)] += s00;
+            h[(0, 1)] += s01;
+            h[(1, 1)] += s11;
+        }
+        3 if model == PoseModel::PlanarRigid => {
+            // Third row of B: b = (−s_y, s_x, 0), since (s × d)_z = s_x d_y − s_y d_x.
+            let (bx, by) = (-s.y, s.x);
+            h[(0, 0)] += s00;
+            h[(0, 1)] += s01;
+            h[(1, 1)] += s11;
+            let sb0 = s00 * bx + s01 * by;
+            let sb1 = s01 * bx + s11 * by;
+            h[(0, 2)] += sb0;
+            h[(1, 2)] += sb1;
+            h[(2, 2)] += bx * sb0 + by * sb1;
+        }
+        3 => {
+            h[(0, 0)] += s00;
+            h[(0, 1)] += s01;
+            h[(0, 2)] += s02;
+            h[(1, 1)] += s11;
+            h[(1, 2)] += s12;
+            h[(2, 2)] += s22;
+        }
+        // Robot constructors only accept N ∈ {2, 3, 6}; 6 is `fold_rigid`.
+        _ => {}
     }
 }
 
@@ -189,17 +199,38 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     }
 
     /// The normal equations at `pose` (eqs. 19–20, 22), angle residuals wrapped (SPEC).
-    pub(crate) fn normal(&self, sample: &Sample<T, M>, pose: &Pose<T>) -> Result<Normal<T, N>> {
+    /// With `newton`, also the Newton matrix there: the Hessian of ½‖Wr‖²,
+    /// `AᵀW²A − Σ w² r ∇²h`, with the second derivatives taken along the manifold step.
+    /// (An out-parameter, so that the Gauss–Newton evaluations do not move it around.)
+    pub(crate) fn normal(
+        &self,
+        sample: &Sample<T, M>,
+        pose: &Pose<T>,
+        newton: Option<&mut SMatrix<T, N, N>>,
+    ) -> Result<Normal<T, N>> {
+        match newton {
+            Some(hn) => self.normal_for::<true>(sample, pose, hn),
+            None => self.normal_for::<false>(sample, pose, &mut SMatrix::zeros()),
+        }
+    }
+
+    #[inline(always)]
+    fn normal_for<const SO: bool>(
+        &self,
+        sample: &Sample<T, M>,
+        pose: &Pose<T>,
+        hn: &mut SMatrix<T, N, N>,
+    ) -> Result<Normal<T, N>> {
         // One specialisation per combination of kinds in use: a lengths-only solve or a
         // planar robot (no θ) does none of the work of the measurements it lacks.
         match sample.kinds {
-            1 => self.normal_kinds::<true, false, false>(sample, pose),
-            2 => self.normal_kinds::<false, true, false>(sample, pose),
-            3 => self.normal_kinds::<true, true, false>(sample, pose),
-            4 => self.normal_kinds::<false, false, true>(sample, pose),
-            5 => self.normal_kinds::<true, false, true>(sample, pose),
-            6 => self.normal_kinds::<false, true, true>(sample, pose),
-            _ => self.normal_kinds::<true, true, true>(sample, pose),
+            1 => self.normal_kinds::<true, false, false, SO>(sample, pose, hn),
+            2 => self.normal_kinds::<false, true, false, SO>(sample, pose, hn),
+            3 => self.normal_kinds::<true, true, false, SO>(sample, pose, hn),
+            4 => self.normal_kinds::<false, false, true, SO>(sample, pose, hn),
+            5 => self.normal_kinds::<true, false, true, SO>(sample, pose, hn),
+            6 => self.normal_kinds::<false, true, true, SO>(sample, pose, hn),
+            _ => self.normal_kinds::<true, true, true, SO>(sample, pose, hn),
         }
     }
 
@@ -207,10 +238,11 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     // which is the shape the vectoriser needs.
     #[allow(clippy::needless_range_loop)]
     #[inline(always)]
-    fn normal_kinds<const LEN: bool, const TH: bool, const PH: bool>(
+    fn normal_kinds<const LEN: bool, const TH: bool, const PH: bool, const SO: bool>(
         &self,
         sample: &Sample<T, M>,
         pose: &Pose<T>,
+        hn: &mut SMatrix<T, N, N>,
     ) -> Result<Normal<T, N>> {
         let model = self.model();
         let tiny = self.tiny_sq();
@@ -234,6 +266,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         // Per cable: the 3-D sums S = Σ w² d dᵀ (upper triangle) and c = Σ w² r d of its
         // rows, and its cost; d is the row's gradient with respect to u_i.
         let mut sum = [[zero; M]; 6];
+        let mut sumn = [[zero; M]; 6];
         let mut c = [[zero; M]; 3];
         let mut cost = [zero; M];
         let mut rho2 = [zero; M];
@@ -308,6 +341,49 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 }
                 c[x][i] = bl[x] * al + bt[x] * at + bp[x] * ap;
             }
+            if SO {
+                // Second derivatives, weighted by w² r (the Newton matrix's `S − T`): for
+                // the length ∇²ρ = (1 − ûûᵀ)/ρ; for an angle ψ = atan2(y, z) in its
+                // plane, ∇²ψ = −(∇ψ mᵀ + m ∇ψᵀ) with m = (y e_y + z e_z)/(y² + z²) the
+                // radial direction over the distance (e_y, e_z the plane's axes in F).
+                let kl = if LEN {
+                    al * sample.w[0][i] * inv_rho
+                } else {
+                    zero
+                };
+                let uh = [ux * inv_rho, uy * inv_rho, uz * inv_rho];
+                let mt = if TH {
+                    [
+                        (q(3) * vy + q(6) * vz) * inv_t,
+                        (q(4) * vy + q(7) * vz) * inv_t,
+                        (q(5) * vy + q(8) * vz) * inv_t,
+                    ]
+                } else {
+                    [zero; 3]
+                };
+                let mp = if PH {
+                    [
+                        (q(0) * vx + q(6) * vz) * inv_p,
+                        (q(1) * vx + q(7) * vz) * inv_p,
+                        (q(2) * vx + q(8) * vz) * inv_p,
+                    ]
+                } else {
+                    [zero; 3]
+                };
+                let mut k = 0;
+                for x in 0..3 {
+                    for y in x..3 {
+                        let mut t = -at * (bt[x] * mt[y] + mt[x] * bt[y])
+                            - ap * (bp[x] * mp[y] + mp[x] * bp[y]);
+                        if LEN {
+                            let eye = if x == y { kl } else { zero };
+                            t += eye - kl * uh[x] * uh[y];
+                        }
+                        sumn[k][i] = sum[k][i] - t;
+                        k += 1;
+                    }
+                }
+            }
             cost[i] = al * al + at * at + ap * ap;
         }
         // Rows in use on degenerate geometry are errors, named by cable.
@@ -328,13 +404,16 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 });
             }
         }
+        if SO {
+            *hn = SMatrix::zeros();
+        }
         let mut out = Normal {
             h: SMatrix::zeros(),
             g: SVector::zeros(),
             cost: zero,
         };
         if N == 6 {
-            fold_rigid(&mut out, &s, &sum, &c, &cost);
+            fold_rigid::<T, M, N, SO>(&mut out, hn, &s, &sum, &sumn, &c, &cost);
             return Ok(out);
         }
         for i in 0..M {
@@ -343,13 +422,23 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 s: [
                     sum[0][i], sum[1][i], sum[2][i], sum[3][i], sum[4][i], sum[5][i],
                 ],
+                sn: [
+                    sumn[0][i], sumn[1][i], sumn[2][i], sumn[3][i], sumn[4][i], sumn[5][i],
+                ],
                 c: Vector3::new(c[0][i], c[1][i], c[2][i]),
             };
-            out.fold(model, &Vector3::new(s[0][i], s[1][i], s[2][i]), &acc);
+            let si = Vector3::new(s[0][i], s[1][i], s[2][i]);
+            out.fold(model, &si, &acc);
+            if SO {
+                fold_newton(hn, model, &si, &acc);
+            }
         }
         for c in 0..N {
             for r in 0..c {
                 out.h[(c, r)] = out.h[(r, c)];
+                if SO {
+                    hn[(c, r)] = hn[(r, c)];
+                }
             }
         }
         Ok(out)
@@ -359,20 +448,72 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
 /// The fold of [`Normal::fold`] for the spatial rigid body, over all cables at once: the
 /// per-cable products `K S`, `K S Kᵀ` and `s × c` (`K = [s]×`) are computed as arrays —
 /// branch-free loops the compiler vectorises — and only then summed over the cables.
+///
+/// The Newton matrix folds `S − T` the same way and adds the turn's own curvature: the
+/// rows are `dᵀ u` with `u = p + exp([δω]×) s − a`, whose second derivative in `δω` at 0 is
+/// `½(d sᵀ + s dᵀ) − (d·s) 1`, so the cable subtracts `E = ½(c sᵀ + s cᵀ) − (c·s) 1` from
+/// the rotation block.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn fold_rigid<T: RealField + Copy, const M: usize, const N: usize>(
+fn fold_rigid<T: RealField + Copy, const M: usize, const N: usize, const SO: bool>(
     out: &mut Normal<T, N>,
+    hn: &mut SMatrix<T, N, N>,
     s: &[[T; M]; 3],
     sum: &[[T; M]; 6],
+    sumn: &[[T; M]; 6],
     c: &[[T; M]; 3],
     cost: &[T; M],
 ) {
     let zero = T::zero();
-    // KS[3 r + k][i] = (K S)(r, k); KSK[j][i] = (K S Kᵀ) upper triangle; w = s × c.
+    let half = convert::<f64, T>(0.5);
+    rigid_h(&mut out.h, s, sum, None);
+    let mut w = [[zero; M]; 3];
+    for i in 0..M {
+        let (sx, sy, sz) = (s[0][i], s[1][i], s[2][i]);
+        let (cx, cy, cz) = (c[0][i], c[1][i], c[2][i]);
+        w[0][i] = sy * cz - sz * cy;
+        w[1][i] = sz * cx - sx * cz;
+        w[2][i] = sx * cy - sy * cx;
+    }
+    if SO {
+        // E's upper triangle, per cable.
+        let mut e = [[zero; M]; 6];
+        for i in 0..M {
+            let sv = [s[0][i], s[1][i], s[2][i]];
+            let cv = [c[0][i], c[1][i], c[2][i]];
+            let dot = sv[0] * cv[0] + sv[1] * cv[1] + sv[2] * cv[2];
+            let mut j = 0;
+            for r in 0..3 {
+                for col in r..3 {
+                    let eye = if r == col { dot } else { zero };
+                    e[j][i] = half * (cv[r] * sv[col] + sv[r] * cv[col]) - eye;
+                    j += 1;
+                }
+            }
+        }
+        rigid_h(hn, s, sumn, Some(&e));
+    }
+    out.cost = total(cost);
+    for r in 0..3 {
+        out.g[r] = total(&c[r]);
+        out.g[r + 3] = total(&w[r]);
+    }
+}
+
+/// `Σ B S Bᵀ` over the cables for the rigid body (the whole symmetric matrix), less `Σ E`
+/// in the rotation block when given.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn rigid_h<T: RealField + Copy, const M: usize, const N: usize>(
+    h: &mut SMatrix<T, N, N>,
+    s: &[[T; M]; 3],
+    sum: &[[T; M]; 6],
+    minus: Option<&[[T; M]; 6]>,
+) {
+    let zero = T::zero();
+    // KS[3 r + k][i] = (K S)(r, k); KSK[j][i] = (K S Kᵀ) upper triangle.
     let mut ks = [[zero; M]; 9];
     let mut ksk = [[zero; M]; 6];
-    let mut w = [[zero; M]; 3];
     for i in 0..M {
         let (sx, sy, sz) = (s[0][i], s[1][i], s[2][i]);
         // S(r, k) from the upper triangle [s00, s01, s02, s11, s12, s22].
@@ -400,18 +541,11 @@ fn fold_rigid<T: RealField + Copy, const M: usize, const N: usize>(
         let mut j = 0;
         for r in 0..3 {
             for col in r..3 {
-                ksk[j][i] = kr(col, &row[r]);
+                ksk[j][i] = kr(col, &row[r]) - minus.map_or(zero, |e| e[j][i]);
                 j += 1;
             }
         }
-        let (cx, cy, cz) = (c[0][i], c[1][i], c[2][i]);
-        w[0][i] = sy * cz - sz * cy;
-        w[1][i] = sz * cx - sx * cz;
-        w[2][i] = sx * cy - sy * cx;
     }
-    let total = |a: &[T; M]| a.iter().fold(zero, |acc, &x| acc + x);
-    out.cost = total(cost);
-    let h = &mut out.h;
     let mut j = 0;
     for r in 0..3 {
         for col in r..3 {
@@ -431,9 +565,12 @@ fn fold_rigid<T: RealField + Copy, const M: usize, const N: usize>(
             h[(r, k + 3)] = v;
             h[(k + 3, r)] = v;
         }
-        out.g[r] = total(&c[r]);
-        out.g[r + 3] = total(&w[r]);
     }
+}
+
+#[inline(always)]
+fn total<T: RealField + Copy, const M: usize>(a: &[T; M]) -> T {
+    a.iter().fold(T::zero(), |acc, &x| acc + x)
 }
 
 /// `r` wrapped to (−π, π] when it lies in (−2π, 2π] — a difference of two wrapped angles.

@@ -14,6 +14,22 @@ use crate::normal::Sample;
 use crate::robot::Robot;
 use crate::sensors::{Measurements, Method};
 
+/// Newton steps are taken from poses whose predicted cost is at most this many times the
+/// number of measurements (the noise level: the cost of the true pose is about one per
+/// measurement). Farther out the residuals come mostly from the pose error rather than the
+/// noise and Gauss–Newton's step is the better one; the second derivatives would only cost
+/// time.
+const NEWTON_COST: f64 = 4.0;
+
+/// Newton steps only where a step is predicted to lower the cost by at most this fraction
+/// of it (inverse): the residuals are mostly noise, which is what slows Gauss–Newton.
+const NEWTON_DROP: f64 = 4.0;
+
+/// Newton steps start once two successive Gauss–Newton steps contract by less than this:
+/// a faster contraction reaches the tolerance in about as few evaluations as Newton's
+/// (each of which costs about a third more).
+const NEWTON_THETA: f64 = 0.03;
+
 /// Stopping rules and limits of the solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverOptions<T> {
@@ -36,6 +52,16 @@ pub struct SolverOptions<T> {
     /// 99.9 % of solves at the true pose (`examples/cogiro_convergence.rs`). `None`
     /// disables restarts (a bounded worst-case time for hard real-time loops).
     pub restart_cost: Option<T>,
+    /// Newton steps near the optimum: from a pose whose cost is at the noise level, the
+    /// normal matrix also holds the second derivatives of the measurements weighted by
+    /// their residuals, `AᵀW²A − Σ w² r ∇²h` (the Hessian of eq. 19), where that matrix is
+    /// positive definite; Gauss–Newton's `AᵀW²A` elsewhere.
+    /// Gauss–Newton alone converges only linearly when the residuals are not zero, at a
+    /// rate that grows with the noise and with how weakly the measurements fix the pose
+    /// (angles-only estimates: about a tenfold gain per iteration at 0.01 rad of angle
+    /// noise on CoGiRo); Newton steps converge quadratically. The covariance is always
+    /// `(AᵀW²A)⁻¹`.
+    pub newton: bool,
 }
 
 impl<T: RealField + Copy> Default for SolverOptions<T> {
@@ -50,6 +76,7 @@ impl<T: RealField + Copy> Default for SolverOptions<T> {
             step_tolerance: eps.sqrt(),
             cost_tolerance: eps * convert::<f64, T>(100.0),
             restart_cost: Some(convert::<f64, T>(2.0)),
+            newton: true,
         }
     }
 }
@@ -193,7 +220,16 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     ) -> Result<(Pose<T>, SolveReport<T, N>)> {
         let floor = sample.floor;
         let mut pose = *initial;
-        let mut cur = self.normal(sample, &pose)?;
+        // The start is evaluated for Gauss–Newton: a warm start is normally many σ away, where
+        // Gauss–Newton's step is the better one (measured on CoGiRo); see `newton_near`.
+        let mut cur = self.normal(sample, &pose, None)?;
+        // The Newton matrices at the current pose (valid when `cur_newton`) and at the
+        // candidate.
+        let mut hn_cur = SMatrix::<T, N, N>::zeros();
+        let mut hn_next = SMatrix::<T, N, N>::zeros();
+        let mut cur_newton = false;
+        let newton_near = convert::<f64, T>(NEWTON_COST * sample.used as f64);
+        let newton_theta = convert::<f64, T>(NEWTON_THETA);
         let model = self.model();
         let ten = convert::<f64, T>(10.0);
         let lambda_max = convert::<f64, T>(1e16);
@@ -205,6 +241,9 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         let half = convert::<f64, T>(0.5);
         // Cholesky factor of the undamped H at the current pose, when known: the covariance.
         let mut undamped: Option<SMatrix<T, N, N>> = None;
+        // Whether the steps from the current pose use the Newton matrix.
+        let mut newton_base = false;
+        let mut newton_mode = false;
         let termination = loop {
             if cur.cost <= floor {
                 // Residuals at rounding level: nothing left to fit.
@@ -215,17 +254,26 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             }
             iterations += 1;
             let chol = if lambda == T::zero() {
-                let c = cholesky(&cur.h);
+                // The Newton matrix where it is positive definite, else Gauss–Newton's.
+                let mut c = None;
+                if cur_newton {
+                    c = cholesky(&hn_cur);
+                }
+                newton_base = c.is_some();
+                if !newton_base {
+                    c = cholesky(&cur.h);
+                    undamped.clone_from(&c);
+                }
                 if c.is_none() && iterations == 1 {
                     // Singular at the start: the measurements in use cannot fix the pose.
                     return Err(CoreError::SingularNormalMatrix);
                 }
-                undamped.clone_from(&c);
                 c
             } else {
                 // Marquardt scaling (λ · diag H) keeps the damping unit-consistent across
                 // the metre and radian coordinates of a pose.
-                let mut damped = cur.h;
+                let base = if newton_base { &hn_cur } else { &cur.h };
+                let mut damped = *base;
                 let floor_d = cur.h.diagonal().max() * T::default_epsilon();
                 for k in 0..N {
                     damped[(k, k)] += lambda * cur.h[(k, k)].max(floor_d);
@@ -260,13 +308,33 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 // of the linearisation point, one converged step away (the cost by the
                 // model's prediction).
                 pose = pose.retract_model(model, &delta);
-                cur.cost = (cur.cost - delta.dot(&cur.g)).max(T::zero());
+                // The linearised residuals ‖W(r − Aδ)‖² = cost − 2 gᵀδ + δᵀHδ (H = AᵀW²A),
+                // which is cost − gᵀδ for a Gauss–Newton step; a Newton step's own model
+                // is not a sum of squares and predicts the cost less well.
+                let gd = delta.dot(&cur.g);
+                let predicted = if newton_base {
+                    cur.cost - (gd + gd) + delta.dot(&(cur.h * delta))
+                } else {
+                    cur.cost - gd
+                };
+                cur.cost = predicted.max(T::zero());
                 break Termination::StepTolerance;
             }
             let candidate = pose.retract_model(model, &delta);
+            // Newton terms once Gauss–Newton has shown a slow contraction, and only where
+            // the residuals left are noise: the step removes little of the cost (were the
+            // cost mostly the pose's error, Gauss–Newton would converge fast on its own)
+            // and what remains is at the noise level.
+            if options.newton && last_step.is_some_and(|prev| step > newton_theta * prev) {
+                newton_mode = true;
+            }
+            let drop = delta.dot(&cur.g);
+            let second = newton_mode
+                && drop * convert::<f64, T>(NEWTON_DROP) <= cur.cost
+                && cur.cost - drop <= newton_near;
             // A step onto a degenerate pose (a cable through its anchor) is a failed step.
             let next = self
-                .normal(sample, &candidate)
+                .normal(sample, &candidate, second.then_some(&mut hn_next))
                 .ok()
                 .filter(|n| n.cost.is_finite());
             match next {
@@ -274,6 +342,10 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                     let decrease = cur.cost - next.cost;
                     pose = candidate;
                     cur = next;
+                    cur_newton = second;
+                    if second {
+                        core::mem::swap(&mut hn_cur, &mut hn_next);
+                    }
                     undamped = None;
                     last_step = (lambda == T::zero()).then_some(step);
                     // A short step under heavy damping says nothing about convergence.

@@ -86,6 +86,7 @@ fn check<const M: usize, const N: usize>(
     let one = SolverOptions {
         max_iterations: 1,
         restart_cost: None,
+        newton: false,
         ..SolverOptions::default()
     };
     let Ok((x1, report)) = robot.solve(&z, method, &x0, &one) else {

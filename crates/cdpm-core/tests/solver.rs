@@ -61,7 +61,7 @@ fn paper_robot_three_estimators_recover_the_pose() {
             .unwrap();
         assert!(report.converged(), "{method:?}: {report:?}");
         assert!(pose_error(&pose, &truth).0 < 1e-9, "{method:?}");
-        assert!(report.cost < 1e-20);
+        assert!(report.cost < 1e-20, "{method:?}: {report:?}");
         let expected = if method == Method::Fusion { 4 } else { 2 };
         assert_eq!(report.measurements, expected);
     }
