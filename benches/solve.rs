@@ -65,18 +65,28 @@ fn bench_robot<T: RealField + Copy, const M: usize, const N: usize>(
         group.bench_function(BenchmarkId::new("step", method.name()), |b| {
             b.iter(|| robot.solve(black_box(&zs[1]), method, black_box(&solution), &one))
         });
-        let mut k = 0;
-        let mut prev = solution;
-        group.bench_function(BenchmarkId::new("warm_solve", method.name()), |b| {
-            b.iter(|| {
-                k = (k + 1) % SAMPLES;
-                let (pose, report) = robot
-                    .solve(black_box(&zs[k]), method, &prev, &opts)
-                    .expect("solvable");
-                prev = pose;
-                black_box(report.iterations)
-            })
-        });
+        // The default solver, and plain Gauss–Newton (`newton: false`) for comparison.
+        let gauss_newton = SolverOptions {
+            newton: false,
+            ..opts
+        };
+        for (id, opts) in [
+            ("warm_solve", opts),
+            ("warm_solve_gauss_newton", gauss_newton),
+        ] {
+            let mut k = 0;
+            let mut prev = solution;
+            group.bench_function(BenchmarkId::new(id, method.name()), |b| {
+                b.iter(|| {
+                    k = (k + 1) % SAMPLES;
+                    let (pose, report) = robot
+                        .solve(black_box(&zs[k]), method, &prev, &opts)
+                        .expect("solvable");
+                    prev = pose;
+                    black_box(report.iterations)
+                })
+            });
+        }
     }
     group.finish();
 }
