@@ -190,7 +190,7 @@ pub struct OutputStage {
 }
 
 impl OutputStage {
-    /// At most 3 estimators (the [`Positions`] arrays); `frame` is the output's frame id,
+    /// At most 3 estimators (the `Positions` arrays); `frame` is the output's frame id,
     /// `diag_id` the diagnostics channel, `tolerance_ns` the ground-truth matching
     /// tolerance.
     pub fn new(
