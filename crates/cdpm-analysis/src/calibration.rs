@@ -136,9 +136,9 @@ pub enum ParameterKind {
     ThetaOffset,
     PhiOffset,
     LengthScale,
-    /// Anchor coordinate 0, 1, 2 (x, y, z) in F [m].
+    /// Anchor coordinate 0, 1, 2 (x, y, z) in F \[m\].
     Anchor(u8),
-    /// Anchor-frame small rotation about F's axis 0, 1, 2 [rad].
+    /// Anchor-frame small rotation about F's axis 0, 1, 2 \[rad\].
     FrameRotation(u8),
 }
 

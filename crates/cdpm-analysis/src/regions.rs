@@ -652,7 +652,7 @@ pub fn gaussian(a: &DMatrix<f64>, weights: &[f64]) -> Result<Gaussian> {
 // ---------------------------------------------------------------------------------------
 
 /// Kinematic-sensitivity indices of rows `A` (Cardou, Bouchard, Gosselin, IEEE T-RO 2010,
-/// the paper's ref. [12]): the largest pose error caused by a unit measurement error, with
+/// the paper's ref. \[12\]): the largest pose error caused by a unit measurement error, with
 /// the position and the rotation coordinates measured separately so that metres and radians
 /// are never mixed. `Δτ` is in the units of the rows (metres for lengths, radians for angles;
 /// rows of mixed units should be weighted first, see [`robot_sensitivity`]).
@@ -747,8 +747,8 @@ pub fn sensitivity(a: &DMatrix<f64>, model: PoseModel) -> Result<Sensitivity> {
 // Robot helpers
 // ---------------------------------------------------------------------------------------
 
-/// Per-measurement error bounds `lo ≤ measured − true ≤ hi`: one pair for every length [m],
-/// one for every angle θ, φ [rad].
+/// Per-measurement error bounds `lo ≤ measured − true ≤ hi`: one pair for every length \[m\],
+/// one for every angle θ, φ \[rad\].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ErrorBounds {
     pub length: [f64; 2],

@@ -112,14 +112,14 @@ pub struct CableDescription {
     pub joint_theta: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub joint_phi: Option<String>,
-    /// Zero offset of the length sensor [m]: `raw = length_scale · ρ + length_offset`.
+    /// Zero offset of the length sensor \[m\]: `raw = length_scale · ρ + length_offset`.
     /// Estimated by [`crate::calibration`]; [`crate::DynRobot::estimate`] removes it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub length_offset: Option<f64>,
-    /// Zero offset of the θ encoder [rad]: `raw θ = θ + theta_offset`.
+    /// Zero offset of the θ encoder \[rad\]: `raw θ = θ + theta_offset`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub theta_offset: Option<f64>,
-    /// Zero offset of the φ encoder [rad]: `raw φ = φ + phi_offset`.
+    /// Zero offset of the φ encoder \[rad\]: `raw φ = φ + phi_offset`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub phi_offset: Option<f64>,
 }

@@ -84,17 +84,17 @@ pub type Result<T> = std::result::Result<T, StaticsError>;
 /// The load and the cable limits.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StaticsParams {
-    /// Platform mass [kg], ≥ 0.
+    /// Platform mass \[kg\], ≥ 0.
     pub mass: f64,
-    /// Centre of mass in the platform frame [m] (rigid models only).
+    /// Centre of mass in the platform frame \[m\] (rigid models only).
     pub com: Vector3<f64>,
     /// Magnitude of gravity [m/s²], ≥ 0; direction −Y (planar) or −Z (spatial).
     pub gravity: f64,
     /// External wrench `[force; moment about P]` in F [N, N·m], added to gravity.
     pub external: Vector6<f64>,
-    /// Lowest admissible tension [N], finite.
+    /// Lowest admissible tension \[N\], finite.
     pub t_min: f64,
-    /// Highest admissible tension [N], ≥ `t_min`; may be `f64::INFINITY`.
+    /// Highest admissible tension \[N\], ≥ `t_min`; may be `f64::INFINITY`.
     pub t_max: f64,
 }
 
@@ -285,7 +285,7 @@ pub fn is_feasible<const M: usize, const N: usize>(
     Ok(tension_program(&w, &b, params.t_min, params.t_max, false)?.is_some())
 }
 
-/// The minimum-2-norm admissible tensions at `pose` (a QP), one per cable [N].
+/// The minimum-2-norm admissible tensions at `pose` (a QP), one per cable \[N\].
 /// An infeasible pose is `Err(StaticsError::Infeasible(reason))`.
 pub fn tensions<const M: usize, const N: usize>(
     robot: &Robot<f64, M, N>,

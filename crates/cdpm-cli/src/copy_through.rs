@@ -30,7 +30,7 @@ pub enum Copy<'a> {
     Chunk(RawChunk<'a>),
 }
 
-/// Turns what the reader reads into [`Copy`] steps; see the module documentation.
+/// Turns what the reader reads into [`enum@Copy`] steps; see the module documentation.
 pub struct CopyThrough<'a> {
     ids: CopyIds,
     /// The open chunk's messages, and their index entries (channel, log time, offset).

@@ -113,7 +113,7 @@ pub struct ErrorAccumulator {
 pub struct EstimatorErrors {
     pub raw: ErrorStats,
     pub aligned: ErrorStats,
-    /// The initial offset `e₀` removed for `aligned` [cm].
+    /// The initial offset `e₀` removed for `aligned` \[cm\].
     pub initial_offset_cm: Option<[f64; 3]>,
 }
 

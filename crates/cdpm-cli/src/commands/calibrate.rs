@@ -92,10 +92,10 @@ pub struct CalibrateArgs {
     /// The calibrated robot file.
     #[arg(short, long, value_name = "CALIBRATED.toml")]
     pub output: PathBuf,
-    /// Measurement topic(s) (JointState or JSON); overrides the robot file's [log] joint_states.
+    /// Measurement topic(s) (JointState or JSON); overrides the robot file's `[log] joint_states`.
     #[arg(long, value_name = "TOPIC")]
     pub topic: Vec<String>,
-    /// Messages this close in time form one sample [ms]; default: the robot file's.
+    /// Messages this close in time form one sample (ms); default: the robot file's.
     #[arg(long, value_name = "MS")]
     pub pairing_tolerance_ms: Option<f64>,
     #[command(flatten)]

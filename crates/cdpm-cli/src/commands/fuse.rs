@@ -83,7 +83,7 @@ impl Estimator {
             Estimator::Fusion => Method::Fusion,
         }
     }
-    /// The paper's numbers (Table I rms, max; Table II rms, max) [cm].
+    /// The paper's numbers (Table I rms, max; Table II rms, max) \[cm\].
     pub fn paper(self) -> [f64; 4] {
         match self {
             Estimator::Lengths => [3.92, 5.01, 1.52, 6.32],
@@ -120,13 +120,13 @@ pub struct FuseArgs {
         default_value = "lengths,angles,fusion"
     )]
     pub estimators: Vec<Estimator>,
-    /// Measurement topic(s) (JointState or JSON); overrides the robot file's [log] joint_states.
+    /// Measurement topic(s) (JointState or JSON); overrides the robot file's `[log] joint_states`.
     #[arg(long, value_name = "TOPIC")]
     pub topic: Vec<String>,
     /// Ground-truth topic (geometry_msgs/msg/PoseStamped); default: the robot file's.
     #[arg(long, value_name = "TOPIC")]
     pub ground_truth: Option<String>,
-    /// Messages this close in time form one sample [ms]; default: the robot file's.
+    /// Messages this close in time form one sample (ms); default: the robot file's.
     #[arg(long, value_name = "MS")]
     pub pairing_tolerance_ms: Option<f64>,
     #[command(flatten)]
@@ -162,12 +162,12 @@ pub struct FuseArgs {
         allow_negative_numbers = true
     )]
     pub compression_level: i32,
-    /// zstd level of the chunks of /cdpm/<estimator> poses. They are mostly the covariance's
+    /// zstd level of the chunks of `/cdpm/<estimator>` poses. They are mostly the covariance's
     /// 36 doubles, which compress little at any level, so they get chunks of their own at a
     /// fast level.
     #[arg(long, value_name = "LEVEL", default_value_t = -3, allow_negative_numbers = true)]
     pub pose_compression_level: i32,
-    /// Uncompressed size of the output's chunks [bytes] (from 256 KiB to 4 MiB, size and time
+    /// Uncompressed size of the output's chunks in bytes (from 256 KiB to 4 MiB, size and time
     /// change by less than 1 %).
     #[arg(long, value_name = "BYTES", default_value_t = 1 << 20)]
     pub chunk_size: usize,

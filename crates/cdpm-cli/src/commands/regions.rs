@@ -33,10 +33,10 @@ Exit codes:
 pub struct RegionsArgs {
     #[arg(long, value_name = "FILE", default_value = "builtin:paper_planar", help = robot::ROBOT_HELP)]
     pub robot: PathBuf,
-    /// Error bound on every cable length, ± [m].
+    /// Error bound on every cable length, ± (m).
     #[arg(long, value_name = "M", default_value_t = 0.02)]
     pub length_bound: f64,
-    /// Error bound on every cable angle, ± [degrees].
+    /// Error bound on every cable angle, ± (degrees).
     #[arg(long, value_name = "DEG", default_value_t = 1.8)]
     pub angle_bound: f64,
     /// Grid range of the first coordinate (default: the anchors' span, 10 % margins).
@@ -225,7 +225,7 @@ fn region_of(rs: Result<RowSet, String>) -> Region {
     }
 }
 
-/// The three regions at `pose` with bounds `±length` [m], `±angle` [rad]. The fused region
+/// The three regions at `pose` with bounds `±length` \[m\], `±angle` \[rad\]. The fused region
 /// is the intersection of the two single-sensor row sets (eq. 21).
 pub fn regions_at(robot: &DynRobot, pose: &[f64], length: f64, angle: f64) -> PoseRegions {
     let l = row_set(robot, pose, Method::Lengths, length, angle);
@@ -432,7 +432,7 @@ fn fmt_opt(v: Option<f64>, mul: f64, prec: usize) -> String {
     }
 }
 
-/// The per-pose table: half-widths of the boxes [mm / mrad] and areas [mm²] (2 DOF) or box
+/// The per-pose table: half-widths of the boxes \[mm / mrad\] and areas \[mm²\] (2 DOF) or box
 /// volumes (otherwise), and the gain.
 pub fn table(report: &RegionsReport) -> String {
     let names = &report.coordinates;

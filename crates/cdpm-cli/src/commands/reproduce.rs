@@ -44,13 +44,13 @@ pub struct ReproduceArgs {
     /// Samples per simulated run (100 Hz).
     #[arg(long, default_value_t = 6000)]
     pub samples: u64,
-    /// Period of the slow (quasi-static) Lissajous trajectory [s].
+    /// Period of the slow (quasi-static) Lissajous trajectory (s).
     #[arg(long, default_value_t = 60.0)]
     pub period: f64,
     /// Grid points per axis of Fig. 5.
     #[arg(long, default_value_t = 5)]
     pub grid: usize,
-    /// Step of the catenary scan over the workspace [m].
+    /// Step of the catenary scan over the workspace (m).
     #[arg(long, default_value_t = 0.01)]
     pub catenary_step: f64,
 }
@@ -70,7 +70,7 @@ impl ReproduceArgs {
     }
 }
 
-/// rms / max [cm] of one estimator in one run: raw (Table I) and aligned (Table II).
+/// rms / max \[cm\] of one estimator in one run: raw (Table I) and aligned (Table II).
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct Row {
     pub estimator: &'static str,
@@ -103,7 +103,7 @@ pub struct Experiment {
 #[derive(Debug, Clone, Serialize)]
 pub struct CatenaryRow {
     pub case: String,
-    /// Minimum tension [N] (the floor of the scan, or the tension of the case).
+    /// Minimum tension \[N\] (the floor of the scan, or the tension of the case).
     pub tension_n: f64,
     pub angle_error_deg: f64,
     pub length_error_mm: f64,
@@ -117,7 +117,7 @@ pub struct CatenaryRow {
 pub struct CatenaryCheck {
     pub paper_cable: String,
     pub paper_rows: Vec<CatenaryRow>,
-    /// Stretch at 10 N over the longest cable of the workspace [mm].
+    /// Stretch at 10 N over the longest cable of the workspace \[mm\].
     pub stretch_10n_mm: f64,
     pub cogiro_cable: String,
     pub cogiro_rows: Vec<CatenaryRow>,

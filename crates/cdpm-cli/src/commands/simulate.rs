@@ -50,25 +50,25 @@ pub enum Trajectory {
 /// The sensor and ground-truth error model. Defaults follow the paper's Sec. VI.
 #[derive(Debug, Clone, Args, Serialize)]
 pub struct ErrorModel {
-    /// σ of each cable's constant length offset (encoder initialisation) [m].
+    /// σ of each cable's constant length offset at encoder initialisation (m).
     #[arg(long, default_value_t = 0.01)]
     pub length_offset: f64,
-    /// Backlash: the length reads ±half of this depending on the direction of motion [m].
+    /// Backlash: the length reads ±half of this depending on the direction of motion (m).
     #[arg(long, default_value_t = 0.004)]
     pub backlash: f64,
-    /// σ of the white noise on lengths [m].
+    /// σ of the white noise on lengths (m).
     #[arg(long, default_value_t = 0.0005)]
     pub length_noise: f64,
-    /// Length encoder resolution (quantisation step) [m]; 0 for none.
+    /// Length encoder resolution (quantisation step, m); 0 for none.
     #[arg(long, default_value_t = 0.0001)]
     pub length_resolution: f64,
-    /// σ of each angle sensor's constant offset (initialisation) [rad] (default 2°).
+    /// σ of each angle sensor's constant offset at initialisation, in rad (default 2°).
     #[arg(long, default_value_t = 0.0349)]
     pub angle_offset: f64,
-    /// σ of the white noise on angles [rad] (default 0.1°).
+    /// σ of the white noise on angles, in rad (default 0.1°).
     #[arg(long, default_value_t = 0.00175)]
     pub angle_noise: f64,
-    /// Angle encoder resolution [rad] (default 12 bits per turn); 0 for none.
+    /// Angle encoder resolution, in rad (default 12 bits per turn); 0 for none.
     #[arg(long, default_value_t = std::f64::consts::TAU / 4096.0)]
     pub angle_resolution: f64,
     /// Probability that one joint is left out of a message.
@@ -77,7 +77,7 @@ pub struct ErrorModel {
     /// Probability that a whole message is lost.
     #[arg(long, default_value_t = 0.001)]
     pub message_dropout: f64,
-    /// σ of the ground-truth position noise (vision system) [m].
+    /// σ of the ground-truth position noise of the vision system (m).
     #[arg(long, default_value_t = 0.001)]
     pub truth_noise: f64,
 }
@@ -158,22 +158,22 @@ pub struct SimulateArgs {
     /// Random seed: the same seed writes the same file.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Sample rate [Hz].
+    /// Sample rate (Hz).
     #[arg(long, default_value_t = 100.0)]
     pub rate: f64,
     /// Number of samples.
     #[arg(long, default_value_t = 6000)]
     pub samples: u64,
-    /// Period of one trajectory loop [s].
+    /// Period of one trajectory loop (s).
     #[arg(long, default_value_t = 30.0)]
     pub period: f64,
-    /// Trajectory size: its half-width [m]; default: a quarter of the anchors' span.
+    /// Trajectory size: its half-width (m); default: a quarter of the anchors' span.
     #[arg(long)]
     pub amplitude: Option<f64>,
     /// Lengths and angles on separate topics, stamped apart.
     #[arg(long)]
     pub split_topics: bool,
-    /// Largest stamp difference between the two halves of a split sample [ms].
+    /// Largest stamp difference between the two halves of a split sample (ms).
     #[arg(long, default_value_t = 0.2)]
     pub split_jitter_ms: f64,
     /// Write the JSON input channel (/cable_samples) instead of JointState.

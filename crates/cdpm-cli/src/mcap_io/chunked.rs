@@ -321,7 +321,7 @@ pub struct McapFileWriter {
 }
 
 impl McapFileWriter {
-    /// Starts writing `path` (a temporary file next to it, until [`McapFileWriter::finish`]).
+    /// Starts writing `path` (a temporary file next to it; [`with_chunk_writer`] finishes it).
     pub fn create(path: impl AsRef<Path>, options: &ChunkOptions) -> Result<Self, WriteError> {
         let target = path.as_ref().to_path_buf();
         let temp = temp_file_for(&target)?;
