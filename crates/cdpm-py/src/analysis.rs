@@ -11,7 +11,7 @@ use nalgebra::{Vector3, Vector6};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::arrays::{fmt_shape, read, require_finite, to_numpy, to_numpy_of};
+use crate::arrays::{batch_shape, fmt_shape, read, require_finite, to_numpy, to_numpy_of};
 use crate::describe::parse_method;
 use crate::errors::{Error, Result};
 use crate::robot::Robot;
@@ -224,11 +224,7 @@ pub fn workspace_map<'py>(
         .detach(|| inner.workspace_map(&a.data, &b, &opts))
         .map_err(|e| Error::region(e, "poses"))?;
     let d = PyDict::new(py);
-    let lead = |item: &[usize]| -> Vec<usize> {
-        let mut s = if single { vec![] } else { vec![p] };
-        s.extend_from_slice(item);
-        s
-    };
+    let lead = |item: &[usize]| batch_shape(p, single, item);
     d.set_item("poses", to_numpy(py, a.data.clone(), &lead(&[n]))?)?;
     let mut bounded_all = vec![false; 3 * p];
     for (j, name) in METHODS.iter().enumerate() {

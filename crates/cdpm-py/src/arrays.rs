@@ -1,5 +1,5 @@
-//! Conversion of Python arguments to flat `f64` buffers and back, with shape checks whose
-//! messages name the argument (and, for batches, the sample).
+//! Conversion of Python arguments to flat `f64` buffers and back, with shape and value
+//! checks whose messages name the argument (and, for batches, the sample).
 
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -80,6 +80,14 @@ pub fn batch(a: &F64Array, item: &[usize], name: &str, what: &str) -> Result<(us
     )))
 }
 
+/// The shape of a batch result: `item` for one sample, `(n, *item)` otherwise (`single` as
+/// returned by [`batch`]).
+pub fn batch_shape(n: usize, single: bool, item: &[usize]) -> Vec<usize> {
+    let mut s = if single { vec![] } else { vec![n] };
+    s.extend_from_slice(item);
+    s
+}
+
 /// The index of element `flat` of a batch as `[k]` or `[k, i, …]`, `item` being the
 /// per-sample shape.
 pub fn index_of(flat: usize, shape: &[usize]) -> String {
@@ -108,6 +116,18 @@ pub fn require_finite(a: &F64Array, name: &str) -> Result<(), Error> {
             index_of(k, &a.shape),
             a.data[k]
         ))),
+    }
+}
+
+/// A scalar argument that must be finite and > 0 (a σ, a tolerance), else an
+/// `InvalidValueError` naming it.
+pub fn require_positive(v: f64, name: &str) -> Result<(), Error> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::value(format!(
+            "{name}: must be finite and > 0, got {v}"
+        )))
     }
 }
 

@@ -7,7 +7,7 @@ use cdpm_core::{Method, PoseModel};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 
-use crate::arrays::{fmt_shape, read, require_finite};
+use crate::arrays::{fmt_shape, read, require_finite, require_positive};
 use crate::errors::{Error, Result};
 use crate::robot::Robot;
 
@@ -95,9 +95,7 @@ impl Robot {
             .transpose()?;
         let f = frames(anchor_frames, m)?;
         for (n, v) in [("sigma_length", sigma_length), ("sigma_angle", sigma_angle)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(Error::value(format!("{n}: must be finite and > 0, got {v}")).into());
-            }
+            require_positive(v, n)?;
         }
         let mut desc = RobotDescription::from_arrays(model, a, r, f, sigma_length, sigma_angle)
             .map_err(Error::from)?;

@@ -5,7 +5,10 @@ use cdpm_analysis::{BatchInput, BatchOutput};
 use cdpm_core::{CoreError, Method, PoseModel, SolverOptions, Termination};
 use pyo3::prelude::*;
 
-use crate::arrays::{F64Array, batch, read, reject_inf, require_finite, to_numpy, to_numpy_of};
+use crate::arrays::{
+    F64Array, batch, batch_shape, read, reject_inf, require_finite, require_positive, to_numpy,
+    to_numpy_of,
+};
 use crate::describe::parse_method;
 use crate::errors::{Error, Result};
 use crate::robot::Robot;
@@ -252,21 +255,15 @@ impl Robot {
             ("cost_tol", cost_tol, &mut options.cost_tolerance),
         ] {
             if let Some(v) = v {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(
-                        Error::value(format!("{name}: must be finite and > 0, got {v}")).into(),
-                    );
-                }
+                require_positive(v, name)?;
                 *slot = v;
             }
         }
         let reweighted;
         let robot = if sigma_length.is_some() || sigma_angle.is_some() {
             for (name, v) in [("sigma_length", sigma_length), ("sigma_angle", sigma_angle)] {
-                if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
-                    return Err(
-                        Error::value(format!("{name}: must be finite and > 0, got {v}")).into(),
-                    );
+                if let Some(v) = v {
+                    require_positive(v, name)?;
                 }
             }
             reweighted = self
@@ -297,8 +294,7 @@ impl Robot {
             return Err(Error::core(e, &sample_context(names, k, s.single)).into());
         }
         let dof = self.inner.dof();
-        let lead: Vec<usize> = if s.single { vec![] } else { vec![s.n] };
-        let with = |tail: &[usize]| [lead.as_slice(), tail].concat();
+        let with = |item: &[usize]| batch_shape(s.n, s.single, item);
         let converged: Vec<bool> = (0..s.n).map(|k| out.converged(k)).collect();
         let iterations: Vec<i64> = out.iterations.iter().map(|&i| i64::from(i)).collect();
         Ok(Estimate {
@@ -379,7 +375,6 @@ impl Robot {
                 format!("{}: {msg}", sample_context("lengths/angles", k, s.single)),
             )
         })?;
-        let shape: Vec<usize> = if s.single { vec![2] } else { vec![s.n, 2] };
-        to_numpy(py, out, &shape)
+        to_numpy(py, out, &batch_shape(s.n, s.single, &[2]))
     }
 }

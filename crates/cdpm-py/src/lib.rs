@@ -10,7 +10,7 @@ mod robot;
 
 use pyo3::prelude::*;
 
-use crate::arrays::{batch, read, require_finite, to_numpy};
+use crate::arrays::{batch, batch_shape, read, require_finite, to_numpy};
 
 /// `S(e)` of eq. (18) for ZYX Euler angles `e = [yaw, pitch, roll]`: ω = S(e) ė.
 /// `e` is (3,) → (3, 3), or (N, 3) → (N, 3, 3).
@@ -27,8 +27,7 @@ fn euler_rate_map<'py>(py: Python<'py>, e: &Bound<'py, PyAny>) -> PyResult<Bound
             (0..3).flat_map(move |r| (0..3).map(move |c| s[(r, c)]))
         })
         .collect();
-    let shape: Vec<usize> = if single { vec![3, 3] } else { vec![n, 3, 3] };
-    to_numpy(py, data, &shape)
+    to_numpy(py, data, &batch_shape(n, single, &[3, 3]))
 }
 
 #[pymodule]

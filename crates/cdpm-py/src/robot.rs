@@ -9,7 +9,7 @@ use cdpm_core::{DEFAULT_SIGMA_ANGLE, DEFAULT_SIGMA_LENGTH};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use crate::arrays::{F64Array, batch, fmt_shape, read, require_finite, to_numpy};
+use crate::arrays::{F64Array, batch, batch_shape, fmt_shape, read, require_finite, to_numpy};
 use crate::describe::{json, parse_method};
 use crate::errors::Error;
 use crate::estimate::Estimate;
@@ -73,12 +73,6 @@ impl Robot {
         Ok((out, n, single))
     }
 
-    fn shape(&self, n: usize, single: bool, item: &[usize]) -> Vec<usize> {
-        let mut s = if single { vec![] } else { vec![n] };
-        s.extend_from_slice(item);
-        s
-    }
-
     fn lengths_of<'py>(
         &self,
         py: Python<'py>,
@@ -87,7 +81,7 @@ impl Robot {
         single: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
         let l: Vec<f64> = h.chunks_exact(3).map(|c| c[0]).collect();
-        to_numpy(py, l, &self.shape(n, single, &[self.inner.cables()]))
+        to_numpy(py, l, &batch_shape(n, single, &[self.inner.cables()]))
     }
 
     fn angles_of<'py>(
@@ -100,10 +94,10 @@ impl Robot {
         let m = self.inner.cables();
         if self.inner.model().is_planar() {
             let phi: Vec<f64> = h.chunks_exact(3).map(|c| c[2]).collect();
-            to_numpy(py, phi, &self.shape(n, single, &[m]))
+            to_numpy(py, phi, &batch_shape(n, single, &[m]))
         } else {
             let tp: Vec<f64> = h.chunks_exact(3).flat_map(|c| [c[1], c[2]]).collect();
-            to_numpy(py, tp, &self.shape(n, single, &[m, 2]))
+            to_numpy(py, tp, &batch_shape(n, single, &[m, 2]))
         }
     }
 }
