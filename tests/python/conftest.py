@@ -1,9 +1,11 @@
-"""Shared fixtures: the cdpm binary, the example that writes a Rust fixture, and ROS 2 msgdefs.
+"""Shared fixtures: the cdpm binary, the example that writes a Rust fixture, ROS 2 msgdefs, and
+the builders of the CLI tests' logs and robot files.
 
 The binary is `$CDPM_BIN` if set, else `debug/cdpm` under `$CARGO_TARGET_DIR` (default:
 `target/` at the repository root), built with `cargo build -p cdpm-cli` when missing.
 """
 
+import math
 import os
 import subprocess
 from pathlib import Path
@@ -34,6 +36,61 @@ POSE_STAMPED = (
     f"\n{SEP}\nMSG: builtin_interfaces/Time\n{TIME}"
 )
 
+# The first stamp of the test logs [ns].
+T0 = 1_700_000_000_000_000_000
+
+
+def stamp(t):
+    """builtin_interfaces/Time of a stamp in ns."""
+    return {"sec": t // 10**9, "nanosec": t % 10**9}
+
+
+def register_msgdefs(w):
+    """Registers JointState and PoseStamped on a mcap_ros2 writer; returns their schema ids."""
+    return (w.register_msgdef("sensor_msgs/msg/JointState", JOINT_STATE),
+            w.register_msgdef("geometry_msgs/msg/PoseStamped", POSE_STAMPED))
+
+
+def joint_state(t, names, positions, frame_id=""):
+    """A sensor_msgs/msg/JointState of positions only, stamped `t`."""
+    return {"header": {"stamp": stamp(t), "frame_id": frame_id},
+            "name": names, "position": positions, "velocity": [], "effort": []}
+
+
+def planar_pose_stamped(t, x, y):
+    """A geometry_msgs/msg/PoseStamped at (x, y, 0) in frame "world", stamped `t`."""
+    return {"header": {"stamp": stamp(t), "frame_id": "world"},
+            "pose": {"position": {"x": x, "y": y, "z": 0.0},
+                     "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}}
+
+
+def planar_robot_toml(sigma_length, sigma_angle):
+    """The robot file of the CLI tests' planar point robot: two cables, anchors (0, 0), (1, 0)."""
+    return f"""
+name = "test planar"
+model = "planar_point"
+sigma_length = {sigma_length}
+sigma_angle = {sigma_angle}
+
+[[cable]]
+anchor = [0.0, 0.0]
+
+[[cable]]
+anchor = [1.0, 0.0]
+"""
+
+
+# The joints of `planar_measure`'s values, in its order.
+PLANAR_JOINTS = ["cable1_length", "cable1_phi", "cable2_length", "cable2_phi"]
+
+
+def planar_measure(x, y):
+    """(length1, length2, phi1, phi2) of `planar_robot_toml`'s robot at (x, y).
+
+    Anchor frames z down (-Y), x toward the centroid: phi1 = atan(x/-y), phi2 = atan((1-x)/-y).
+    """
+    return (math.hypot(x, y), math.hypot(1 - x, y), math.atan2(x, -y), math.atan2(1 - x, -y))
+
 
 def _target_dir() -> Path:
     return Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
@@ -58,6 +115,17 @@ def write_fixture_bin() -> Path:
     return _built(
         _target_dir() / "debug" / "examples" / "write_fixture", ["--example", "write_fixture"]
     )
+
+
+@pytest.fixture
+def robot_file(tmp_path):
+    """`robot_file(text, name="robot.toml")`: writes a robot file into `tmp_path`, returns its path."""
+    def write(text, name="robot.toml"):
+        p = tmp_path / name
+        p.write_text(text)
+        return p
+
+    return write
 
 
 @pytest.fixture

@@ -10,28 +10,15 @@ import tomllib
 import pytest
 from mcap_ros2.writer import Writer as Ros2Writer
 
-from conftest import JOINT_STATE, POSE_STAMPED
+from conftest import (
+    PLANAR_JOINTS, T0, joint_state, planar_measure, planar_pose_stamped, planar_robot_toml,
+    register_msgdefs,
+)
 
-T0 = 1_700_000_000_000_000_000
-ROBOT = """
-name = "test planar"
-model = "planar_point"
-sigma_length = 0.001
-sigma_angle = 0.002
-
-[[cable]]
-anchor = [0.0, 0.0]
-
-[[cable]]
-anchor = [1.0, 0.0]
-"""
+ROBOT = planar_robot_toml(sigma_length=0.001, sigma_angle=0.002)
 # The true sensor offsets of the log (lengths [m], angles [rad]).
 LENGTH_OFFSETS = (0.02, -0.015)
 PHI_OFFSETS = (0.04, -0.03)
-
-
-def stamp(t):
-    return {"sec": t // 10**9, "nanosec": t % 10**9}
 
 
 def truth_xy(i):
@@ -41,34 +28,24 @@ def truth_xy(i):
 def write_offset_bag(path, n=800):
     with open(path, "wb") as f:
         w = Ros2Writer(f, chunk_size=4096)
-        js = w.register_msgdef("sensor_msgs/msg/JointState", JOINT_STATE)
-        ps = w.register_msgdef("geometry_msgs/msg/PoseStamped", POSE_STAMPED)
+        js, ps = register_msgdefs(w)
         for i in range(n):
             t = T0 + i * 10_000_000
             x, y = truth_xy(i)
-            l1, l2 = math.hypot(x, y), math.hypot(1 - x, y)
-            p1, p2 = math.atan2(x, -y), math.atan2(1 - x, -y)
+            l1, l2, p1, p2 = planar_measure(x, y)
             # Small deterministic "noise".
             e = 1e-4 * math.sin(7.3 * i)
-            names = ["cable1_length", "cable1_phi", "cable2_length", "cable2_phi"]
             pos = [l1 + LENGTH_OFFSETS[0] + e, p1 + PHI_OFFSETS[0] - e,
                    l2 + LENGTH_OFFSETS[1] - e, p2 + PHI_OFFSETS[1] + e]
-            w.write_message("/joint_states", js, {"header": {"stamp": stamp(t), "frame_id": ""},
-                            "name": names, "position": pos, "velocity": [], "effort": []},
-                            log_time=t)
-            w.write_message("/ground_truth", ps, {
-                "header": {"stamp": stamp(t), "frame_id": "world"},
-                "pose": {"position": {"x": x, "y": y, "z": 0.0},
-                         "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}}, log_time=t)
+            w.write_message("/joint_states", js, joint_state(t, PLANAR_JOINTS, pos), log_time=t)
+            w.write_message("/ground_truth", ps, planar_pose_stamped(t, x, y), log_time=t)
         w.finish()
     return path
 
 
 @pytest.fixture
-def robot(tmp_path):
-    p = tmp_path / "robot.toml"
-    p.write_text(ROBOT)
-    return p
+def robot(robot_file):
+    return robot_file(ROBOT)
 
 
 def fusion_rms(run_cdpm, bag, robot, tmp_path, name):
@@ -109,15 +86,14 @@ def test_calibrate_window_loss_and_fixed(run_cdpm, robot, tmp_path):
     assert cal.exists()
 
 
-def test_calibrate_exit_codes(run_cdpm, robot, tmp_path):
+def test_calibrate_exit_codes(run_cdpm, robot, robot_file, tmp_path):
     bag = write_offset_bag(tmp_path / "in.mcap", n=50)
     cal = tmp_path / "cal.toml"
     r = run_cdpm("calibrate", bag, "--robot", robot, "-o", cal, "--no-offsets")
     assert r.returncode == 2
     r = run_cdpm("calibrate", bag, "--robot", robot, "-o", cal, "--loss", "nope")
     assert r.returncode == 2
-    bad = tmp_path / "bad.toml"
-    bad.write_text(ROBOT.replace("anchor = [1.0, 0.0]", "anchor = [1.0, 0.0, 2.0]"))
+    bad = robot_file(ROBOT.replace("anchor = [1.0, 0.0]", "anchor = [1.0, 0.0, 2.0]"), "bad.toml")
     r = run_cdpm("calibrate", bag, "--robot", bad, "-o", cal)
     assert r.returncode == 2 and "cable[1].anchor" in r.stderr
     data = bag.read_bytes()

@@ -12,47 +12,28 @@ from mcap.writer import Writer as McapWriter
 from mcap_ros2.decoder import DecoderFactory
 from mcap_ros2.writer import Writer as Ros2Writer
 
-from conftest import JOINT_STATE, POSE_STAMPED
+from conftest import (
+    PLANAR_JOINTS, T0, joint_state, planar_measure, planar_pose_stamped, planar_robot_toml,
+    register_msgdefs,
+)
 
-T0 = 1_700_000_000_000_000_000
-ROBOT = """
-name = "test planar"
-model = "planar_point"
-sigma_length = 0.01
-sigma_angle = 0.0349
-
-[[cable]]
-anchor = [0.0, 0.0]
-
-[[cable]]
-anchor = [1.0, 0.0]
-"""
-
-
-def stamp(t):
-    return {"sec": t // 10**9, "nanosec": t % 10**9}
+ROBOT = planar_robot_toml(sigma_length=0.01, sigma_angle=0.0349)
 
 
 def truth_xy(i):
     return 0.5 + 0.2 * math.sin(i / 40), -0.5 + 0.1 * math.cos(i / 25)
 
 
-def planar_measure(x, y):
-    # Anchor frames z down (-Y), x toward the centroid: phi1 = atan(x/-y), phi2 = atan((1-x)/-y).
-    return (math.hypot(x, y), math.hypot(1 - x, y), math.atan2(x, -y), math.atan2(1 - x, -y))
-
-
 def write_planar_bag(path, n=300, split=False, extras=True):
     """Exact measurements of a planar robot, as rosbag2 records them, plus ground truth."""
     with open(path, "wb") as f:
         w = Ros2Writer(f, chunk_size=2048)
-        js = w.register_msgdef("sensor_msgs/msg/JointState", JOINT_STATE)
-        ps = w.register_msgdef("geometry_msgs/msg/PoseStamped", POSE_STAMPED)
+        js, ps = register_msgdefs(w)
         for i in range(n):
             t = T0 + i * 10_000_000
             x, y = truth_xy(i)
             l1, l2, p1, p2 = planar_measure(x, y)
-            names = ["cable1_length", "cable1_phi", "cable2_length", "cable2_phi"]
+            names = list(PLANAR_JOINTS)
             pos = [l1, p1, l2, p2]
             if extras and i == 50:
                 pos[1] = float("nan")  # a NaN value: missing, not a crash
@@ -61,21 +42,15 @@ def write_planar_bag(path, n=300, split=False, extras=True):
             if extras and i == 70:
                 pos = pos[:3]  # fewer positions than names
             if split:
-                w.write_message("/lengths", js, {"header": {"stamp": stamp(t), "frame_id": ""},
-                                "name": [names[0], names[2]], "position": [pos[0], pos[2]],
-                                "velocity": [], "effort": []}, log_time=t)
+                w.write_message("/lengths", js, joint_state(t, [names[0], names[2]],
+                                                            [pos[0], pos[2]]), log_time=t)
                 ta = t + 100_000
-                w.write_message("/angles", js, {"header": {"stamp": stamp(ta), "frame_id": ""},
-                                "name": [names[1], names[3]], "position": [pos[1], pos[3]],
-                                "velocity": [], "effort": []}, log_time=ta)
+                w.write_message("/angles", js, joint_state(ta, [names[1], names[3]],
+                                                           [pos[1], pos[3]]), log_time=ta)
             else:
-                w.write_message("/joint_states", js, {"header": {"stamp": stamp(t), "frame_id": "b"},
-                                "name": names, "position": pos, "velocity": [], "effort": []},
+                w.write_message("/joint_states", js, joint_state(t, names, pos, frame_id="b"),
                                 log_time=t)
-            w.write_message("/ground_truth", ps, {
-                "header": {"stamp": stamp(t), "frame_id": "world"},
-                "pose": {"position": {"x": x, "y": y, "z": 0.0},
-                         "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}}, log_time=t)
+            w.write_message("/ground_truth", ps, planar_pose_stamped(t, x, y), log_time=t)
         w.finish()
     return path
 
@@ -95,10 +70,8 @@ def read_all(path):
 
 
 @pytest.fixture
-def robot(tmp_path):
-    p = tmp_path / "robot.toml"
-    p.write_text(ROBOT)
-    return p
+def robot(robot_file):
+    return robot_file(ROBOT)
 
 
 def test_fuse_official_bag(run_cdpm, robot, tmp_path):
@@ -194,10 +167,9 @@ def test_truncated_input_exit_1(run_cdpm, robot, tmp_path):
     assert 0 < len(by_topic["/cdpm/fusion"]) < 300
 
 
-def test_usage_errors_exit_2(run_cdpm, robot, tmp_path):
+def test_usage_errors_exit_2(run_cdpm, robot, robot_file, tmp_path):
     bag = write_planar_bag(tmp_path / "in.mcap", n=5)
-    bad = tmp_path / "bad.toml"
-    bad.write_text(ROBOT.replace("anchor = [1.0, 0.0]", "anchor = [1.0, 0.0, 2.0]"))
+    bad = robot_file(ROBOT.replace("anchor = [1.0, 0.0]", "anchor = [1.0, 0.0, 2.0]"), "bad.toml")
     r = run_cdpm("fuse", bag, "--robot", bad, "-o", tmp_path / "o.mcap")
     assert r.returncode == 2
     assert "cable[1].anchor" in r.stderr and "bad.toml:10:" in r.stderr
