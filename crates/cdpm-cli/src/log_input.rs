@@ -3,12 +3,17 @@
 //! encoding; JointState (cdr) and JSON messages become [`Partial`]s, paired into samples.
 
 use std::collections::{BTreeSet, HashMap, HashSet};
+use std::path::Path;
 
+use cdpm_analysis::RobotDescription;
 use mcap::{Channel, Message};
 use serde::Serialize;
 
+use crate::cli::JointPatternArgs;
+use crate::error::CliError;
 use crate::foxglove;
 use crate::input::{JointMap, JsonSample, Pairer, Partial, read_joint_state, slot};
+use crate::mcap_io::McapFile;
 use crate::metrics::Truth;
 use crate::ros2::{self, JointState, PoseStamped};
 
@@ -37,6 +42,60 @@ pub struct InputCounts {
     pub missing_topics: Vec<String>,
     /// Channels on the measurement topics that are neither JointState/cdr nor JSON.
     pub unusable_channels: Vec<String>,
+}
+
+/// A log opened by [`open_log`].
+pub struct OpenedLog {
+    pub file: McapFile,
+    /// The reader of its measurements and ground truth.
+    pub input: LogInput,
+    /// The ground-truth topic it reads.
+    pub gt_topic: String,
+    /// Messages this close in time form one sample \[ns\].
+    pub tolerance_ns: u64,
+}
+
+/// Opens the log at `path` as `fuse` and `calibrate` read it: the measurement topics,
+/// ground-truth topic and pairing tolerance of the robot file's `[log]` section unless
+/// `topic` (when not empty), `ground_truth` or `pairing_tolerance_ms` override them, and the
+/// joint-name patterns of `joints`. Bad patterns or a negative tolerance are usage errors,
+/// found before the file is opened; a file that cannot be opened is an input error.
+pub fn open_log(
+    path: &Path,
+    desc: &RobotDescription,
+    joints: &JointPatternArgs,
+    topic: &[String],
+    ground_truth: Option<&str>,
+    pairing_tolerance_ms: Option<f64>,
+) -> Result<OpenedLog, CliError> {
+    let patterns = joints.patterns()?;
+    let map = JointMap::new(desc, &patterns);
+    let topics: Vec<String> = if topic.is_empty() {
+        desc.log.joint_states.clone()
+    } else {
+        topic.to_vec()
+    };
+    let gt_topic = ground_truth.map_or_else(|| desc.log.ground_truth.clone(), str::to_string);
+    let tolerance_ns = match pairing_tolerance_ms {
+        Some(ms) if ms.is_finite() && ms >= 0.0 => (ms * 1e6) as u64,
+        Some(ms) => {
+            return Err(CliError::Usage(format!(
+                "--pairing-tolerance-ms must be ≥ 0, got {ms}"
+            )));
+        }
+        None => desc.log.pairing_tolerance_ns,
+    };
+    let file = McapFile::open(path).map_err(|source| CliError::Input {
+        path: path.to_path_buf(),
+        source: Box::new(source),
+    })?;
+    let input = LogInput::new(map, topics, gt_topic.clone(), tolerance_ns);
+    Ok(OpenedLog {
+        file,
+        input,
+        gt_topic,
+        tolerance_ns,
+    })
 }
 
 /// Per input channel: what it is to us.

@@ -15,9 +15,9 @@ use clap::{Args, ValueEnum};
 
 use crate::cli::JointPatternArgs;
 use crate::error::{CliError, print_stdout};
-use crate::input::{JointMap, Partial};
-use crate::log_input::{InputCounts, LogInput};
-use crate::mcap_io::{McapEvent, McapFile};
+use crate::input::Partial;
+use crate::log_input::{InputCounts, OpenedLog, open_log};
+use crate::mcap_io::McapEvent;
 use crate::robot;
 
 /// Help text after the options.
@@ -172,32 +172,20 @@ pub fn decimate(len: usize, n: usize) -> Vec<usize> {
 
 /// Reads the log's samples as `fuse` does, then windows and decimates them.
 pub fn read_samples(args: &CalibrateArgs, robot: &DynRobot) -> Result<CalibrationData, CliError> {
-    let desc = robot.description();
     let m = robot.cables();
-    let patterns = args.joints.patterns()?;
-    let map = JointMap::new(desc, &patterns);
-    let topics: Vec<String> = if args.topic.is_empty() {
-        desc.log.joint_states.clone()
-    } else {
-        args.topic.clone()
-    };
-    let tol = match args.pairing_tolerance_ms {
-        Some(ms) if ms.is_finite() && ms >= 0.0 => (ms * 1e6) as u64,
-        Some(ms) => {
-            return Err(CliError::Usage(format!(
-                "--pairing-tolerance-ms must be ≥ 0, got {ms}"
-            )));
-        }
-        None => desc.log.pairing_tolerance_ns,
-    };
     if args.max_samples == Some(0) {
         return Err(CliError::Usage("--max-samples must be at least 1".into()));
     }
-    let file = McapFile::open(&args.input).map_err(|source| CliError::Input {
-        path: args.input.clone(),
-        source: Box::new(source),
-    })?;
-    let mut input = LogInput::new(map, topics, desc.log.ground_truth.clone(), tol);
+    let OpenedLog {
+        file, mut input, ..
+    } = open_log(
+        &args.input,
+        robot.description(),
+        &args.joints,
+        &args.topic,
+        None,
+        args.pairing_tolerance_ms,
+    )?;
     let mut samples: Vec<Partial> = Vec::new();
     for ev in file.walk() {
         match ev {

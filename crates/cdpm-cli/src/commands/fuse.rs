@@ -13,8 +13,8 @@ use serde::Serialize;
 use crate::cli::JointPatternArgs;
 use crate::copy_through::CopyThrough;
 use crate::error::{CliError, print_stdout};
-use crate::input::{JointMap, Partial};
-use crate::log_input::LogInput;
+use crate::input::Partial;
+use crate::log_input::{LogInput, OpenedLog, open_log};
 use crate::mcap_io::{
     ChunkCompression, ChunkOptions, CopyIds, McapEvent, McapFile, McapFileWriter, ReadError,
     WriterStopped, summary_max_ids, with_chunk_writer,
@@ -251,26 +251,6 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
     let desc = robot.description();
     let model = robot.model();
     let n = robot.dof();
-    let patterns = args.joints.patterns()?;
-    let map = JointMap::new(desc, &patterns);
-    let topics: Vec<String> = if args.topic.is_empty() {
-        desc.log.joint_states.clone()
-    } else {
-        args.topic.clone()
-    };
-    let gt_topic = args
-        .ground_truth
-        .clone()
-        .unwrap_or_else(|| desc.log.ground_truth.clone());
-    let tol = match args.pairing_tolerance_ms {
-        Some(ms) if ms.is_finite() && ms >= 0.0 => (ms * 1e6) as u64,
-        Some(ms) => {
-            return Err(CliError::Usage(format!(
-                "--pairing-tolerance-ms must be ≥ 0, got {ms}"
-            )));
-        }
-        None => desc.log.pairing_tolerance_ns,
-    };
     let mut estimators = args.estimators.clone();
     estimators.sort();
     estimators.dedup();
@@ -290,10 +270,19 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
     };
     let batch = args.batch.clamp(1, 1 << 20);
 
-    let file = McapFile::open(&args.input).map_err(|source| CliError::Input {
-        path: args.input.clone(),
-        source: Box::new(source),
-    })?;
+    let OpenedLog {
+        file,
+        input,
+        gt_topic,
+        tolerance_ns: tol,
+    } = open_log(
+        &args.input,
+        desc,
+        &args.joints,
+        &args.topic,
+        args.ground_truth.as_deref(),
+        args.pairing_tolerance_ms,
+    )?;
     let levels = zstd::compression_level_range();
     for (flag, level) in [
         ("--compression-level", args.compression_level),
@@ -331,7 +320,6 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get().min(8));
     let out_file = McapFileWriter::create(&args.output, &chunk_options)?;
     let progress = progress_bar(file.bytes().len() as u64);
-    let input = LogInput::new(map, topics, gt_topic.clone(), tol);
     let file = &file;
     let (written, staged) = with_chunk_writer(out_file, &chunk_options, parallel, threads, |w| {
         if !args.no_copy
