@@ -5,7 +5,8 @@ mod calibration_sim;
 use calibration_sim as sim;
 
 use cdpm_analysis::calibration::{
-    CalibrationError, CalibrationOptions, LogData, Loss, OnUnobservable, calibrate,
+    CalibrationError, CalibrationOptions, CalibrationReport, LogData, Loss, OnUnobservable,
+    calibrate,
 };
 use cdpm_analysis::{DynRobot, RobotDescription};
 
@@ -25,11 +26,44 @@ fn offsets_of(d: &RobotDescription) -> Vec<(String, f64)> {
     out
 }
 
-#[test]
-fn planar_offsets_recovered_and_accuracy_beats_table_ii() {
+/// The planar set-up most tests share: the nominal robot, the truth (offsets of seed 3) and
+/// its log along `samples` poses of the trajectory of `amplitude` (noise seed 5, no outliers).
+fn planar_case(
+    samples: usize,
+    amplitude: f64,
+) -> (RobotDescription, RobotDescription, sim::SimLog) {
     let nominal = sim::planar_robot();
     let faulty = sim::with_offsets(&nominal, 3);
-    let log = sim::simulate(&faulty, sim::trajectory(false, 2000, 1.0), 0.0, 5);
+    let log = sim::simulate(&faulty, sim::trajectory(false, samples, amplitude), 0.0, 5);
+    (nominal, faulty, log)
+}
+
+/// Every offset of `truth` is estimated within 5σ.
+fn assert_offsets_recovered(r: &CalibrationReport, truth: &RobotDescription) {
+    for (name, truth) in offsets_of(truth) {
+        let p = r.parameter(&name).unwrap();
+        assert!(
+            (p.estimate - truth).abs() < 5.0 * p.std_dev,
+            "{name}: {} vs {truth} ± {}",
+            p.estimate,
+            p.std_dev
+        );
+    }
+}
+
+/// Lengths only, `samples` of them.
+fn lengths_only(samples: usize, lengths: &[f64]) -> LogData<'_> {
+    LogData {
+        samples,
+        lengths: Some(lengths),
+        theta: None,
+        phi: None,
+    }
+}
+
+#[test]
+fn planar_offsets_recovered_and_accuracy_beats_table_ii() {
+    let (nominal, faulty, log) = planar_case(2000, 1.0);
     let cal = calibrate(&nominal, &log.data(), &CalibrationOptions::default()).unwrap();
     let r = &cal.report;
     assert!(r.converged, "{r:?}");
@@ -40,16 +74,10 @@ fn planar_offsets_recovered_and_accuracy_beats_table_ii() {
         "σ̂ {}",
         r.residual_sigma
     );
-    for (name, truth) in offsets_of(&faulty) {
-        let p = r.parameter(&name).unwrap();
-        assert!(p.observable);
-        assert!(
-            (p.estimate - truth).abs() < 5.0 * p.std_dev,
-            "{name}: {} vs {truth} ± {}",
-            p.estimate,
-            p.std_dev
-        );
+    for (name, _) in offsets_of(&faulty) {
+        assert!(r.parameter(&name).unwrap().observable, "{name}");
     }
+    assert_offsets_recovered(r, &faulty);
     let (rms0, _, _) = sim::fused_error(&nominal, &log);
     let (rms1, max1, failed) = sim::fused_error(&cal.robot, &log);
     assert_eq!(failed, 0);
@@ -70,15 +98,7 @@ fn spatial_8_cables_offsets_recovered() {
     let r = &cal.report;
     assert!(r.converged);
     assert_eq!(r.rank, 24);
-    for (name, truth) in offsets_of(&faulty) {
-        let p = r.parameter(&name).unwrap();
-        assert!(
-            (p.estimate - truth).abs() < 5.0 * p.std_dev,
-            "{name}: {} vs {truth} ± {}",
-            p.estimate,
-            p.std_dev
-        );
-    }
+    assert_offsets_recovered(r, &faulty);
     let (rms1, max1, _) = sim::fused_error(&cal.robot, &log);
     assert!(rms1 < 0.004 && max1 < 0.01, "rms {rms1} max {max1}");
 }
@@ -144,24 +164,14 @@ fn outliers_are_downweighted() {
     for cal in [&huber, &cauchy] {
         let r = &cal.report;
         assert!(r.downweighted > 30, "{}", r.downweighted);
-        for (name, truth) in offsets_of(&faulty) {
-            let p = r.parameter(&name).unwrap();
-            assert!(
-                (p.estimate - truth).abs() < 5.0 * p.std_dev,
-                "{name}: {} vs {truth} ± {}",
-                p.estimate,
-                p.std_dev
-            );
-        }
+        assert_offsets_recovered(r, &faulty);
     }
 }
 
 #[test]
 fn static_log_is_unobservable_error_or_report() {
     // One pose held still: 4 readings, 2 pose coordinates, 4 offsets: 2 directions lost.
-    let nominal = sim::planar_robot();
-    let faulty = sim::with_offsets(&nominal, 3);
-    let log = sim::simulate(&faulty, sim::trajectory(false, 200, 0.0), 0.0, 5);
+    let (nominal, _, log) = planar_case(200, 0.0);
     let strict = CalibrationOptions {
         on_unobservable: OnUnobservable::Error,
         ..CalibrationOptions::default()
@@ -190,9 +200,7 @@ fn static_log_is_unobservable_error_or_report() {
 fn short_trajectory_with_anchors_reports_weak_directions() {
     // A small motion near one point with anchors and offsets requested: the report must say
     // what the log could not determine (or at least a huge condition number).
-    let nominal = sim::planar_robot();
-    let faulty = sim::with_offsets(&nominal, 3);
-    let log = sim::simulate(&faulty, sim::trajectory(false, 300, 0.02), 0.0, 5);
+    let (nominal, _, log) = planar_case(300, 0.02);
     let opts = CalibrationOptions {
         anchors: true,
         ..CalibrationOptions::default()
@@ -208,9 +216,7 @@ fn short_trajectory_with_anchors_reports_weak_directions() {
 
 #[test]
 fn exact_gauges_are_fixed_with_reasons() {
-    let nominal = sim::planar_robot();
-    let faulty = sim::with_offsets(&nominal, 3);
-    let log = sim::simulate(&faulty, sim::trajectory(false, 300, 1.0), 0.0, 5);
+    let (nominal, _, log) = planar_case(300, 1.0);
     let opts = CalibrationOptions {
         anchors: true,
         anchor_frames: true,
@@ -251,9 +257,7 @@ fn length_scale_is_estimated() {
 
 #[test]
 fn missing_readings_and_sensor_without_data() {
-    let nominal = sim::planar_robot();
-    let faulty = sim::with_offsets(&nominal, 3);
-    let mut log = sim::simulate(&faulty, sim::trajectory(false, 1500, 1.0), 0.0, 5);
+    let (nominal, _, mut log) = planar_case(1500, 1.0);
     // Every 7th length of cable 0 missing; cable 1's angle never read.
     for k in (0..log.samples).step_by(7) {
         log.lengths[2 * k] = f64::NAN;
@@ -303,22 +307,12 @@ fn robot_file_rejects_bad_sensor_model() {
 fn errors_are_clear() {
     let nominal = sim::planar_robot();
     let l = vec![0.5; 10];
-    let data = LogData {
-        samples: 4,
-        lengths: Some(&l),
-        theta: None,
-        phi: None,
-    };
+    let data = lengths_only(4, &l);
     let e = calibrate(&nominal, &data, &CalibrationOptions::default()).unwrap_err();
     assert!(matches!(e, CalibrationError::Shape(_)), "{e}");
     assert!(e.to_string().contains("lengths"));
 
-    let data = LogData {
-        samples: 5,
-        lengths: Some(&l),
-        theta: None,
-        phi: None,
-    };
+    let data = lengths_only(5, &l);
     let none = CalibrationOptions {
         length_offsets: false,
         angle_offsets: false,
@@ -341,12 +335,7 @@ fn errors_are_clear() {
 
     // Lengths only, 5 samples of 2 lengths: 10 readings, 10 pose unknowns + 2 offsets.
     let l: Vec<f64> = (0..5).flat_map(|k| [0.6 + 0.01 * k as f64, 0.7]).collect();
-    let data = LogData {
-        samples: 5,
-        lengths: Some(&l),
-        theta: None,
-        phi: None,
-    };
+    let data = lengths_only(5, &l);
     let e = calibrate(&nominal, &data, &CalibrationOptions::default()).unwrap_err();
     assert!(matches!(e, CalibrationError::TooFewReadings { .. }), "{e}");
 

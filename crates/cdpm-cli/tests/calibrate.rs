@@ -11,6 +11,23 @@ fn cdpm(args: &[&str]) -> Output {
         .expect("cdpm runs")
 }
 
+/// The robot every test simulates and calibrates.
+const ROBOT: &str = "builtin:paper_planar";
+
+/// `cdpm simulate --robot ROBOT -o DIR/sim.mcap EXTRA…`, which must succeed; the log's path.
+fn simulate(dir: &Path, extra: &[&str]) -> String {
+    let sim = dir.join("sim.mcap").to_str().unwrap().to_string();
+    ok(&cdpm(
+        &[&["simulate", "--robot", ROBOT, "-o", &sim], extra].concat(),
+    ));
+    sim
+}
+
+/// `cdpm calibrate INPUT --robot ROBOT -o OUTPUT EXTRA…`.
+fn calibrate(input: &str, output: &str, extra: &[&str]) -> Output {
+    cdpm(&[&["calibrate", input, "--robot", ROBOT, "-o", output], extra].concat())
+}
+
 fn ok(o: &Output) {
     assert!(
         o.status.success(),
@@ -49,37 +66,22 @@ fn fusion_rms(dir: &Path, sim: &str, robot: &str, name: &str) -> f64 {
 #[test]
 fn calibration_lowers_the_fusion_error() {
     let dir = tempfile::tempdir().unwrap();
-    let sim = dir.path().join("sim.mcap");
-    let sim_s = sim.to_str().unwrap();
-    ok(&cdpm(&[
-        "simulate",
-        "--robot",
-        "builtin:paper_planar",
-        "-o",
-        sim_s,
-        "--samples",
-        "1500",
-        "--seed",
-        "5",
-        "--length-offset",
-        "0.02",
-        "--angle-offset",
-        "0.05",
-    ]));
+    let sim = simulate(
+        dir.path(),
+        &[
+            "--samples",
+            "1500",
+            "--seed",
+            "5",
+            "--length-offset",
+            "0.02",
+            "--angle-offset",
+            "0.05",
+        ],
+    );
     let cal = dir.path().join("cal.toml");
     let cal_s = cal.to_str().unwrap();
-    let o = cdpm(&[
-        "calibrate",
-        sim_s,
-        "--robot",
-        "builtin:paper_planar",
-        "-o",
-        cal_s,
-        "--max-samples",
-        "600",
-        "--window",
-        "0..14",
-    ]);
+    let o = calibrate(&sim, cal_s, &["--max-samples", "600", "--window", "0..14"]);
     ok(&o);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("cable[0].length_offset"), "{stdout}");
@@ -90,8 +92,8 @@ fn calibration_lowers_the_fusion_error() {
     let text = std::fs::read_to_string(&cal).unwrap();
     assert!(text.contains("length_offset"), "{text}");
 
-    let nominal = fusion_rms(dir.path(), sim_s, "builtin:paper_planar", "nominal");
-    let calibrated = fusion_rms(dir.path(), sim_s, cal_s, "calibrated");
+    let nominal = fusion_rms(dir.path(), &sim, ROBOT, "nominal");
+    let calibrated = fusion_rms(dir.path(), &sim, cal_s, "calibrated");
     eprintln!("fusion rms: nominal {nominal:.3} cm, calibrated {calibrated:.3} cm");
     assert!(
         calibrated < 0.6 * nominal,
@@ -102,68 +104,25 @@ fn calibration_lowers_the_fusion_error() {
 #[test]
 fn unobservable_and_errors() {
     let dir = tempfile::tempdir().unwrap();
-    let sim = dir.path().join("sim.mcap");
-    let sim_s = sim.to_str().unwrap();
-    ok(&cdpm(&[
-        "simulate",
-        "--robot",
-        "builtin:paper_planar",
-        "-o",
-        sim_s,
-        "--samples",
-        "300",
-    ]));
+    let sim = simulate(dir.path(), &["--samples", "300"]);
     let cal = dir.path().join("cal.toml");
     let cal_s = cal.to_str().unwrap();
     // Anchors and a scale together: the scale is a gauge freedom, held and explained.
-    let o = cdpm(&[
-        "calibrate",
-        sim_s,
-        "--robot",
-        "builtin:paper_planar",
-        "-o",
-        cal_s,
-        "--anchors",
-        "--scale",
-    ]);
+    let o = calibrate(&sim, cal_s, &["--anchors", "--scale"]);
     ok(&o);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("fixed (held at nominal):"), "{stdout}");
     assert!(stdout.contains("length_scale:"), "{stdout}");
     // Usage errors: 2.
-    let o = cdpm(&[
-        "calibrate",
-        sim_s,
-        "--robot",
-        "builtin:paper_planar",
-        "-o",
-        cal_s,
-        "--no-offsets",
-    ]);
+    let o = calibrate(&sim, cal_s, &["--no-offsets"]);
     assert_eq!(o.status.code(), Some(2));
-    let o = cdpm(&[
-        "calibrate",
-        sim_s,
-        "--robot",
-        "builtin:paper_planar",
-        "-o",
-        cal_s,
-        "--window",
-        "5..1",
-    ]);
+    let o = calibrate(&sim, cal_s, &["--window", "5..1"]);
     assert_eq!(o.status.code(), Some(2));
     // Unreadable input: 1, nothing written.
     let bad = dir.path().join("bad.mcap");
     std::fs::write(&bad, b"not an mcap file").unwrap();
     let out2 = dir.path().join("cal2.toml");
-    let o = cdpm(&[
-        "calibrate",
-        bad.to_str().unwrap(),
-        "--robot",
-        "builtin:paper_planar",
-        "-o",
-        out2.to_str().unwrap(),
-    ]);
+    let o = calibrate(bad.to_str().unwrap(), out2.to_str().unwrap(), &[]);
     assert_eq!(o.status.code(), Some(1));
     assert!(!out2.exists());
 }
