@@ -71,16 +71,17 @@ def same_pose(model: str, a: np.ndarray, b: np.ndarray, tol: float) -> bool:
 
 @pytest.mark.parametrize("model", MODELS)
 @pytest.mark.parametrize("method", ["fusion", "lengths", "angles"])
-def test_estimate_matches_scipy_least_squares(model: str, method: str) -> None:
+@pytest.mark.parametrize("newton", [True, False])
+def test_estimate_matches_scipy_least_squares(model: str, method: str, newton: bool) -> None:
     robot = robots()[model]
     rng = np.random.default_rng(10)
     for _ in range(5):
         truth = inside_pose(model, rng)
         l, a = noisy(robot, truth, rng)
         x0 = truth + rng.normal(0, 0.02, robot.dof)
-        # Angles-only rigid bodies are weakly conditioned in orientation: with noise, Gauss-Newton
-        # converges linearly, so give it room.
-        est = robot.estimate(l, a, x0=x0, method=method, max_iter=2000)
+        # Angles-only rigid bodies are weakly conditioned in orientation: with noise, plain
+        # Gauss-Newton (newton=False) converges linearly, so give it room.
+        est = robot.estimate(l, a, x0=x0, method=method, max_iter=2000, newton=newton)
         assert bool(est.converged), est.termination
         ref = scipy_solve(robot, stacked(robot, l, a, method), x0, method)
         assert same_pose(model, est.poses, ref, 1e-7), (est.poses, ref)
@@ -184,6 +185,18 @@ def test_options_are_passed() -> None:
     loose = robot.estimate(l, a, x0=[0.8, -1.5], tol=1e-2, cost_tol=1e-2)
     tight = robot.estimate(l, a, x0=[0.8, -1.5])
     assert loose.iterations <= tight.iterations
+    # newton=False is plain Gauss-Newton: the same optimum, more iterations where the
+    # residuals slow it down (angles only, noise at sigma, 8 cables: 6 against 68).
+    big = robots()["spatial_rigid"]
+    rng = np.random.default_rng(3)
+    truth = inside_pose("spatial_rigid", rng)
+    l, a = noisy(big, truth, rng, scale=1.0)
+    x0 = truth + 0.02
+    n = big.estimate(l, a, x0=x0, method="angles")
+    g = big.estimate(l, a, x0=x0, method="angles", newton=False, max_iter=500)
+    assert bool(n.converged) and bool(g.converged)
+    assert same_pose(big.model, n.poses, g.poses, 1e-7)
+    assert int(n.iterations) < int(g.iterations), (n.iterations, g.iterations)
 
 
 def test_closed_forms() -> None:

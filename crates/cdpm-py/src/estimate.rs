@@ -226,6 +226,7 @@ impl Robot {
         max_iter: usize,
         tol: Option<f64>,
         cost_tol: Option<f64>,
+        newton: bool,
         warm_start: bool,
         on_error: &str,
     ) -> PyResult<Estimate> {
@@ -250,6 +251,7 @@ impl Robot {
             return Err(Error::value("max_iter: must be at least 1").into());
         }
         options.max_iterations = max_iter;
+        options.newton = newton;
         for (name, v, slot) in [
             ("tol", tol, &mut options.step_tolerance),
             ("cost_tol", cost_tol, &mut options.cost_tolerance),

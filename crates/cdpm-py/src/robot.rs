@@ -373,9 +373,10 @@ impl Robot {
     }
 
     /// Solve eq. (19) for every sample: weighted least squares of lengths and/or angles
-    /// (NaN = missing), Gauss–Newton with Levenberg–Marquardt damping. Returns an
-    /// `Estimate`.
-    #[pyo3(signature = (lengths=None, angles=None, *, x0=None, method="fusion", sigma_length=None, sigma_angle=None, max_iter=50, tol=None, cost_tol=None, warm_start=true, on_error="raise"))]
+    /// (NaN = missing), Gauss–Newton with Levenberg–Marquardt damping, and Newton steps
+    /// where Gauss–Newton converges slowly (`newton=False`: plain Gauss–Newton). Returns
+    /// an `Estimate`.
+    #[pyo3(signature = (lengths=None, angles=None, *, x0=None, method="fusion", sigma_length=None, sigma_angle=None, max_iter=50, tol=None, cost_tol=None, newton=true, warm_start=true, on_error="raise"))]
     #[allow(clippy::too_many_arguments)]
     fn estimate(
         &self,
@@ -389,6 +390,7 @@ impl Robot {
         max_iter: usize,
         tol: Option<f64>,
         cost_tol: Option<f64>,
+        newton: bool,
         warm_start: bool,
         on_error: &str,
     ) -> PyResult<Estimate> {
@@ -403,6 +405,7 @@ impl Robot {
             max_iter,
             tol,
             cost_tol,
+            newton,
             warm_start,
             on_error,
         )

@@ -174,6 +174,7 @@ class Robot:
         max_iter: int = 50,
         tol: Optional[float] = None,
         cost_tol: Optional[float] = None,
+        newton: bool = True,
         warm_start: bool = True,
         on_error: _OnError = "raise",
     ) -> Estimate: ...
