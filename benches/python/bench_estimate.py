@@ -44,13 +44,13 @@ def trajectory(robot: cdpm.Robot, n: int, rng: np.random.Generator) -> tuple[np.
     return truth, lengths, angles
 
 
-def bench(name: str, robot: cdpm.Robot, n: int, repeats: int, tol: float | None) -> float:
+def bench(name: str, robot: cdpm.Robot, n: int, repeats: int, tol: float | None, newton: bool = True) -> float:
     rng = np.random.default_rng(0)
     truth, lengths, angles = trajectory(robot, n, rng)
     best = best_cpu = float("inf")
     for _ in range(repeats):
         t0, c0 = time.perf_counter(), time.thread_time()
-        est = robot.estimate(lengths, angles, x0=truth[0], method="fusion", tol=tol)
+        est = robot.estimate(lengths, angles, x0=truth[0], method="fusion", tol=tol, newton=newton)
         best = min(best, time.perf_counter() - t0)
         best_cpu = min(best_cpu, time.thread_time() - c0)
     # CPU time of this thread: what one core delivers, even on a machine shared with others.
@@ -70,13 +70,14 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--tol", type=float, default=None, help="step tolerance (default: the core's)")
+    ap.add_argument("--gauss-newton", action="store_true", help="plain Gauss-Newton (newton=False)")
     args = ap.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # one core
     scale = 10 if args.quick else 1
     print(f"cdpm {cdpm.__version__}, Python {sys.version.split()[0]}, numpy {np.__version__}, one core")
-    planar = bench("planar point, 2 cables, fused", cdpm.Robot.planar_point([[0, 0], [1, 0]]), 1_000_000 // scale, args.repeats, args.tol)
-    six = bench("6-DOF, 8 cables (CoGiRo-like), fused", cogiro_like(), 200_000 // scale, args.repeats, args.tol)
+    planar = bench("planar point, 2 cables, fused", cdpm.Robot.planar_point([[0, 0], [1, 0]]), 1_000_000 // scale, args.repeats, args.tol, not args.gauss_newton)
+    six = bench("6-DOF, 8 cables (CoGiRo-like), fused", cogiro_like(), 200_000 // scale, args.repeats, args.tol, not args.gauss_newton)
     print(f"targets: planar >= 1,000,000/s: {'met' if planar >= 1e6 else 'NOT met'}; "
           f"6-DOF >= 200,000/s: {'met' if six >= 2e5 else 'NOT met'}")
     return 0
