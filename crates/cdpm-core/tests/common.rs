@@ -2,7 +2,8 @@
 #![allow(dead_code)]
 
 use cdpm_core::nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
-use cdpm_core::{Pose, PoseModel, Robot};
+use cdpm_core::nalgebra::{SMatrix, SVector};
+use cdpm_core::{Measurement, Measurements, Method, Pose, PoseModel, Robot, wrap_angle};
 use proptest::prelude::*;
 
 pub fn coord() -> impl Strategy<Value = f64> {
@@ -81,4 +82,30 @@ pub fn well_conditioned<const M: usize, const N: usize>(
         let v = g.v;
         g.rho > 0.05 && v.y * v.y + v.z * v.z > 0.01 && v.x * v.x + v.z * v.z > 0.01
     })
+}
+
+/// `H = AᵀW²A`, `g = AᵀW²r` and the cost at `pose`, from `for_each_row`.
+pub fn reference<const M: usize, const N: usize>(
+    robot: &Robot<f64, M, N>,
+    z: &Measurements<f64, M>,
+    method: Method,
+    pose: &Pose<f64>,
+) -> (SMatrix<f64, N, N>, SVector<f64, N>, f64) {
+    let mut h = SMatrix::<f64, N, N>::zeros();
+    let mut g = SVector::<f64, N>::zeros();
+    let mut cost = 0.0;
+    robot
+        .for_each_row(pose, method, &z.mask, |i, m, hk, w, row| {
+            let raw = z.value(i, m) - hk;
+            let r = if m == Measurement::Length {
+                raw
+            } else {
+                wrap_angle(raw)
+            };
+            h += row.transpose() * row * (w * w);
+            g += row.transpose() * (w * w * r);
+            cost += (w * r) * (w * r);
+        })
+        .unwrap();
+    (h, g, cost)
 }

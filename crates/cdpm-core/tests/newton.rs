@@ -8,36 +8,10 @@ mod common;
 
 use cdpm_core::nalgebra::{SMatrix, SVector};
 use cdpm_core::{
-    Measurement, Measurements, Method, Pose, PoseModel, Robot, SolverOptions, catalog, wrap_angle,
+    Measurement, Measurements, Method, Pose, PoseModel, Robot, SolverOptions, catalog,
 };
-use common::{robot_and_pose, well_conditioned};
+use common::{reference, robot_and_pose, well_conditioned};
 use proptest::prelude::*;
-
-/// `AᵀW²A`, `AᵀW²r` and `‖Wr‖²` at `pose`, from the public row visitor.
-fn reference<const M: usize, const N: usize>(
-    robot: &Robot<f64, M, N>,
-    z: &Measurements<f64, M>,
-    method: Method,
-    pose: &Pose<f64>,
-) -> (SMatrix<f64, N, N>, SVector<f64, N>, f64) {
-    let mut h = SMatrix::<f64, N, N>::zeros();
-    let mut g = SVector::<f64, N>::zeros();
-    let mut cost = 0.0;
-    robot
-        .for_each_row(pose, method, &z.mask, |i, m, hk, w, row| {
-            let raw = z.value(i, m) - hk;
-            let r = if m == Measurement::Length {
-                raw
-            } else {
-                wrap_angle(raw)
-            };
-            h += row.transpose() * row * (w * w);
-            g += row.transpose() * (w * w * r);
-            cost += (w * r) * (w * r);
-        })
-        .unwrap();
-    (h, g, cost)
-}
 
 /// Half the Hessian of `δ ↦ cost(pose ⊕ δ)` at 0, by central second differences.
 fn fd_half_hessian<const M: usize, const N: usize>(

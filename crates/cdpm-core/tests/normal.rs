@@ -5,38 +5,10 @@
 
 mod common;
 
-use cdpm_core::nalgebra::{SMatrix, SVector, Vector3};
-use cdpm_core::{
-    Measurement, Measurements, Method, Pose, PoseModel, Robot, SolverOptions, wrap_angle,
-};
-use common::{robot_and_pose, well_conditioned};
+use cdpm_core::nalgebra::{SVector, Vector3};
+use cdpm_core::{Measurement, Measurements, Method, Pose, PoseModel, Robot, SolverOptions};
+use common::{reference, robot_and_pose, well_conditioned};
 use proptest::prelude::*;
-
-/// `H = AᵀW²A`, `g = AᵀW²r` and the cost at `pose`, from `for_each_row`.
-fn reference<const M: usize, const N: usize>(
-    robot: &Robot<f64, M, N>,
-    z: &Measurements<f64, M>,
-    method: Method,
-    pose: &Pose<f64>,
-) -> (SMatrix<f64, N, N>, SVector<f64, N>, f64) {
-    let mut h = SMatrix::<f64, N, N>::zeros();
-    let mut g = SVector::<f64, N>::zeros();
-    let mut cost = 0.0;
-    robot
-        .for_each_row(pose, method, &z.mask, |i, m, hk, w, row| {
-            let raw = z.value(i, m) - hk;
-            let r = if m == Measurement::Length {
-                raw
-            } else {
-                wrap_angle(raw)
-            };
-            h += row.transpose() * row * (w * w);
-            g += row.transpose() * (w * w * r);
-            cost += (w * r) * (w * r);
-        })
-        .unwrap();
-    (h, g, cost)
-}
 
 /// The twist coordinates of the step from `a` to `b` (what `retract` applied).
 fn step<const N: usize>(model: PoseModel, a: &Pose<f64>, b: &Pose<f64>) -> SVector<f64, N> {
