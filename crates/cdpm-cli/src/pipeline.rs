@@ -575,6 +575,36 @@ mod tests {
     }
 
     #[test]
+    fn gauss_newton_reaches_the_same_poses_in_more_iterations() {
+        let dir = tempfile::tempdir().unwrap();
+        let spec = "builtin:cogiro";
+        let sim = simulated(dir.path(), spec, 300, false);
+        let newton = same_both_ways(spec, &sim, |a| a.estimators = vec![Estimator::Angles]);
+        let plain = same_both_ways(spec, &sim, |a| {
+            a.estimators = vec![Estimator::Angles];
+            a.gauss_newton = true;
+        });
+        let (n, g) = (&newton.estimators[0], &plain.estimators[0]);
+        assert_eq!((n.converged, g.converged), (300, 300));
+        assert!(
+            n.mean_iterations * 1.5 < g.mean_iterations,
+            "{} vs {}",
+            n.mean_iterations,
+            g.mean_iterations
+        );
+        // The same estimates: the error tables agree to a micrometre (1e-4 cm).
+        let (en, eg) = (n.errors.as_ref().unwrap(), g.errors.as_ref().unwrap());
+        assert_eq!(en.raw.samples, eg.raw.samples);
+        for (a, b) in [
+            (en.raw.rms_cm, eg.raw.rms_cm),
+            (en.raw.max_cm, eg.raw.max_cm),
+            (en.aligned.rms_cm, eg.aligned.rms_cm),
+        ] {
+            assert!((a - b).abs() < 1e-4, "{a} vs {b}");
+        }
+    }
+
+    #[test]
     fn parallel_matches_sequential_on_split_and_damaged_logs() {
         let dir = tempfile::tempdir().unwrap();
         let spec = "builtin:paper_planar";

@@ -178,6 +178,11 @@ pub struct FuseArgs {
     /// reader, each estimator and the writer run on their own threads.
     #[arg(long)]
     pub sequential: bool,
+    /// Plain Gauss–Newton, as in the paper: no Newton steps where Gauss–Newton converges
+    /// slowly. The same optimum in more iterations (angles only on CoGiRo: about 11 per
+    /// sample instead of 4); for comparison.
+    #[arg(long)]
+    pub gauss_newton: bool,
     /// Print nothing on stdout but the final summary line.
     #[arg(short, long)]
     pub quiet: bool,
@@ -312,7 +317,10 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
         solvers.push(SolveStage::new(
             robot,
             est,
-            SolverOptions::default(),
+            SolverOptions {
+                newton: !args.gauss_newton,
+                ..SolverOptions::default()
+            },
             x_init.clone(),
         ));
     }
@@ -761,7 +769,7 @@ mod tests {
         assert_eq!(a.joints.theta_joint, "cable<i>_theta");
         assert_eq!(a.joints.phi_joint, "cable<i>_phi");
         assert_eq!(a.align_samples, 1);
-        assert!(!a.no_copy && !a.sequential && !a.quiet);
+        assert!(!a.no_copy && !a.sequential && !a.quiet && !a.gauss_newton);
         assert_eq!(a.compression, OutputCompression::Zstd);
         assert_eq!((a.compression_level, a.pose_compression_level), (1, -3));
         assert_eq!((a.chunk_size, a.batch), (1 << 20, 4096));
