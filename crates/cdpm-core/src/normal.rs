@@ -59,7 +59,7 @@ pub(crate) struct Normal<T: RealField + Copy, const N: usize> {
 /// So the cable adds `B S Bᵀ` to `H` and `B c` to `g`, with `S = Σ w² d dᵀ` (3 × 3) and
 /// `c = Σ w² r d`: its rows cost a 3-D rank-one update each, and the 6-D algebra is done
 /// once per cable instead of once per row. The Newton matrix folds `S − T` instead, with
-/// `T = Σ w² r ∇²_u h` the rows' second derivatives (see [`second_order`]).
+/// `T = Σ w² r ∇²_u h` the rows' second derivatives (computed in `normal_kinds`).
 #[derive(Clone, Copy)]
 struct CableSum<T> {
     /// Upper triangle of `S`: `[s00, s01, s02, s11, s12, s22]`.
@@ -70,9 +70,9 @@ struct CableSum<T> {
 }
 
 impl<T: RealField + Copy, const N: usize> Normal<T, N> {
-    /// Add `B S Bᵀ` and `B c` in the model's coordinates (upper triangles of `H` and of
-    /// the Newton matrix), for the models with `N` ∈ {2, 3}; the rigid body has
-    /// [`fold_rigid`]. `N` is a constant after monomorphisation: the matches cost nothing
+    /// Add `B S Bᵀ` and `B c` in the model's coordinates (upper triangle of `H`), for the
+    /// models with `N` ∈ {2, 3} (the Newton matrix's share is [`fold_newton`]); the rigid
+    /// body has [`fold_rigid`]. `N` is a constant after monomorphisation: the matches cost nothing
     /// and no index is out of range.
     #[inline(always)]
     fn fold(&mut self, model: PoseModel, s: &Vector3<T>, acc: &CableSum<T>) {

@@ -28,8 +28,9 @@ use crate::sensors::{Measurements, Method};
 /// time.
 const NEWTON_COST: f64 = 4.0;
 
-/// Newton steps only where a step is predicted to lower the cost by at most this fraction
-/// of it (inverse): the residuals are mostly noise, which is what slows Gauss–Newton.
+/// Newton steps only where a step is predicted to lower the cost by at most
+/// `1/NEWTON_DROP` of it: the residuals are then mostly noise, which is what slows
+/// Gauss–Newton.
 const NEWTON_DROP: f64 = 4.0;
 
 /// Newton steps start once two successive Gauss–Newton steps contract by less than this:
@@ -232,8 +233,9 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     ) -> Result<(Pose<T>, SolveReport<T, N>)> {
         let floor = sample.floor;
         let mut pose = *initial;
-        // The start is evaluated for Gauss–Newton: a warm start is normally many σ away, where
-        // Gauss–Newton's step is the better one (measured on CoGiRo); see `newton_near`.
+        // The start is evaluated without second derivatives: they are only used once
+        // Gauss–Newton has shown that it is slow (`NEWTON_THETA`), and from a warm start
+        // several σ away Gauss–Newton's step is the better one (measured on CoGiRo).
         let mut cur = self.normal(sample, &pose, None)?;
         // The Newton matrices at the current pose (valid when `cur_newton`) and at the
         // candidate.
@@ -248,7 +250,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         // λ = 0 is plain Gauss–Newton; damping only starts once a step fails.
         let mut lambda = T::zero();
         let mut iterations = 0;
-        // Norm of the last accepted plain Gauss–Newton step, for the contraction test.
+        // Norm of the last accepted undamped step, for the contraction test.
         let mut last_step: Option<T> = None;
         let half = convert::<f64, T>(0.5);
         // Cholesky factor of the undamped H at the current pose, when known: the covariance.
