@@ -10,7 +10,7 @@
 //! `(AᵀW²A)⁻¹` either way; `newton: false` is plain Gauss–Newton.
 //!
 //! Lengths-only, angles-only and fused estimates are the same solver with different
-//! [`Method`] masks; a sample's [`Mask`] drops its missing measurements.
+//! [`Method`] masks; a sample's [`Mask`](crate::Mask) drops its missing measurements.
 
 use nalgebra::{RealField, SMatrix, convert};
 
