@@ -175,3 +175,38 @@ fn newton_steps_reach_the_same_optimum_sooner() {
         "Newton {newton_iterations} vs Gauss–Newton {gn_iterations} iterations"
     );
 }
+
+/// The f32 Newton matrix is the f64 one to f32 precision (CoGiRo, noisy fused sample).
+#[test]
+fn f32_hessian_matches_f64() {
+    use cdpm_core::nalgebra::{UnitQuaternion, Vector3, convert};
+    let r64 = catalog::cogiro::<f64>().unwrap();
+    let r32 = catalog::cogiro::<f32>().unwrap();
+    let p64 = Pose {
+        position: Vector3::new(0.5, 0.3, 1.6),
+        orientation: UnitQuaternion::from_euler_angles(0.05, -0.03, 0.1),
+    };
+    let z64 = noisy(&r64, &p64, &[0.01, 0.02, -0.02], &[false; 9]);
+    let p32: Pose<f32> = Pose {
+        position: p64.position.map(|v| v as f32),
+        orientation: UnitQuaternion::from_euler_angles(0.05f32, -0.03, 0.1),
+    };
+    let mut z32 = r32.measure(&p32).unwrap();
+    for i in 0..8 {
+        z32.length[i] = z64.length[i] as f32;
+        z32.theta[i] = z64.theta[i] as f32;
+        z32.phi[i] = z64.phi[i] as f32;
+    }
+    for method in Method::ALL {
+        let a = r64.normal_equations(&z64, method, &p64).unwrap();
+        let b = r32.normal_equations(&z32, method, &p32).unwrap();
+        let b_h = b.hessian.map(|v| convert::<f32, f64>(v));
+        let scale = a.hessian.norm();
+        // Measured: 2–3e-7 relative, a few f32 ulps.
+        assert!((a.hessian - b_h).norm() <= 5e-6 * scale, "{method:?}");
+        assert!(
+            (a.hessian - a.information).norm() > 1e-4 * scale,
+            "{method:?}"
+        );
+    }
+}
