@@ -200,7 +200,7 @@ fn f32_hessian_matches_f64() {
     for method in Method::ALL {
         let a = r64.normal_equations(&z64, method, &p64).unwrap();
         let b = r32.normal_equations(&z32, method, &p32).unwrap();
-        let b_h = b.hessian.map(|v| convert::<f32, f64>(v));
+        let b_h = b.hessian.map(convert::<f32, f64>);
         let scale = a.hessian.norm();
         // Measured: 2–3e-7 relative, a few f32 ulps.
         assert!((a.hessian - b_h).norm() <= 5e-6 * scale, "{method:?}");
