@@ -551,25 +551,29 @@ pub fn error_vertices(a: &DMatrix<f64>, lo: &[f64], hi: &[f64]) -> Result<Vec<DV
                 }
             }
         }
-        // Next combination of n rows out of k.
-        let mut t = n;
-        loop {
-            if t == 0 {
-                if out.is_empty() {
-                    return Err(RegionError::Infeasible);
-                }
-                return Ok(out);
+        if !next_combination(&mut rows, k) {
+            if out.is_empty() {
+                return Err(RegionError::Infeasible);
             }
-            t -= 1;
-            if rows[t] < k - n + t {
-                rows[t] += 1;
-                for u in t + 1..n {
-                    rows[u] = rows[u - 1] + 1;
-                }
-                break;
-            }
+            return Ok(out);
         }
     }
+}
+
+/// Advance `idx` (strictly increasing indices into `0..m`) to the next combination in
+/// lexicographic order; false when it was the last one.
+pub(crate) fn next_combination(idx: &mut [usize], m: usize) -> bool {
+    let n = idx.len();
+    for t in (0..n).rev() {
+        if idx[t] < m - n + t {
+            idx[t] += 1;
+            for u in t + 1..n {
+                idx[u] = idx[u - 1] + 1;
+            }
+            return true;
+        }
+    }
+    false
 }
 
 // ---------------------------------------------------------------------------------------

@@ -25,7 +25,7 @@ use clarabel::solver::{
 };
 use nalgebra::{DMatrix, DVector};
 
-use super::{FEAS_TOL, RANK_TOL, RegionError, Result, is_feasible_point};
+use super::{FEAS_TOL, RANK_TOL, RegionError, Result, is_feasible_point, next_combination};
 
 /// Clarabel's defaults, except presolve, which would forbid updating the objective between
 /// the `2n` LPs.
@@ -374,20 +374,8 @@ fn certify(
         if multipliers_ok(a, lo, hi, &subset, j, sign) {
             return Some(subset);
         }
-        // Next combination of n out of m.
-        let mut t = n;
-        loop {
-            if t == 0 {
-                return None;
-            }
-            t -= 1;
-            if idx[t] < m - n + t {
-                idx[t] += 1;
-                for u in t + 1..n {
-                    idx[u] = idx[u - 1] + 1;
-                }
-                break;
-            }
+        if !next_combination(&mut idx, m) {
+            return None;
         }
     }
     None
