@@ -109,3 +109,18 @@ pub fn reference<const M: usize, const N: usize>(
         .unwrap();
     (h, g, cost)
 }
+
+/// `z` with the measurements flagged in `missing` (cable `k / 3`, measurement `k % 3`)
+/// marked missing: the mask path of the solver.
+pub fn without<const M: usize>(
+    z: Measurements<f64, M>,
+    missing: &[bool; 9],
+) -> Measurements<f64, M> {
+    let mut mask = z.mask;
+    for (k, &gone) in missing.iter().enumerate() {
+        if gone && k / 3 < M {
+            mask.set(k / 3, Measurement::ALL[k % 3], false);
+        }
+    }
+    Measurements { mask, ..z }
+}

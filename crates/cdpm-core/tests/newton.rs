@@ -7,10 +7,8 @@
 mod common;
 
 use cdpm_core::nalgebra::{SMatrix, SVector};
-use cdpm_core::{
-    Measurement, Measurements, Method, Pose, PoseModel, Robot, SolverOptions, catalog,
-};
-use common::{reference, robot_and_pose, well_conditioned};
+use cdpm_core::{Measurements, Method, Pose, PoseModel, Robot, SolverOptions, catalog};
+use common::{reference, robot_and_pose, well_conditioned, without};
 use proptest::prelude::*;
 
 /// Half the Hessian of `δ ↦ cost(pose ⊕ δ)` at 0, by central second differences.
@@ -45,13 +43,7 @@ fn noisy<const M: usize, const N: usize>(
         z.theta[i] -= s * noise[1];
         z.phi[i] += s * noise[2];
     }
-    let mut mask = z.mask;
-    for (k, &gone) in missing.iter().enumerate() {
-        if gone && k / 3 < M {
-            mask.set(k / 3, Measurement::ALL[k % 3], false);
-        }
-    }
-    Measurements { mask, ..z }
+    without(z, missing)
 }
 
 fn check<const M: usize, const N: usize>(

@@ -6,8 +6,8 @@
 mod common;
 
 use cdpm_core::nalgebra::{SVector, Vector3};
-use cdpm_core::{Measurement, Measurements, Method, Pose, PoseModel, Robot, SolverOptions};
-use common::{reference, robot_and_pose, well_conditioned};
+use cdpm_core::{Method, Pose, PoseModel, Robot, SolverOptions};
+use common::{reference, robot_and_pose, well_conditioned, without};
 use proptest::prelude::*;
 
 /// The twist coordinates of the step from `a` to `b` (what `retract` applied).
@@ -35,13 +35,7 @@ fn check<const M: usize, const N: usize>(
         z.phi[i] += 0.005 * (i as f64 - 1.5);
     }
     // Drop a few measurements (the mask path), keeping the problem solvable.
-    let mut mask = z.mask;
-    for (k, &gone) in missing.iter().enumerate() {
-        if gone && k / 3 < M {
-            mask.set(k / 3, Measurement::ALL[k % 3], false);
-        }
-    }
-    let z = Measurements { mask, ..z };
+    let z = without(z, &missing);
     let x0 = truth.retract(
         &(Vector3::new(offset[0], offset[1], offset[2]) * 0.01),
         &(Vector3::new(offset[3], offset[4], offset[5]) * 0.01),
