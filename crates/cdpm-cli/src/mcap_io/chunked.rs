@@ -26,9 +26,9 @@ use std::sync::{Arc, Mutex};
 
 use mcap::records::{ChunkIndex, op};
 use mcap::{Channel, MAGIC, Message};
-use tempfile::NamedTempFile;
 
 use super::reader::ChunkSpan;
+use super::streaming::StreamingFile;
 use super::writer::{WriteError, persist, temp_file_for};
 use crate::foxglove;
 use crate::ros2::{self, Ros2Message};
@@ -310,7 +310,7 @@ impl Compressors {
 /// The file end: writes chunks in order and, at the end, the summary.
 pub struct McapFileWriter {
     target: PathBuf,
-    out: BufWriter<NamedTempFile>,
+    out: BufWriter<StreamingFile>,
     pos: u64,
     /// CRC of the data section so far (from the magic on).
     crc: crc32fast::Hasher,
@@ -327,7 +327,7 @@ impl McapFileWriter {
         let temp = temp_file_for(&target)?;
         let mut w = McapFileWriter {
             target,
-            out: BufWriter::with_capacity(1 << 20, temp),
+            out: BufWriter::with_capacity(1 << 20, StreamingFile::new(temp)),
             pos: 0,
             crc: crc32fast::Hasher::new(),
             chunk_indexes: Vec::new(),

@@ -6,6 +6,7 @@ pub(crate) mod chunked;
 mod error;
 mod reader;
 mod stats;
+mod streaming;
 mod writer;
 
 pub use chunk::MAX_CHUNK_SIZE;

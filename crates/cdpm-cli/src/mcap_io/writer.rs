@@ -13,6 +13,8 @@ use mcap::records::MessageHeader;
 use mcap::{Channel, McapError, Message, WriteOptions, Writer};
 use tempfile::NamedTempFile;
 
+use super::streaming::StreamingFile;
+
 use crate::foxglove;
 use crate::ros2::{self, Ros2Message};
 
@@ -53,7 +55,7 @@ pub enum WriteError {
 /// Writes an MCAP file atomically; see the module documentation.
 pub struct AtomicMcapWriter {
     target: PathBuf,
-    writer: Writer<BufWriter<NamedTempFile>>,
+    writer: Writer<BufWriter<StreamingFile>>,
     /// Input channel ID → output channel ID, for copied channels.
     copied: HashMap<u16, u16>,
     /// Next sequence number of each output channel.
@@ -80,7 +82,7 @@ impl AtomicMcapWriter {
         let target = path.as_ref().to_path_buf();
         let temp = temp_file_for(&target)?;
         let writer = options
-            .create(BufWriter::new(temp))
+            .create(BufWriter::new(StreamingFile::new(temp)))
             .map_err(|source| WriteError::Mcap {
                 path: target.clone(),
                 source,
@@ -278,12 +280,15 @@ pub(super) fn temp_file_for(target: &Path) -> Result<NamedTempFile, WriteError> 
 }
 
 /// Flushes and syncs a finished temporary file, and moves it onto `target`.
-pub(super) fn persist(buffered: BufWriter<NamedTempFile>, target: &Path) -> Result<(), WriteError> {
+pub(super) fn persist(buffered: BufWriter<StreamingFile>, target: &Path) -> Result<(), WriteError> {
     let io = |source| WriteError::Io {
         path: target.to_path_buf(),
         source,
     };
-    let temp = buffered.into_inner().map_err(|e| io(e.into_error()))?;
+    let temp = buffered
+        .into_inner()
+        .map_err(|e| io(e.into_error()))?
+        .into_inner();
     temp.as_file().sync_all().map_err(io)?;
     temp.persist(target).map_err(|e| WriteError::Persist {
         path: target.to_path_buf(),
