@@ -43,7 +43,8 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         }
         let sample = self.sample(z, method)?;
         let mut hessian = SMatrix::zeros();
-        let normal = self.normal(&sample, pose, Some(&mut hessian))?;
+        let mut normal = crate::normal::Normal::zeros();
+        self.normal(&sample, pose, &mut normal, Some(&mut hessian))?;
         Ok(NormalEquations {
             information: normal.h,
             hessian,

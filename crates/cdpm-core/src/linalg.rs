@@ -6,21 +6,24 @@
 
 use nalgebra::{RealField, SMatrix, SVector};
 
-/// The lower-triangular `L` with `L Lᵀ = a` for a symmetric positive-definite `a` (only
-/// its lower triangle is read), or `None` when a pivot is not positive (or is NaN): the
-/// matrix is singular or indefinite to working precision.
+/// Writes into `l` the lower-triangular `L` with `L Lᵀ = a` for a symmetric
+/// positive-definite `a` (only its lower triangle is read), and returns false when a pivot
+/// is not positive (or is NaN): the matrix is singular or indefinite to working precision.
+/// Only the lower triangle of `l` is written, and only it is read by [`solve`] and
+/// [`inverse`]: the factor goes into a buffer the solver keeps, so that no iteration
+/// zeroes or moves a matrix.
 #[inline]
 pub(crate) fn cholesky<T: RealField + Copy, const N: usize>(
     a: &SMatrix<T, N, N>,
-) -> Option<SMatrix<T, N, N>> {
-    let mut l = SMatrix::<T, N, N>::zeros();
+    l: &mut SMatrix<T, N, N>,
+) -> bool {
     for j in 0..N {
         let mut d = a[(j, j)];
         for k in 0..j {
             d -= l[(j, k)] * l[(j, k)];
         }
         if !d.is_finite() || d <= T::zero() {
-            return None;
+            return false;
         }
         let ljj = d.sqrt();
         l[(j, j)] = ljj;
@@ -33,7 +36,7 @@ pub(crate) fn cholesky<T: RealField + Copy, const N: usize>(
             l[(i, j)] = s * inv;
         }
     }
-    Some(l)
+    true
 }
 
 /// `x` with `L Lᵀ x = b`.

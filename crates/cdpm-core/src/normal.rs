@@ -70,6 +70,14 @@ struct CableSum<T> {
 }
 
 impl<T: RealField + Copy, const N: usize> Normal<T, N> {
+    pub(crate) fn zeros() -> Self {
+        Normal {
+            h: SMatrix::zeros(),
+            g: SVector::zeros(),
+            cost: T::zero(),
+        }
+    }
+
     /// Add `B S Bᵀ` and `B c` in the model's coordinates (upper triangle of `H`), for the
     /// models with `N` ∈ {2, 3} (the Newton matrix's share is [`fold_newton`]); the rigid
     /// body has [`fold_rigid`]. `N` is a constant after monomorphisation: the matches cost nothing
@@ -202,15 +210,18 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     /// With `newton`, also the Newton matrix there: the Hessian of ½‖Wr‖²,
     /// `AᵀW²A − Σ w² r ∇²h`, with the second derivatives taken along the manifold step.
     /// (An out-parameter, so that the Gauss–Newton evaluations do not move it around.)
+    /// Written into `out` (and `newton`) rather than returned: the solver keeps two sets
+    /// and swaps references, instead of moving ~350-byte values around each evaluation.
     pub(crate) fn normal(
         &self,
         sample: &Sample<T, M>,
         pose: &Pose<T>,
+        out: &mut Normal<T, N>,
         newton: Option<&mut SMatrix<T, N, N>>,
-    ) -> Result<Normal<T, N>> {
+    ) -> Result<()> {
         match newton {
-            Some(hn) => self.normal_for::<true>(sample, pose, hn),
-            None => self.normal_for::<false>(sample, pose, &mut SMatrix::zeros()),
+            Some(hn) => self.normal_for::<true>(sample, pose, out, hn),
+            None => self.normal_for::<false>(sample, pose, out, &mut SMatrix::zeros()),
         }
     }
 
@@ -219,18 +230,19 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         &self,
         sample: &Sample<T, M>,
         pose: &Pose<T>,
+        out: &mut Normal<T, N>,
         hn: &mut SMatrix<T, N, N>,
-    ) -> Result<Normal<T, N>> {
+    ) -> Result<()> {
         // One specialisation per combination of kinds in use: a lengths-only solve or a
         // planar robot (no θ) does none of the work of the measurements it lacks.
         match sample.kinds {
-            1 => self.normal_kinds::<true, false, false, SO>(sample, pose, hn),
-            2 => self.normal_kinds::<false, true, false, SO>(sample, pose, hn),
-            3 => self.normal_kinds::<true, true, false, SO>(sample, pose, hn),
-            4 => self.normal_kinds::<false, false, true, SO>(sample, pose, hn),
-            5 => self.normal_kinds::<true, false, true, SO>(sample, pose, hn),
-            6 => self.normal_kinds::<false, true, true, SO>(sample, pose, hn),
-            _ => self.normal_kinds::<true, true, true, SO>(sample, pose, hn),
+            1 => self.normal_kinds::<true, false, false, SO>(sample, pose, out, hn),
+            2 => self.normal_kinds::<false, true, false, SO>(sample, pose, out, hn),
+            3 => self.normal_kinds::<true, true, false, SO>(sample, pose, out, hn),
+            4 => self.normal_kinds::<false, false, true, SO>(sample, pose, out, hn),
+            5 => self.normal_kinds::<true, false, true, SO>(sample, pose, out, hn),
+            6 => self.normal_kinds::<false, true, true, SO>(sample, pose, out, hn),
+            _ => self.normal_kinds::<true, true, true, SO>(sample, pose, out, hn),
         }
     }
 
@@ -242,8 +254,9 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         &self,
         sample: &Sample<T, M>,
         pose: &Pose<T>,
+        out: &mut Normal<T, N>,
         hn: &mut SMatrix<T, N, N>,
-    ) -> Result<Normal<T, N>> {
+    ) -> Result<()> {
         let model = self.model();
         let tiny = self.tiny_sq();
         let l = self.lanes();
@@ -407,15 +420,12 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         if SO {
             *hn = SMatrix::zeros();
         }
-        let mut out = Normal {
-            h: SMatrix::zeros(),
-            g: SVector::zeros(),
-            cost: zero,
-        };
         if N == 6 {
-            fold_rigid::<T, M, N, SO>(&mut out, hn, &s, &sum, &sumn, &c, &cost);
-            return Ok(out);
+            // Writes every entry of `out`.
+            fold_rigid::<T, M, N, SO>(out, hn, &s, &sum, &sumn, &c, &cost);
+            return Ok(());
         }
+        *out = Normal::zeros();
         for i in 0..M {
             out.cost += cost[i];
             let acc = CableSum {
@@ -441,7 +451,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 }
             }
         }
-        Ok(out)
+        Ok(())
     }
 }
 

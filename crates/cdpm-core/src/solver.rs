@@ -17,7 +17,7 @@ use nalgebra::{RealField, SMatrix, convert};
 use crate::error::{CoreError, Result};
 use crate::linalg::{cholesky, inverse, solve};
 use crate::model::Pose;
-use crate::normal::Sample;
+use crate::normal::{Normal, Sample};
 use crate::robot::Robot;
 use crate::sensors::{Measurements, Method};
 
@@ -236,11 +236,21 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         // The start is evaluated without second derivatives: they are only used once
         // Gauss–Newton has shown that it is slow (`NEWTON_THETA`), and from a warm start
         // several σ away Gauss–Newton's step is the better one (measured on CoGiRo).
-        let mut cur = self.normal(sample, &pose, None)?;
+        let mut normals = [Normal::zeros(), Normal::zeros()];
+        let [cur, next] = &mut normals;
+        // `cur` is the current pose's, `next` the candidate's; an accepted step swaps the
+        // references, not the values.
+        let (mut cur, mut next) = (cur, next);
+        self.normal(sample, &pose, cur, None)?;
         // The Newton matrices at the current pose (valid when `cur_newton`) and at the
         // candidate.
-        let mut hn_cur = SMatrix::<T, N, N>::zeros();
-        let mut hn_next = SMatrix::<T, N, N>::zeros();
+        let mut newtons = [SMatrix::<T, N, N>::zeros(); 2];
+        let [hn_cur, hn_next] = &mut newtons;
+        let (mut hn_cur, mut hn_next) = (hn_cur, hn_next);
+        // Cholesky factors: of the Gauss–Newton matrix at the current pose (valid when
+        // `undamped`: the covariance), and of a Newton or damped matrix.
+        let mut l_gn = SMatrix::<T, N, N>::zeros();
+        let mut l_other = SMatrix::<T, N, N>::zeros();
         let mut cur_newton = false;
         let newton_near = convert::<f64, T>(NEWTON_COST * sample.used as f64);
         let newton_theta = convert::<f64, T>(NEWTON_THETA);
@@ -253,8 +263,8 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         // Norm of the last accepted undamped step, for the contraction test.
         let mut last_step: Option<T> = None;
         let half = convert::<f64, T>(0.5);
-        // Cholesky factor of the undamped H at the current pose, when known: the covariance.
-        let mut undamped: Option<SMatrix<T, N, N>> = None;
+        // Whether `l_gn` holds the factor of the current pose's `H`.
+        let mut undamped = false;
         // Whether the steps from the current pose use the Newton matrix.
         let mut newton_base = false;
         let mut newton_mode = false;
@@ -269,30 +279,31 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             iterations += 1;
             let chol = if lambda == T::zero() {
                 // The Newton matrix where it is positive definite, else Gauss–Newton's.
-                let mut c = None;
-                if cur_newton {
-                    c = cholesky(&hn_cur);
+                newton_base = cur_newton && cholesky(hn_cur, &mut l_other);
+                if newton_base {
+                    Some(&l_other)
+                } else {
+                    // `H` is the same until a step is accepted: factored once per pose.
+                    if !undamped {
+                        undamped = cholesky(&cur.h, &mut l_gn);
+                    }
+                    if !undamped && iterations == 1 {
+                        // Singular at the start: the measurements in use cannot fix the
+                        // pose.
+                        return Err(CoreError::SingularNormalMatrix);
+                    }
+                    undamped.then_some(&l_gn)
                 }
-                newton_base = c.is_some();
-                if !newton_base {
-                    c = cholesky(&cur.h);
-                    undamped.clone_from(&c);
-                }
-                if c.is_none() && iterations == 1 {
-                    // Singular at the start: the measurements in use cannot fix the pose.
-                    return Err(CoreError::SingularNormalMatrix);
-                }
-                c
             } else {
                 // Marquardt scaling (λ · diag H) keeps the damping unit-consistent across
                 // the metre and radian coordinates of a pose.
-                let base = if newton_base { &hn_cur } else { &cur.h };
+                let base = if newton_base { &*hn_cur } else { &cur.h };
                 let mut damped = *base;
                 let floor_d = cur.h.diagonal().max() * T::default_epsilon();
                 for k in 0..N {
                     damped[(k, k)] += lambda * cur.h[(k, k)].max(floor_d);
                 }
-                cholesky(&damped)
+                cholesky(&damped, &mut l_other).then_some(&l_other)
             };
             let Some(chol) = chol else {
                 lambda = if lambda == T::zero() {
@@ -305,7 +316,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 }
                 continue;
             };
-            let delta = solve(&chol, &cur.g);
+            let delta = solve(chol, &cur.g);
             let step = delta.norm();
             let tolerance = options.step_tolerance * (T::one() + pose.position.norm());
             let small_step = step <= tolerance;
@@ -347,20 +358,20 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 && drop * convert::<f64, T>(NEWTON_DROP) <= cur.cost
                 && cur.cost - drop <= newton_near;
             // A step onto a degenerate pose (a cable through its anchor) is a failed step.
-            let next = self
-                .normal(sample, &candidate, second.then_some(&mut hn_next))
-                .ok()
-                .filter(|n| n.cost.is_finite());
-            match next {
-                Some(next) if next.cost <= cur.cost => {
-                    let decrease = cur.cost - next.cost;
+            let evaluated = self
+                .normal(sample, &candidate, next, second.then_some(&mut *hn_next))
+                .is_ok()
+                && next.cost.is_finite();
+            match evaluated.then_some(next.cost) {
+                Some(next_cost) if next_cost <= cur.cost => {
+                    let decrease = cur.cost - next_cost;
                     pose = candidate;
-                    cur = next;
+                    core::mem::swap(&mut cur, &mut next);
                     cur_newton = second;
                     if second {
                         core::mem::swap(&mut hn_cur, &mut hn_next);
                     }
-                    undamped = None;
+                    undamped = false;
                     last_step = (lambda == T::zero()).then_some(step);
                     // A short step under heavy damping says nothing about convergence.
                     let lightly_damped = lambda <= convert(1e-3);
@@ -376,7 +387,9 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                         break Termination::CostTolerance;
                     }
                 }
-                Some(next) if next.cost - cur.cost <= options.cost_tolerance * cur.cost + floor => {
+                Some(next_cost)
+                    if next_cost - cur.cost <= options.cost_tolerance * cur.cost + floor =>
+                {
                     // The cost is flat to rounding: in f32 a converged solve ends here.
                     break Termination::CostTolerance;
                 }
@@ -392,9 +405,10 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 }
             }
         };
-        let covariance = match undamped {
-            Some(l) => Some(inverse(&l)),
-            None => cholesky(&cur.h).map(|l| inverse(&l)),
+        let covariance = if undamped || cholesky(&cur.h, &mut l_gn) {
+            Some(inverse(&l_gn))
+        } else {
+            None
         };
         let termination = if covariance.is_none() && termination.converged() {
             Termination::Singular
