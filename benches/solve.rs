@@ -2,11 +2,17 @@
 //! planar robot (2 cables, 2 DOF) and an 8-cable 6-DOF robot; lengths, angles, fusion;
 //! f64 and f32. Each warm-started solve starts from the previous sample's estimate along a
 //! periodic 1 kHz trajectory with sensor noise at the paper's σ.
+//!
+//! `planar_2cable_f64/warm_solve_hand_specialised/fusion` is not cdpm's solver: it is the
+//! planar fused warm solve written out by hand for this one robot (scalar 2-D algebra, no
+//! validation, no damping safeguard, no covariance), with the same termination, checked
+//! to give the same poses. It measures how fast a warm-started Gauss–Newton solve of this
+//! problem can be on the machine, the floor under the 100 ns target.
 
 use std::hint::black_box;
 
 use cdpm::nalgebra::{RealField, UnitQuaternion, Vector3, convert};
-use cdpm::{Measurements, Method, Pose, Robot, SolverOptions, catalog};
+use cdpm::{Measurement, Measurements, Method, Pose, Robot, SolverOptions, atan2, catalog};
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 
 const SAMPLES: usize = 1000;
@@ -91,15 +97,124 @@ fn bench_robot<T: RealField + Copy, const M: usize, const N: usize>(
     group.finish();
 }
 
+fn planar_pose<T: RealField + Copy>(t: f64) -> Pose<T> {
+    Pose::from_position(Vector3::new(
+        convert(0.5 + 0.3 * t.sin()),
+        convert(-0.5 + 0.2 * (2.0 * t).cos()),
+        T::zero(),
+    ))
+}
+
 fn planar<T: RealField + Copy>(c: &mut Criterion, name: &str) {
     let robot = catalog::paper_planar::<T>(convert(1.0)).expect("valid robot");
-    bench_robot(c, name, robot, |t| {
-        Pose::from_position(Vector3::new(
-            convert(0.5 + 0.3 * t.sin()),
-            convert(-0.5 + 0.2 * (2.0 * t).cos()),
-            T::zero(),
-        ))
-    });
+    bench_robot(c, name, robot, planar_pose::<T>);
+}
+
+/// The paper's planar robot as the hand-specialised solve needs it: per cable the anchor,
+/// the rows of `Q_Aᵀ` that give `v_x` and `v_z` from `(u_x, u_y)`, and the two weights.
+struct HandPlanar {
+    a: [[f64; 2]; 2],
+    q: [[f64; 4]; 2],
+    w_length: [f64; 2],
+    w_phi: [f64; 2],
+}
+
+/// Fused warm solve for 2 cables × (length, φ), eqs. (1), (6), (19)–(20) in scalar 2-D
+/// algebra; terminates like `solve_from` (step ≤ √ε(1 + ‖p‖), or the contraction test).
+#[inline(never)]
+fn hand_planar_solve(r: &HandPlanar, z: &Measurements<f64, 2>, start: [f64; 2]) -> [f64; 2] {
+    use std::f64::consts::{PI, TAU};
+    let [mut x, mut y] = start;
+    let mut last = f64::NAN;
+    for _ in 0..50 {
+        let (mut h00, mut h01, mut h11, mut g0, mut g1) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for i in 0..2 {
+            let (ux, uy) = (x - r.a[i][0], y - r.a[i][1]);
+            let rho = (ux * ux + uy * uy).sqrt();
+            let al = r.w_length[i] * (z.length[i] - rho);
+            let (bx, by) = (ux * r.w_length[i] / rho, uy * r.w_length[i] / rho);
+            let q = r.q[i];
+            let (vx, vz) = (q[0] * ux + q[1] * uy, q[2] * ux + q[3] * uy);
+            let d = z.phi[i] - atan2(vx, vz);
+            let d = if d > PI {
+                d - TAU
+            } else if d <= -PI {
+                d + TAU
+            } else {
+                d
+            };
+            let ap = r.w_phi[i] * d;
+            let f = r.w_phi[i] / (vx * vx + vz * vz);
+            let (px, py) = ((q[0] * vz - q[2] * vx) * f, (q[1] * vz - q[3] * vx) * f);
+            h00 += bx * bx + px * px;
+            h01 += bx * by + px * py;
+            h11 += by * by + py * py;
+            g0 += bx * al + px * ap;
+            g1 += by * al + py * ap;
+        }
+        let inv = 1.0 / (h00 * h11 - h01 * h01);
+        let (dx, dy) = ((h11 * g0 - h01 * g1) * inv, (h00 * g1 - h01 * g0) * inv);
+        let step = (dx * dx + dy * dy).sqrt();
+        let tol = f64::EPSILON.sqrt() * (1.0 + (x * x + y * y).sqrt());
+        let theta = step / last;
+        x += dx;
+        y += dy;
+        if step <= tol || (theta < 0.5 && theta * step <= (1.0 - theta) * tol) {
+            break;
+        }
+        last = step;
+    }
+    [x, y]
+}
+
+fn planar_hand_specialised(c: &mut Criterion) {
+    let robot = catalog::paper_planar::<f64>(1.0).expect("valid robot");
+    let zs = trajectory(&robot, planar_pose::<f64>);
+    let weight = |i, m| {
+        robot
+            .weight(i, m)
+            .expect("the paper's robot has every sensor")
+    };
+    let frame = |i: usize| robot.anchor_frames()[i];
+    let r = HandPlanar {
+        a: [0, 1].map(|i| [robot.anchors()[i].x, robot.anchors()[i].y]),
+        // v = Q_Aᵀ u with u_z = 0: v_x from Q_A's first column, v_z from its third.
+        q: [0, 1].map(|i| {
+            let f = frame(i);
+            [f[(0, 0)], f[(1, 0)], f[(0, 2)], f[(1, 2)]]
+        }),
+        w_length: [0, 1].map(|i| weight(i, Measurement::Length)),
+        w_phi: [0, 1].map(|i| weight(i, Measurement::Phi)),
+    };
+    // Same poses as cdpm's solver along the whole trajectory, or the row means nothing.
+    let opts = SolverOptions::default();
+    let (mut lib, _) = robot
+        .solve(&zs[0], Method::Fusion, &planar_pose(0.0), &opts)
+        .expect("solvable");
+    let mut hand = [lib.position.x, lib.position.y];
+    for z in &zs[1..] {
+        lib = robot
+            .solve(z, Method::Fusion, &lib, &opts)
+            .expect("solvable")
+            .0;
+        hand = hand_planar_solve(&r, z, hand);
+        let gap = (lib.position.x - hand[0]).hypot(lib.position.y - hand[1]);
+        assert!(
+            gap < 1e-12,
+            "hand-specialised solve differs from cdpm's by {gap} m"
+        );
+    }
+    let mut k = 0;
+    c.bench_function(
+        "planar_2cable_f64/warm_solve_hand_specialised/fusion",
+        |b| {
+            b.iter(|| {
+                k = (k + 1) % SAMPLES;
+                hand = hand_planar_solve(&r, black_box(&zs[k]), hand);
+                black_box(hand)
+            })
+        },
+    );
 }
 
 fn spatial<T: RealField + Copy>(c: &mut Criterion, name: &str) {
@@ -120,6 +235,7 @@ fn spatial<T: RealField + Copy>(c: &mut Criterion, name: &str) {
 
 fn benches(c: &mut Criterion) {
     planar::<f64>(c, "planar_2cable_f64");
+    planar_hand_specialised(c);
     planar::<f32>(c, "planar_2cable_f32");
     spatial::<f64>(c, "cogiro_8cable_6dof_f64");
     spatial::<f32>(c, "cogiro_8cable_6dof_f32");
