@@ -209,8 +209,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     /// The normal equations at `pose` (eqs. 19–20, 22), angle residuals wrapped (SPEC).
     /// With `newton`, also the Newton matrix there: the Hessian of ½‖Wr‖²,
     /// `AᵀW²A − Σ w² r ∇²h`, with the second derivatives taken along the manifold step.
-    /// (An out-parameter, so that the Gauss–Newton evaluations do not move it around.)
-    /// Written into `out` (and `newton`) rather than returned: the solver keeps two sets
+    /// Both are written into out-parameters rather than returned: the solver keeps two sets
     /// and swaps references, instead of moving ~350-byte values around each evaluation.
     pub(crate) fn normal(
         &self,
@@ -417,15 +416,16 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 });
             }
         }
-        if SO {
-            *hn = SMatrix::zeros();
-        }
         if N == 6 {
-            // Writes every entry of `out`.
+            // Writes every entry of `out` (and of `hn`).
             fold_rigid::<T, M, N, SO>(out, hn, &s, &sum, &sumn, &c, &cost);
             return Ok(());
         }
+        // The folds below accumulate.
         *out = Normal::zeros();
+        if SO {
+            *hn = SMatrix::zeros();
+        }
         for i in 0..M {
             out.cost += cost[i];
             let acc = CableSum {

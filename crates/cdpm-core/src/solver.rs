@@ -236,17 +236,15 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         // The start is evaluated without second derivatives: they are only used once
         // Gauss–Newton has shown that it is slow (`NEWTON_THETA`), and from a warm start
         // several σ away Gauss–Newton's step is the better one (measured on CoGiRo).
-        let mut normals = [Normal::zeros(), Normal::zeros()];
-        let [cur, next] = &mut normals;
         // `cur` is the current pose's, `next` the candidate's; an accepted step swaps the
         // references, not the values.
-        let (mut cur, mut next) = (cur, next);
+        let (mut normal_a, mut normal_b) = (Normal::zeros(), Normal::zeros());
+        let (mut cur, mut next) = (&mut normal_a, &mut normal_b);
         self.normal(sample, &pose, cur, None)?;
         // The Newton matrices at the current pose (valid when `cur_newton`) and at the
         // candidate.
-        let mut newtons = [SMatrix::<T, N, N>::zeros(); 2];
-        let [hn_cur, hn_next] = &mut newtons;
-        let (mut hn_cur, mut hn_next) = (hn_cur, hn_next);
+        let (mut newton_a, mut newton_b) = (SMatrix::<T, N, N>::zeros(), SMatrix::zeros());
+        let (mut hn_cur, mut hn_next) = (&mut newton_a, &mut newton_b);
         // Cholesky factors: of the Gauss–Newton matrix at the current pose (valid when
         // `undamped`: the covariance), and of a Newton or damped matrix.
         let mut l_gn = SMatrix::<T, N, N>::zeros();

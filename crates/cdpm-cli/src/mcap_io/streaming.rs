@@ -18,7 +18,7 @@ use std::io::{self, Seek, SeekFrom, Write};
 use tempfile::NamedTempFile;
 
 /// Bytes between two write-backs.
-pub(super) const WINDOW: u64 = 64 << 20;
+const WINDOW: u64 = 64 << 20;
 
 /// A temporary output file that writes its data back every `window` bytes.
 pub(crate) struct StreamingFile {
