@@ -1,4 +1,4 @@
-"""An independent NumPy implementation of SPEC.md (kinematics, default anchor frames,
+"""An independent NumPy implementation of docs/conventions.md (kinematics, default anchor frames,
 rotation vectors) and the tests that the compiled library matches it. Other
 ``test_py_*`` files import the helpers from here."""
 
@@ -52,7 +52,7 @@ def inside_pose(model: str, rng: np.random.Generator) -> np.ndarray:
     return np.concatenate([p, rng.uniform(-0.25, 0.25, 3)])
 
 
-# --- SPEC in NumPy ------------------------------------------------------------------------
+# --- docs/conventions.md in NumPy ------------------------------------------------------------------------
 
 
 def rotvec_to_matrix(r: np.ndarray) -> np.ndarray:
@@ -73,7 +73,7 @@ def lift(points: np.ndarray) -> np.ndarray:
 
 
 def default_frames(anchors: np.ndarray, planar: bool) -> np.ndarray:
-    """SPEC: z down (-Y planar, -Z spatial), x horizontal toward the anchors' centroid."""
+    """conventions: z down (-Y planar, -Z spatial), x horizontal toward the anchors' centroid."""
     a = lift(anchors)
     down = np.array([0, -1.0, 0]) if planar else np.array([0, 0, -1.0])
     c = a.mean(axis=0)

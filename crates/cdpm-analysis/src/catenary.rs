@@ -295,7 +295,7 @@ impl Span {
     }
 
     /// A span of a planar robot: points `[x, y]` in the plane `z = 0`, gravity along `−Y`
-    /// (the convention of `SPEC.md`).
+    /// (the convention of `docs/conventions.md`).
     pub fn planar(anchor: [f64; 2], attachment: [f64; 2]) -> Result<Self, CatenaryError> {
         Self::new(
             Vector3::new(anchor[0], anchor[1], 0.0),

@@ -152,7 +152,7 @@ fn sample<const M: usize, const N: usize>(
             }
         }
     }
-    // NaN is "missing" at this boundary (SPEC: a per-sample mask drops missing values).
+    // NaN is "missing" at this boundary (conventions: Measurements; a per-sample mask drops missing values).
     z.mask_non_finite();
     z
 }
@@ -479,7 +479,7 @@ impl DynRobot {
         Ok(())
     }
 
-    /// Anchor-frame orientations `Q_Ai` in use (the defaults of SPEC where the
+    /// Anchor-frame orientations `Q_Ai` in use (the defaults of `docs/conventions.md` where the
     /// description gives none).
     pub fn anchor_frames(&self) -> Vec<Matrix3<f64>> {
         self.ops.frames()

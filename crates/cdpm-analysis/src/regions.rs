@@ -1,4 +1,4 @@
-//! Error regions of the linearised pose estimate (SPEC "Error regions", paper eqs. 21–23,
+//! Error regions of the linearised pose estimate (conventions: Error regions, paper eqs. 21–23,
 //! Figs. 5–6), their Gaussian counterpart, and kinematic-sensitivity indices.
 //!
 //! # The region
@@ -17,7 +17,7 @@
 //! bounds (`lo = −hi`, the paper's case) `R = −R` and the distinction disappears.
 //!
 //! **Fusion = intersection.** The fused region is the intersection of the lengths-only and
-//! angles-only regions (SPEC), which is simply the polytope of the stacked rows
+//! angles-only regions (conventions: Error regions), which is simply the polytope of the stacked rows
 //! `[A_ρ; A_ψ]` with the stacked bounds: see [`RowSet::intersect`]. The robot helpers build
 //! it directly with [`Method::Fusion`].
 //!
@@ -580,7 +580,7 @@ pub(crate) fn next_combination(idx: &mut [usize], m: usize) -> bool {
 // Gaussian view
 // ---------------------------------------------------------------------------------------
 
-/// The Gaussian view of the estimate: covariance `Σ = (AᵀW²A)⁻¹` (SPEC "Estimation") and its
+/// The Gaussian view of the estimate: covariance `Σ = (AᵀW²A)⁻¹` (conventions: Estimation) and its
 /// 1-σ ellipse/ellipsoid `{Δx : Δxᵀ Σ⁻¹ Δx ≤ 1}`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Gaussian {

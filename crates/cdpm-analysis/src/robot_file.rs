@@ -13,7 +13,7 @@
 //! [[cable]]
 //! anchor = [0.0, 0.0]           # a_i: 2 coordinates for planar models, 3 for spatial ones
 //! # attachment = [0.0, 0.0]     # r_i, rigid-body models only (default: origin)
-//! # frame = [[1,0,0],[0,0,-1],[0,1,0]]  # Q_Ai, rows of the matrix (columns = axes in F); default SPEC
+//! # frame = [[1,0,0],[0,0,-1],[0,1,0]]  # Q_Ai, rows of the matrix (columns = axes in F); default: docs/conventions.md
 //! # sensors = ["length", "phi"] # default: length + phi (planar), length + theta + phi (spatial)
 //! # sigma_length = 0.01         # per-cable σ overrides
 //! # joint_length = "cable1_length"  # joint names in logs (defaults cable<i>_length/_theta/_phi)
@@ -293,7 +293,7 @@ impl RobotDescription {
     /// A description from point arrays (what the Python constructors receive): one entry
     /// per cable, with 2 coordinates for planar models and 3 for spatial ones. `frames`
     /// are the matrices `Q_Ai` (columns = the anchor frame's axes in F); `None` keeps the
-    /// SPEC defaults. Sensors default as in a file. The result is validated.
+    /// the default anchor frames of `docs/conventions.md`. Sensors default as in a file. The result is validated.
     pub fn from_arrays(
         model: ModelName,
         anchors: Vec<Vec<f64>>,

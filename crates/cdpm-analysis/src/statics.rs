@@ -9,7 +9,7 @@
 //!
 //! The applied wrench is gravity on the platform mass at its centre of mass, plus an external
 //! wrench: `w = [m g; (Q c) × m g] + w_ext` with `g` along −Y for planar models and −Z for
-//! spatial ones (SPEC "Pose models"), `c` the centre of mass in the platform frame, `w_ext`
+//! spatial ones (conventions: Pose models), `c` the centre of mass in the platform frame, `w_ext`
 //! `[force; moment about P]` in F. Point models carry no moment equation (every cable meets
 //! at the point), so `c` and the external moment do not enter them.
 //!

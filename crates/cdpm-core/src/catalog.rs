@@ -59,7 +59,7 @@ pub const COGIRO_CENTER_OF_MASS: [f64; 3] = [-0.034, -0.013, 0.264];
 pub const COGIRO_HOME: [f64; 3] = [0.0109, -0.0101, 1.3176];
 
 /// The 8-cable, 6-DOF suspended robot CoGiRo (LIRMM/Tecnalia), with lengths-and-angles
-/// sensors at the paper's σ and SPEC's default anchor frames (z down, x toward the centre).
+/// sensors at the paper's σ and the default anchor frames of `docs/conventions.md` (z down, x toward the centre).
 pub fn cogiro<T: RealField + Copy>() -> Result<Robot<T, 8, 6>> {
     Robot::spatial_rigid(cast(&COGIRO_ANCHORS), cast(&COGIRO_ATTACHMENTS))
 }

@@ -1,4 +1,4 @@
-//! Closed forms for the planar point robot (SPEC "Estimation"): two circles from two
+//! Closed forms for the planar point robot (conventions: Estimation): two circles from two
 //! lengths, two lines from two angles.
 
 use nalgebra::{RealField, Vector2, Vector3, convert};

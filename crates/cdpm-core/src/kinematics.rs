@@ -8,7 +8,7 @@ use crate::robot::Robot;
 use crate::sensors::{Mask, Measurements};
 use crate::trig::atan2;
 
-/// Wrap an angle to (−π, π] (SPEC: angle residuals are wrapped before weighting).
+/// Wrap an angle to (−π, π] (conventions: Measurements; angle residuals are wrapped before weighting).
 #[inline]
 pub fn wrap_angle<T: RealField + Copy>(a: T) -> T {
     let pi = T::pi();

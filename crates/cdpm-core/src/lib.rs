@@ -2,7 +2,7 @@
 //!
 //! Allocation-free kinematics and length/angle sensor fusion for cable-driven parallel
 //! robots, after Fortin-Côté, Cardou and Campeau-Lecours (IROS 2016). Equation numbers
-//! (1)–(25) are the paper's; `SPEC.md` fixes the conventions.
+//! (1)–(25) are the paper's; `docs/conventions.md` fixes the frames, angles and array layouts.
 //!
 //! `#![no_std]`, no `alloc`, no `unsafe`: every type is fixed-size, so the whole estimator
 //! runs inside a 1–4 kHz control loop on a microcontroller.

@@ -1,7 +1,7 @@
-//! The four pose models of SPEC.md and the pose type they share.
+//! The four pose models of `docs/conventions.md` and the pose type they share.
 //!
 //! Every model is a subspace of the rigid-body twist `t = [ṗ; ω]`: a model with `N`
-//! degrees of freedom selects `N` of the six twist components (SPEC "Pose models").
+//! degrees of freedom selects `N` of the six twist components (conventions: Pose models).
 //! Kinematics is therefore written once, for the full spatial rigid body, and a model
 //! only gathers the columns it owns.
 
@@ -83,7 +83,7 @@ impl<T: RealField + Copy> Pose<T> {
         }
     }
 
-    /// The pose of a model from its `N` coordinates (SPEC "Pose models": position, then
+    /// The pose of a model from its `N` coordinates (conventions: Pose models: position, then
     /// yaw for the planar rigid body, the rotation vector for the spatial one).
     pub fn from_coordinates<const N: usize>(model: PoseModel, x: &SVector<T, N>) -> Result<Self> {
         if N != model.dof() {
@@ -141,7 +141,7 @@ impl<T: RealField + Copy> Pose<T> {
     }
 
     /// Apply a twist increment `δ = [δp; δω]` (δω in F): `p ← p + δp`,
-    /// `Q ← exp([δω]×) Q` (SPEC "Euler angles": the solver updates on the manifold).
+    /// `Q ← exp([δω]×) Q` (conventions: First-order kinematics; the solver updates on the manifold).
     pub fn retract(&self, dp: &Vector3<T>, dw: &Vector3<T>) -> Self {
         let q = exp_rotation(dw) * self.orientation;
         // Renormalise so that thousands of warm-started updates do not drift off the unit sphere.

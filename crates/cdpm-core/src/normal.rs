@@ -206,7 +206,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         Ok(out)
     }
 
-    /// The normal equations at `pose` (eqs. 19–20, 22), angle residuals wrapped (SPEC).
+    /// The normal equations at `pose` (eqs. 19–20, 22), angle residuals wrapped (conventions: Measurements).
     /// With `newton`, also the Newton matrix there: the Hessian of ½‖Wr‖²,
     /// `AᵀW²A − Σ w² r ∇²h`, with the second derivatives taken along the manifold step.
     /// Both are written into out-parameters rather than returned: the solver keeps two sets

@@ -1,5 +1,5 @@
 //! The robot description: anchors `a_i`, anchor frames `Q_Ai`, attachments `r_i`, the
-//! pose model, and the sensors of every cable (SPEC "Symbols and frames").
+//! pose model, and the sensors of every cable (conventions: Symbols and frames).
 
 use nalgebra::{Matrix3, RealField, Vector3, convert};
 
@@ -75,7 +75,7 @@ fn finite3<T: RealField + Copy>(v: &Vector3<T>) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
-/// Default anchor frames (SPEC "Measurements"): z axis down (−Y for planar robots, −Z
+/// Default anchor frames (conventions: Measurements): z axis down (−Y for planar robots, −Z
 /// for spatial ones), x axis horizontal toward the centroid of the anchors, y = z × x.
 /// An anchor straight above the centroid gets x = +X. For the paper's robot this is
 /// exactly eq. (24): x = +X at anchor 1 and −X at anchor 2.

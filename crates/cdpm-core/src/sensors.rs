@@ -1,12 +1,12 @@
 //! Which measurements a robot has, which a sample carries, and the estimator that picks
-//! among them (SPEC "Measurements", "Estimation").
+//! among them (conventions: Measurements, Estimation).
 
 use nalgebra::RealField;
 
 use crate::error::Measurement;
 
 /// The sensors of one cable: each measurement present with its σ (standard deviation or
-/// error bound, SPEC eq. 20), or absent.
+/// error bound, eq. 20), or absent.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CableSensors<T> {
     /// σ of the length ρ, in metres.

@@ -6,7 +6,7 @@
 //! residuals are not zero, and slow where the measurements fix the pose weakly, as the
 //! angles alone fix CoGiRo's — the solver switches to Newton steps, whose matrix adds the
 //! measurements' second derivatives weighted by their residuals
-//! ([`SolverOptions::newton`]). The optimum is eq. (19)'s and the covariance SPEC's
+//! ([`SolverOptions::newton`]). The optimum is eq. (19)'s and the covariance
 //! `(AᵀW²A)⁻¹` either way; `newton: false` is plain Gauss–Newton.
 //!
 //! Lengths-only, angles-only and fused estimates are the same solver with different
@@ -73,7 +73,7 @@ pub struct SolverOptions<T> {
     /// lengths only) never pay for the second derivatives. Measured: angles-only warm
     /// solves on CoGiRo 5.45 → 4.13 iterations, `cdpm fuse` on a simulated CoGiRo log
     /// 11.4 → 4.3. The optimum is the same and the covariance is always `(AᵀW²A)⁻¹`;
-    /// `false` is plain Gauss–Newton (SPEC).
+    /// `false` is plain Gauss–Newton, as in the paper.
     pub newton: bool,
 }
 
@@ -428,7 +428,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
 }
 
 /// A warm-started estimator for a control loop: each [`Tracker::update`] starts from the
-/// previous estimate (SPEC "Estimation": started from the previous pose). A sample that
+/// previous estimate (conventions: Estimation: started from the previous pose). A sample that
 /// fails or does not converge leaves the estimate where it was.
 #[derive(Debug, Clone, Copy)]
 pub struct Tracker<T: RealField + Copy, const M: usize, const N: usize> {
