@@ -1,0 +1,114 @@
+//! Normalised residuals of one sample at a pose: which measurement does not fit.
+
+use nalgebra::RealField;
+
+use crate::error::{CoreError, Measurement, Result};
+use crate::kinematics::wrap_angle;
+use crate::model::Pose;
+use crate::robot::Robot;
+use crate::sensors::{Mask, Measurements, Method};
+
+/// `w (z − h(x))` per cable and measurement (angles wrapped, conventions: Measurements),
+/// for the measurements in use: the robot has the sensor, the method uses it and the
+/// sample carries it. With σ a standard deviation, each is about N(0, 1) at the true pose;
+/// a slack or slipping cable, or an encoder that jumped, shows as one large value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Residuals<T, const M: usize> {
+    pub length: [T; M],
+    pub theta: [T; M],
+    pub phi: [T; M],
+    /// Which residuals are in use; the others are zero.
+    pub mask: Mask<M>,
+}
+
+impl<T: RealField + Copy, const M: usize> Residuals<T, M> {
+    /// The normalised residual of measurement `m` of cable `i`, if it is in use.
+    pub fn get(&self, i: usize, m: Measurement) -> Option<T> {
+        if i >= M || !self.mask.get(i, m) {
+            return None;
+        }
+        Some(match m {
+            Measurement::Length => self.length[i],
+            Measurement::Theta => self.theta[i],
+            Measurement::Phi => self.phi[i],
+        })
+    }
+
+    /// The measurement in use with the largest |normalised residual|: the cable and
+    /// sensor that fits worst, and its signed residual.
+    pub fn worst(&self) -> Option<(usize, Measurement, T)> {
+        let mut best: Option<(usize, Measurement, T)> = None;
+        for i in 0..M {
+            for m in Measurement::ALL {
+                if let Some(r) = self.get(i, m)
+                    && best.is_none_or(|(_, _, b)| r.abs() > b.abs())
+                {
+                    best = Some((i, m, r));
+                }
+            }
+        }
+        best
+    }
+
+    /// `Σ r²`: the cost of eq. (19) at the pose.
+    pub fn cost(&self) -> T {
+        let mut c = T::zero();
+        for i in 0..M {
+            for m in Measurement::ALL {
+                if let Some(r) = self.get(i, m) {
+                    c += r * r;
+                }
+            }
+        }
+        c
+    }
+}
+
+impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
+    /// The normalised residuals of `z` at `pose` for the measurements `method` uses, e.g. at
+    /// the estimate a solve returned. Errors for a non-finite pose or measurement in use, and
+    /// for an angle in use that is undefined at `pose`.
+    pub fn residuals(
+        &self,
+        z: &Measurements<T, M>,
+        method: Method,
+        pose: &Pose<T>,
+    ) -> Result<Residuals<T, M>> {
+        let h = self.measure(pose)?;
+        let mut out = Residuals {
+            length: [T::zero(); M],
+            theta: [T::zero(); M],
+            phi: [T::zero(); M],
+            mask: Mask::NONE,
+        };
+        for i in 0..M {
+            for m in Measurement::ALL {
+                let Some(w) = self.weight(i, m) else { continue };
+                if !method.uses(m) || !z.mask.get(i, m) {
+                    continue;
+                }
+                let v = z.value(i, m);
+                if !v.is_finite() {
+                    return Err(CoreError::NonFiniteMeasurement {
+                        cable: i,
+                        measurement: m,
+                    });
+                }
+                let r = v - h.value(i, m);
+                let r = if m == Measurement::Length {
+                    r
+                } else {
+                    wrap_angle(r)
+                };
+                let slot = match m {
+                    Measurement::Length => &mut out.length[i],
+                    Measurement::Theta => &mut out.theta[i],
+                    Measurement::Phi => &mut out.phi[i],
+                };
+                *slot = w * r;
+                out.mask.set(i, m, true);
+            }
+        }
+        Ok(out)
+    }
+}
