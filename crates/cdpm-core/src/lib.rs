@@ -32,6 +32,7 @@
 #![allow(missing_docs)] // struct fields are documented where they are not self-evident
 
 pub mod catalog;
+mod chi2;
 mod closed_form;
 mod equations;
 mod error;
@@ -48,6 +49,7 @@ mod sensors;
 mod solver;
 mod trig;
 
+pub use chi2::{chi2_quantile, normal_quantile};
 pub use equations::NormalEquations;
 pub use error::{CoreError, Degeneracy, Measurement, Result};
 pub use euler::{euler_rate_map, euler_zyx_to_rotation, rotation_to_euler_zyx};

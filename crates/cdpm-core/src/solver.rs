@@ -155,6 +155,23 @@ impl<T: RealField + Copy, const N: usize> SolveReport<T, N> {
     pub fn converged(&self) -> bool {
         self.termination.converged()
     }
+
+    /// Whether the final cost is what noise at the robot's σ explains: at most the
+    /// `p`-quantile of χ² with (measurements − N) degrees of freedom (conventions:
+    /// Estimation). With σ a standard deviation, a true minimum fails this with probability
+    /// `1 − p`; a wrong local minimum, measurements that the robot description does not
+    /// match, or σ set below the real noise fail it far more often. With no redundant
+    /// measurement (as many as degrees of freedom) nothing can be told, and it is true.
+    /// A non-finite cost never fits.
+    pub fn fits(&self, p: T) -> bool {
+        if !self.cost.is_finite() {
+            return false;
+        }
+        match self.measurements.checked_sub(N) {
+            Some(0) | None => true,
+            Some(dof) => self.cost <= crate::chi2::chi2_quantile(dof, p),
+        }
+    }
 }
 
 impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
