@@ -5,8 +5,8 @@
 use nalgebra::{DMatrix, Matrix3, SVector, Vector3};
 
 use cdpm_core::{
-    CoreError, Measurement, Measurements, Method, Pose, PoseModel, Robot, SolverOptions,
-    Termination,
+    CoreError, Measurement, Measurements, Method, Pose, PoseModel, Robot, SolveReport,
+    SolverOptions, Termination,
 };
 
 use crate::regions::{self, ErrorBounds, MapEntry, MapOptions, RegionError, RowSet};
@@ -48,12 +48,31 @@ pub struct BatchOutput {
     pub cost: Vec<f64>,
     pub covariance: Vec<f64>,
     pub errors: Vec<Option<CoreError>>,
+    /// Measurements the solve used (0 when the sample failed).
+    pub measurements: Vec<u32>,
+    /// Normalised residuals `w (z − h(x))` at the estimate ([`Robot::residuals`]), `S × M × 3`
+    /// (`[length, θ, φ]` per cable, as [`DynRobot::measure`]); NaN for a measurement not in
+    /// use and for every measurement of a failed sample.
+    pub residuals: Vec<f64>,
 }
 
 impl BatchOutput {
     /// Whether sample `k` converged.
     pub fn converged(&self, k: usize) -> bool {
         self.termination[k].is_some_and(|t| t.converged())
+    }
+
+    /// The measurement of sample `k` with the largest |normalised residual|: cable, sensor
+    /// and signed residual (`m` cables); `None` for a failed sample.
+    pub fn worst_residual(&self, k: usize, m: usize) -> Option<(usize, Measurement, f64)> {
+        let r = self.residuals.get(k * 3 * m..(k + 1) * 3 * m)?;
+        let mut best: Option<(usize, Measurement, f64)> = None;
+        for (j, &v) in r.iter().enumerate() {
+            if v.is_finite() && best.is_none_or(|(_, _, b)| v.abs() > b.abs()) {
+                best = Some((j / 3, Measurement::ALL[j % 3], v));
+            }
+        }
+        best
     }
     /// The first failed sample and its error.
     pub fn first_error(&self) -> Option<(usize, CoreError)> {
@@ -77,6 +96,7 @@ trait RobotOps: Send + Sync {
     fn measure(&self, pose: &[f64], out: &mut [f64]) -> Result<(), CoreError>;
     fn jacobian_rows(&self, pose: &[f64], method: Method) -> Result<Rows, CoreError>;
     fn estimate(&self, input: &BatchInput, out: &mut BatchOutput);
+    fn fits(&self, out: &BatchOutput, k: usize, p: f64) -> bool;
     fn closed_form(
         &self,
         lengths: Option<[f64; 2]>,
@@ -157,6 +177,26 @@ fn sample<const M: usize, const N: usize>(
     z
 }
 
+/// Appends the `3 × M` normalised residuals of `z` at `pose` (NaN where not in use, and all
+/// NaN where they cannot be computed).
+fn push_residuals<const M: usize, const N: usize>(
+    robot: &Robot<f64, M, N>,
+    z: &Measurements<f64, M>,
+    method: Method,
+    pose: &Pose<f64>,
+    out: &mut Vec<f64>,
+) {
+    let Ok(r) = robot.residuals(z, method, pose) else {
+        out.extend(std::iter::repeat_n(f64::NAN, 3 * M));
+        return;
+    };
+    for i in 0..M {
+        for m in Measurement::ALL {
+            out.push(r.get(i, m).unwrap_or(f64::NAN));
+        }
+    }
+}
+
 impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
     fn measure(&self, pose: &[f64], out: &mut [f64]) -> Result<(), CoreError> {
         let p = pose_of::<N>(self.model(), pose)?;
@@ -207,6 +247,8 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
             let res = start.and_then(|s| self.solve(&z, input.method, &s, &input.options));
             match res {
                 Ok((pose, report)) => {
+                    push_residuals(self, &z, input.method, &pose, &mut out.residuals);
+                    out.measurements.push(report.measurements as u32);
                     out.poses.extend(pose.coordinates::<N>(model).iter());
                     out.termination.push(Some(report.termination));
                     out.iterations.push(report.iterations as u32);
@@ -221,6 +263,8 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
                     }
                 }
                 Err(e) => {
+                    out.measurements.push(0);
+                    out.residuals.extend(std::iter::repeat_n(f64::NAN, 3 * M));
                     out.poses.extend(std::iter::repeat_n(f64::NAN, N));
                     out.termination.push(None);
                     out.iterations.push(0);
@@ -230,6 +274,22 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
                 }
             }
         }
+    }
+
+    fn fits(&self, out: &BatchOutput, k: usize, p: f64) -> bool {
+        let Some(termination) = out.termination.get(k).copied().flatten() else {
+            return false;
+        };
+        // The sample's report, as far as the χ² test reads it.
+        let report = SolveReport::<f64, N> {
+            termination,
+            iterations: out.iterations[k] as usize,
+            cost: out.cost[k],
+            measurements: out.measurements[k] as usize,
+            restarts: 0,
+            covariance: None,
+        };
+        report.fits(p)
     }
 
     fn closed_form(
@@ -636,9 +696,18 @@ impl DynRobot {
             cost: Vec::with_capacity(s),
             covariance: Vec::with_capacity(s * n * n),
             errors: Vec::with_capacity(s),
+            measurements: Vec::with_capacity(s),
+            residuals: Vec::with_capacity(s * 3 * m),
         };
         self.ops.estimate(input, &mut out);
         Ok(out)
+    }
+
+    /// Whether sample `k` of `out` (from [`DynRobot::estimate`] on this robot) has a cost
+    /// that noise at the robot's σ explains: [`SolveReport::fits`] at probability `p`.
+    /// False for a failed sample.
+    pub fn fits(&self, out: &BatchOutput, k: usize, p: f64) -> bool {
+        k < out.cost.len() && k < out.measurements.len() && self.ops.fits(out, k, p)
     }
 
     /// Remove the description's sensor model (`length_offset`, `theta_offset`, `phi_offset`,

@@ -13,7 +13,7 @@ use std::sync::Arc;
 
 use mcap::{Channel, Message};
 
-use crate::mcap_io::{ChunkSpan, CopyIds, RawChunk};
+use crate::mcap_io::{ChunkSpan, CopyIds, OuterRecord, RawChunk};
 
 /// One step of the copy, in output order.
 #[derive(Debug)]
@@ -28,6 +28,8 @@ pub enum Copy<'a> {
     Message(Message<'a>),
     /// A chunk to write as it is.
     Chunk(RawChunk<'a>),
+    /// An attachment or metadata record to write as it is.
+    Record(OuterRecord<'a>),
 }
 
 /// Turns what the reader reads into [`enum@Copy`] steps; see the module documentation.
@@ -39,9 +41,10 @@ pub struct CopyThrough<'a> {
     /// Every channel and schema met in the open chunk kept its ID.
     whole: bool,
     out: Vec<Copy<'a>>,
-    /// Chunks copied whole, and messages copied one by one.
+    /// Chunks copied whole, messages copied one by one, attachment and metadata records.
     pub chunks: u64,
     pub messages: u64,
+    pub records: u64,
 }
 
 impl<'a> CopyThrough<'a> {
@@ -54,6 +57,7 @@ impl<'a> CopyThrough<'a> {
             out: Vec::new(),
             chunks: 0,
             messages: 0,
+            records: 0,
         }
     }
 
@@ -82,6 +86,13 @@ impl<'a> CopyThrough<'a> {
                 self.out.push(Copy::Message(m));
             }
         }
+    }
+
+    /// An attachment or metadata record (never inside a chunk: the open chunk, if any, has
+    /// ended).
+    pub fn record(&mut self, r: OuterRecord<'a>) {
+        self.records += 1;
+        self.out.push(Copy::Record(r));
     }
 
     /// The end of a chunk read without damage.

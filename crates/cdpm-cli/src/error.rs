@@ -36,6 +36,36 @@ pub enum CliError {
         path: PathBuf,
         source: std::io::Error,
     },
+    /// An output is one of the command's inputs (or another of its outputs).
+    #[error("{}: is the same file as the {role} {}; refusing to overwrite it", output.display(), other.display())]
+    OutputIsInput {
+        output: PathBuf,
+        role: String,
+        other: PathBuf,
+    },
+    /// An output path that cannot be written, found before any work.
+    #[error("{}: {problem}", path.display())]
+    OutputPath {
+        path: PathBuf,
+        problem: crate::outputs::OutputProblem,
+    },
+    /// The log holds no measurement of the robot's cables; `holds` lists what it holds.
+    #[error("{}: no cable measurement found: {reason}\n{holds}", input.display())]
+    NoMeasurements {
+        input: PathBuf,
+        reason: String,
+        holds: String,
+    },
+    /// Samples were read, but no estimator solved any of them.
+    #[error("{}: no estimator solved any of the {samples} samples: {reason}", input.display())]
+    NothingSolved {
+        input: PathBuf,
+        samples: u64,
+        reason: String,
+    },
+    /// With `--strict`: the robot file probably does not describe the robot of the log.
+    #[error("{}: the robot file probably does not match the log (--strict): {reason}", input.display())]
+    RobotMismatch { input: PathBuf, reason: String },
     /// Arguments that clap accepts but that make no sense.
     #[error("{0}")]
     Usage(String),
@@ -52,8 +82,14 @@ impl CliError {
             | CliError::Output(_)
             | CliError::Stdout(_)
             | CliError::Data(_)
+            | CliError::NoMeasurements { .. }
+            | CliError::NothingSolved { .. }
+            | CliError::RobotMismatch { .. }
             | CliError::WriteFile { .. } => EXIT_DATA,
-            CliError::Usage(_) | CliError::Robot(_) => EXIT_USAGE,
+            CliError::Usage(_)
+            | CliError::Robot(_)
+            | CliError::OutputIsInput { .. }
+            | CliError::OutputPath { .. } => EXIT_USAGE,
         }
     }
 }

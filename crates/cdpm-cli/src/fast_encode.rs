@@ -90,7 +90,7 @@ pub fn pose_in_frame(
 }
 
 /// One estimator's entry of the diagnostics message.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy)]
 pub struct DiagFields<'a> {
     pub converged: bool,
     pub iterations: u32,
@@ -98,6 +98,22 @@ pub struct DiagFields<'a> {
     pub cost: Option<f64>,
     /// Left out when `None`.
     pub error: Option<&'a str>,
+    /// Whether the cost is what the σ explain; left out when `None` (no estimate).
+    pub fits: Option<bool>,
+    /// The measurement that does not fit; left out when `None`.
+    pub outlier: Option<Outlier<'a>>,
+}
+
+/// The measurement with the largest normalised residual, above the flag threshold.
+#[derive(Debug, Clone, Copy)]
+pub struct Outlier<'a> {
+    /// Cable number, from 1.
+    pub cable: usize,
+    /// `length`, `theta` or `phi`.
+    pub sensor: &'static str,
+    pub residual: f64,
+    /// Every normalised residual of the sample, `[length, θ, φ]` per cable (NaN: not in use).
+    pub residuals: &'a [f64],
 }
 
 /// Starts the diagnostics message (`buf` cleared first).
@@ -107,8 +123,7 @@ pub fn diag_start(buf: &mut Vec<u8>, timestamp_ns: u64) {
     put_uint(buf, timestamp_ns);
 }
 
-/// Adds an estimator's entry; entries must come in the order of their names (as the
-/// `BTreeMap` of the serde version has them).
+/// Appends one estimator's entry (entries in name order, as serde writes a map).
 pub fn diag_entry(buf: &mut Vec<u8>, name: &str, e: &DiagFields<'_>) {
     buf.push(b',');
     json_string(buf, name);
@@ -127,7 +142,43 @@ pub fn diag_entry(buf: &mut Vec<u8>, name: &str, e: &DiagFields<'_>) {
         buf.extend_from_slice(b",\"error\":");
         json_string(buf, err);
     }
+    if let Some(f) = e.fits {
+        buf.extend_from_slice(if f {
+            b",\"fits\":true"
+        } else {
+            b",\"fits\":false"
+        });
+    }
+    if let Some(o) = &e.outlier {
+        outlier(buf, o);
+    }
     buf.push(b'}');
+}
+
+fn outlier(buf: &mut Vec<u8>, o: &Outlier<'_>) {
+    buf.extend_from_slice(b",\"outlier\":{\"cable\":");
+    put_uint(buf, o.cable as u64);
+    buf.extend_from_slice(b",\"sensor\":");
+    json_string(buf, o.sensor);
+    buf.extend_from_slice(b",\"residual\":");
+    json_f64(buf, o.residual);
+    buf.extend_from_slice(b",\"residuals\":{");
+    for (k, key) in ["length", "theta", "phi"].iter().enumerate() {
+        if k > 0 {
+            buf.push(b',');
+        }
+        json_string(buf, key);
+        buf.extend_from_slice(b":[");
+        for (i, v) in o.residuals.iter().skip(k).step_by(3).enumerate() {
+            if i > 0 {
+                buf.push(b',');
+            }
+            // NaN: not in use, written as serde writes `None`.
+            json_f64(buf, *v);
+        }
+        buf.push(b']');
+    }
+    buf.extend_from_slice(b"}}");
 }
 
 /// Ends the diagnostics message.
@@ -249,13 +300,38 @@ mod tests {
     fn diagnostics_match_serde() {
         // The serde version `fuse` used.
         #[derive(Serialize)]
+        struct Residuals {
+            length: Vec<Option<f64>>,
+            theta: Vec<Option<f64>>,
+            phi: Vec<Option<f64>>,
+        }
+        #[derive(Serialize)]
+        struct OutlierEntry {
+            cable: usize,
+            sensor: &'static str,
+            residual: f64,
+            residuals: Residuals,
+        }
+        #[derive(Serialize)]
         struct DiagEntry {
             converged: bool,
             iterations: u32,
             cost: Option<f64>,
             #[serde(skip_serializing_if = "Option::is_none")]
             error: Option<String>,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            fits: Option<bool>,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            outlier: Option<OutlierEntry>,
         }
+        let residuals = [0.5, f64::NAN, -0.25, 12.75, f64::NAN, 1e-17];
+        let some = |v: &[f64], k: usize| -> Vec<Option<f64>> {
+            v.iter()
+                .skip(k)
+                .step_by(3)
+                .map(|x| x.is_finite().then_some(*x))
+                .collect()
+        };
         #[derive(Serialize)]
         struct Diag<'a> {
             timestamp_ns: u64,
@@ -263,14 +339,22 @@ mod tests {
             entries: &'a BTreeMap<&'a str, DiagEntry>,
         }
         let entries = [
-            ("angles", true, 3, Some(1.25e-9), None),
-            ("fusion", false, 50, None, Some("singular \"J\"")),
-            ("lengths", true, 0, Some(f64::NAN), None),
+            ("angles", true, 3, Some(1.25e-9), None, Some(true), false),
+            (
+                "fusion",
+                false,
+                50,
+                None,
+                Some("singular \"J\""),
+                None,
+                false,
+            ),
+            ("lengths", true, 0, Some(f64::NAN), None, Some(false), true),
         ];
         let mut map = BTreeMap::new();
         let mut buf = Vec::new();
         diag_start(&mut buf, 1_700_000_000_000_000_001);
-        for (name, converged, iterations, cost, error) in entries {
+        for (name, converged, iterations, cost, error, fits, flagged) in entries {
             map.insert(
                 name,
                 DiagEntry {
@@ -278,6 +362,17 @@ mod tests {
                     iterations,
                     cost,
                     error: error.map(String::from),
+                    fits,
+                    outlier: flagged.then(|| OutlierEntry {
+                        cable: 2,
+                        sensor: "length",
+                        residual: 12.75,
+                        residuals: Residuals {
+                            length: some(&residuals, 0),
+                            theta: some(&residuals, 1),
+                            phi: some(&residuals, 2),
+                        },
+                    }),
                 },
             );
             diag_entry(
@@ -288,6 +383,13 @@ mod tests {
                     iterations,
                     cost,
                     error,
+                    fits,
+                    outlier: flagged.then_some(Outlier {
+                        cable: 2,
+                        sensor: "length",
+                        residual: 12.75,
+                        residuals: &residuals,
+                    }),
                 },
             );
         }

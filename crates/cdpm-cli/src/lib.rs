@@ -13,10 +13,12 @@ pub mod joint_names;
 pub mod log_input;
 pub mod mcap_io;
 pub mod metrics;
+pub mod outputs;
 pub mod pipeline;
 pub mod robot;
 pub mod ros2;
 pub mod svg;
+pub mod verdict;
 
 use std::process::ExitCode;
 
@@ -26,6 +28,7 @@ use clap::Parser;
 /// (see [`cli::EXIT_CODES_HELP`]).
 pub fn main() -> ExitCode {
     let cli = cli::Cli::parse();
+    outputs::install_signal_cleanup();
     match cli.command.run() {
         Ok(()) => ExitCode::from(error::EXIT_OK),
         Err(e) => {

@@ -12,9 +12,10 @@ use serde::Serialize;
 use crate::cli::JointPatternArgs;
 use crate::error::CliError;
 use crate::foxglove;
-use crate::input::{JointMap, JsonSample, Pairer, Partial, read_joint_state, slot};
-use crate::mcap_io::McapFile;
-use crate::metrics::Truth;
+use crate::input::{
+    JSON_SAMPLE_SCHEMA_NAME, JointMap, JsonSample, Pairer, Partial, read_joint_state, slot,
+};
+use crate::mcap_io::{McapFile, SummaryChannel, summary_channels};
 use crate::ros2::{self, JointState, PoseStamped};
 
 /// Counts of what was read and what was wrong with it.
@@ -42,6 +43,67 @@ pub struct InputCounts {
     pub missing_topics: Vec<String>,
     /// Channels on the measurement topics that are neither JointState/cdr nor JSON.
     pub unusable_channels: Vec<String>,
+    /// Measurement topics found by their schema (JointState, `cdpm.CableSample`) because
+    /// none of the configured ones is in the log.
+    pub discovered_topics: Vec<String>,
+    /// Distinct joint names in the log's JointState messages (counted up to 4096), and how
+    /// many of them carry a measurement the robot has.
+    pub joint_names: u64,
+    pub joint_names_used: u64,
+    /// Every channel read: topic, schema, encoding, messages, and what cdpm made of it.
+    pub channels: Vec<ChannelCount>,
+    /// Per cable and measurement (`[length, θ, φ]` per cable), the samples that carried a
+    /// value.
+    #[serde(skip)]
+    pub values_per_slot: Vec<u64>,
+    /// The slots the robot has a sensor for, and their joint names (in slot order).
+    #[serde(skip)]
+    pub expected_slots: Vec<bool>,
+    #[serde(skip)]
+    pub expected_joints: Vec<String>,
+    /// The distinct joint names of the log, sorted (at most 4096).
+    #[serde(skip)]
+    pub joint_name_list: Vec<String>,
+}
+
+/// One channel of the log and how many of its messages were read.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct ChannelCount {
+    pub topic: String,
+    pub schema: String,
+    pub message_encoding: String,
+    pub messages: u64,
+    /// `measurements`, `ground truth` or `other`.
+    pub role: &'static str,
+}
+
+impl InputCounts {
+    /// What the log holds, one channel a line (for messages when nothing usable was found).
+    pub fn holdings(&self) -> String {
+        if self.channels.is_empty() {
+            return format!("the log holds no channel ({} messages read)", self.messages);
+        }
+        let mut s = String::from("the log holds:");
+        for c in &self.channels {
+            let schema = if c.schema.is_empty() {
+                "no schema"
+            } else {
+                &c.schema
+            };
+            s.push_str(&format!(
+                "\n  {} ({schema}, {}): {} messages{}",
+                c.topic,
+                c.message_encoding,
+                c.messages,
+                if c.role == "other" {
+                    String::new()
+                } else {
+                    format!(", read as {}", c.role)
+                }
+            ));
+        }
+        s
+    }
 }
 
 /// A log opened by [`open_log`].
@@ -60,6 +122,11 @@ pub struct OpenedLog {
 /// `topic` (when not empty), `ground_truth` or `pairing_tolerance_ms` override them, and the
 /// joint-name patterns of `joints`. Bad patterns or a negative tolerance are usage errors,
 /// found before the file is opened; a file that cannot be opened is an input error.
+///
+/// Without `topic`, when none of the robot file's measurement topics is in the log, the
+/// JointState (cdr) and `cdpm.CableSample` (json) channels are used whatever their topic:
+/// those the summary lists, or, in a file without one (a cut recording), those met before any
+/// channel on a configured topic.
 pub fn open_log(
     path: &Path,
     desc: &RobotDescription,
@@ -70,7 +137,8 @@ pub fn open_log(
 ) -> Result<OpenedLog, CliError> {
     let patterns = joints.patterns()?;
     let map = JointMap::new(desc, &patterns);
-    let topics: Vec<String> = if topic.is_empty() {
+    let discover = topic.is_empty();
+    let topics: Vec<String> = if discover {
         desc.log.joint_states.clone()
     } else {
         topic.to_vec()
@@ -89,7 +157,10 @@ pub fn open_log(
         path: path.to_path_buf(),
         source: Box::new(source),
     })?;
-    let input = LogInput::new(map, topics, gt_topic.clone(), tolerance_ns);
+    let mut input = LogInput::new(map, topics, gt_topic.clone(), tolerance_ns);
+    if discover {
+        input.discover(summary_channels(file.bytes()).as_deref());
+    }
     Ok(OpenedLog {
         file,
         input,
@@ -99,12 +170,47 @@ pub fn open_log(
 }
 
 /// Per input channel: what it is to us.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Role {
     Measurements,
     Json,
     Truth,
     Other,
 }
+
+impl Role {
+    fn name(self) -> &'static str {
+        match self {
+            Role::Measurements | Role::Json => "measurements",
+            Role::Truth => "ground truth",
+            Role::Other => "other",
+        }
+    }
+}
+
+/// How measurement topics that are not configured are found.
+enum Discovery {
+    /// Only the configured topics.
+    Off,
+    /// The summary's JointState / CableSample topics (none of the configured ones is there).
+    Topics(Vec<String>),
+    /// No summary: such channels met before any configured one.
+    UntilConfigured,
+}
+
+/// Whether a channel carries cable measurements by its schema and encoding.
+fn measurement_role(schema: &str, encoding: &str) -> Option<Role> {
+    if encoding == ros2::MESSAGE_ENCODING && ros2::is_type::<JointState>(schema) {
+        Some(Role::Measurements)
+    } else if encoding == foxglove::MESSAGE_ENCODING && schema == JSON_SAMPLE_SCHEMA_NAME {
+        Some(Role::Json)
+    } else {
+        None
+    }
+}
+
+/// Most distinct joint names kept for the counts.
+const MAX_JOINT_NAMES: usize = 4096;
 
 /// The decoded-name cache of a JointState channel.
 #[derive(Default)]
@@ -120,10 +226,15 @@ pub struct LogInput {
     gt_topic: String,
     m: usize,
     pub counts: InputCounts,
-    /// Ground truth read so far (sorted by [`Truth::finish`] in [`LogInput::finish`]).
-    pub truth: Truth,
+    /// Ground truth read since [`LogInput::take_truth`] was last called, in read order.
+    truth: Vec<(u64, [f64; 3])>,
     unknown: BTreeSet<String>,
-    roles: HashMap<u16, Role>,
+    joint_names: HashSet<String>,
+    used_names: HashSet<String>,
+    /// Per channel ID: its role and its entry in `counts.channels`.
+    roles: HashMap<u16, (Role, usize)>,
+    discovery: Discovery,
+    configured_seen: bool,
     caches: HashMap<u16, NameCache>,
     seen_topics: HashSet<String>,
     pairer: Pairer,
@@ -137,15 +248,23 @@ impl LogInput {
     pub fn new(map: JointMap, topics: Vec<String>, gt_topic: String, tolerance_ns: u64) -> Self {
         let m = map.cables;
         let pairer = Pairer::new(tolerance_ns, map.expected.clone());
+        let counts = InputCounts {
+            values_per_slot: vec![0; 3 * m],
+            ..InputCounts::default()
+        };
         LogInput {
             map,
             topics,
             gt_topic,
             m,
-            counts: InputCounts::default(),
-            truth: Truth::default(),
+            counts,
+            truth: Vec::new(),
             unknown: BTreeSet::new(),
+            joint_names: HashSet::new(),
+            used_names: HashSet::new(),
             roles: HashMap::new(),
+            discovery: Discovery::Off,
+            configured_seen: false,
             caches: HashMap::new(),
             seen_topics: HashSet::new(),
             pairer,
@@ -154,37 +273,83 @@ impl LogInput {
         }
     }
 
+    /// The configured measurement topics.
+    pub fn topics(&self) -> &[String] {
+        &self.topics
+    }
+
+    /// Turns on the discovery of measurement channels by schema (see [`open_log`]), from
+    /// the file's summary channels if it has a summary.
+    pub fn discover(&mut self, summary: Option<&[SummaryChannel]>) {
+        self.discovery = match summary {
+            None => Discovery::UntilConfigured,
+            Some(chs) if chs.iter().any(|c| self.topics.contains(&c.topic)) => Discovery::Off,
+            Some(chs) => {
+                let mut topics: Vec<String> = chs
+                    .iter()
+                    .filter(|c| measurement_role(&c.schema, &c.message_encoding).is_some())
+                    .map(|c| c.topic.clone())
+                    .collect();
+                topics.sort();
+                topics.dedup();
+                Discovery::Topics(topics)
+            }
+        };
+    }
+
     /// A channel, the first time it is seen.
     pub fn channel(&mut self, c: &Channel<'_>) {
         self.seen_topics.insert(c.topic.clone());
         let schema = c.schema.as_ref().map(|s| s.name.as_str()).unwrap_or("");
+        let encoding = c.message_encoding.as_str();
         let role = if self.topics.contains(&c.topic) {
-            if c.message_encoding == ros2::MESSAGE_ENCODING && ros2::is_type::<JointState>(schema) {
-                Role::Measurements
-            } else if c.message_encoding == foxglove::MESSAGE_ENCODING {
-                Role::Json
-            } else {
-                self.counts.unusable_channels.push(format!(
-                    "{} ({} / {})",
-                    c.topic,
-                    if schema.is_empty() {
-                        "no schema"
-                    } else {
-                        schema
-                    },
-                    c.message_encoding
-                ));
-                Role::Other
-            }
+            self.configured_seen = true;
+            measurement_role(schema, encoding)
+                .or_else(|| (encoding == foxglove::MESSAGE_ENCODING).then_some(Role::Json))
+                .unwrap_or_else(|| {
+                    self.counts.unusable_channels.push(format!(
+                        "{} ({} / {encoding})",
+                        c.topic,
+                        if schema.is_empty() {
+                            "no schema"
+                        } else {
+                            schema
+                        },
+                    ));
+                    Role::Other
+                })
         } else if c.topic == self.gt_topic
-            && c.message_encoding == ros2::MESSAGE_ENCODING
+            && encoding == ros2::MESSAGE_ENCODING
             && ros2::is_type::<PoseStamped>(schema)
         {
             Role::Truth
         } else {
-            Role::Other
+            self.discovered(&c.topic, schema, encoding)
+                .unwrap_or(Role::Other)
         };
-        self.roles.insert(c.id, role);
+        self.counts.channels.push(ChannelCount {
+            topic: c.topic.clone(),
+            schema: schema.to_string(),
+            message_encoding: encoding.to_string(),
+            messages: 0,
+            role: role.name(),
+        });
+        self.roles
+            .insert(c.id, (role, self.counts.channels.len() - 1));
+    }
+
+    /// The role of a channel on a topic that is not configured, by discovery.
+    fn discovered(&mut self, topic: &str, schema: &str, encoding: &str) -> Option<Role> {
+        let found = match &self.discovery {
+            Discovery::Off => false,
+            Discovery::Topics(t) => t.iter().any(|t| t == topic),
+            Discovery::UntilConfigured => !self.configured_seen,
+        };
+        let role = measurement_role(schema, encoding).filter(|_| found)?;
+        if !self.counts.discovered_topics.iter().any(|t| t == topic) {
+            self.counts.discovered_topics.push(topic.to_string());
+        }
+        Some(role)
     }
 
     /// A message (counted); the samples it completes are appended to `out`.
@@ -197,7 +362,14 @@ impl LogInput {
     fn decode(&mut self, msg: &Message<'_>) {
         let m = self.m;
         let counts = &mut self.counts;
-        match self.roles.get(&msg.channel.id).unwrap_or(&Role::Other) {
+        let role = match self.roles.get(&msg.channel.id) {
+            Some(&(role, i)) => {
+                counts.channels[i].messages += 1;
+                role
+            }
+            None => Role::Other,
+        };
+        match role {
             Role::Other => {}
             Role::Truth => match ros2::decode::<PoseStamped>(&msg.data) {
                 Ok(p) => {
@@ -209,7 +381,7 @@ impl LogInput {
                         .filter(|&t| t > 0)
                         .unwrap_or(msg.log_time);
                     let q = p.pose.position;
-                    self.truth.push(t, [q.x, q.y, q.z]);
+                    self.truth.push((t, [q.x, q.y, q.z]));
                 }
                 Err(_) => counts.undecodable_messages += 1,
             },
@@ -234,6 +406,12 @@ impl LogInput {
                     for (nm, s) in names.iter().zip(&slots) {
                         if s.is_none() && self.unknown.len() < 100 {
                             self.unknown.insert(nm.clone());
+                        }
+                        if self.joint_names.len() < MAX_JOINT_NAMES {
+                            self.joint_names.insert(nm.clone());
+                        }
+                        if s.is_some_and(|s| self.map.expected[s]) {
+                            self.used_names.insert(nm.clone());
                         }
                     }
                     cache.raw = view.names_raw.to_vec();
@@ -310,26 +488,42 @@ impl LogInput {
                 .zip(&self.map.expected)
                 .filter(|(g, e)| **e && !**g)
                 .count() as u64;
+            for ((n, g), v) in self
+                .counts
+                .values_per_slot
+                .iter_mut()
+                .zip(&p.given)
+                .zip(&p.values)
+            {
+                *n += u64::from(*g && v.is_finite());
+            }
             self.counts.samples += 1;
             out.push(p);
         }
     }
 
-    /// Moves out the ground truth read since the previous call, in read order (for a reader
-    /// that hands the truth on as it goes; [`LogInput::truth`] then holds only the rest).
+    /// Moves out the ground truth read since the previous call, in read order.
     pub fn take_truth(&mut self) -> Vec<(u64, [f64; 3])> {
-        std::mem::take(&mut self.truth.samples)
+        std::mem::take(&mut self.truth)
     }
 
-    /// The end of the input: the pending samples go to `out`; the counts are completed and
-    /// the ground truth sorted.
+    /// The end of the input: the pending samples go to `out`; the counts are completed.
     pub fn finish(&mut self, out: &mut Vec<Partial>) {
         self.pairer.finish(&mut self.ready);
         self.drain(out, false);
-        self.truth.finish();
         self.counts.incomplete_samples = self.pairer.incomplete;
         self.counts.paired_messages = self.pairer.merged;
         self.counts.unknown_joints = std::mem::take(&mut self.unknown).into_iter().collect();
+        self.counts.joint_names = self.joint_names.len() as u64;
+        self.counts.joint_names_used = self.used_names.len() as u64;
+        let mut names: Vec<String> = self.joint_names.iter().cloned().collect();
+        names.sort();
+        self.counts.joint_name_list = names;
+        self.counts.expected_slots = self.map.expected.clone();
+        self.counts.expected_joints = (0..self.map.expected.len())
+            .filter(|&s| self.map.expected[s])
+            .filter_map(|s| self.map.name_of(s).map(str::to_string))
+            .collect();
         self.counts.missing_topics = self
             .topics
             .iter()

@@ -13,39 +13,52 @@
 //! Errors are reported in centimetres. Samples whose estimate failed are not matched
 //! (they are counted apart).
 
+use std::collections::VecDeque;
+
 use serde::Serialize;
 
-/// Nearest-in-time lookup over ground-truth samples.
+/// Nearest-in-time lookup over a window of ground-truth samples: kept sorted as they come
+/// (a sample earlier than the last is inserted in its place), and pruned from the front by
+/// [`Truth::forget_before`] once no estimate can need them, so that memory stays bounded
+/// over any length of log.
 #[derive(Debug, Default, Clone)]
 pub struct Truth {
     /// (time ns, position), sorted by time.
-    pub samples: Vec<(u64, [f64; 3])>,
-    sorted: bool,
+    samples: VecDeque<(u64, [f64; 3])>,
+    /// Samples ever pushed.
+    seen: u64,
 }
 
 impl Truth {
     pub fn push(&mut self, t: u64, p: [f64; 3]) {
-        if self.samples.is_empty() {
-            self.sorted = true;
+        self.seen += 1;
+        match self.samples.back() {
+            Some(&(last, _)) if t < last => {
+                let i = self.samples.partition_point(|s| s.0 <= t);
+                self.samples.insert(i, (t, p));
+            }
+            _ => self.samples.push_back((t, p)),
         }
-        if let Some(&(last, _)) = self.samples.last()
-            && t < last
-        {
-            self.sorted = false;
-        }
-        self.samples.push((t, p));
     }
+    /// Samples in the window.
     pub fn len(&self) -> usize {
         self.samples.len()
     }
     pub fn is_empty(&self) -> bool {
         self.samples.is_empty()
     }
-    /// Sorts once all are in.
-    pub fn finish(&mut self) {
-        if !self.sorted {
-            self.samples.sort_by_key(|s| s.0);
-            self.sorted = true;
+    /// Samples ever pushed (also those forgotten).
+    pub fn seen(&self) -> u64 {
+        self.seen
+    }
+    /// The latest time in the window.
+    pub fn latest(&self) -> Option<u64> {
+        self.samples.back().map(|s| s.0)
+    }
+    /// Drops the samples before `t`.
+    pub fn forget_before(&mut self, t: u64) {
+        while self.samples.front().is_some_and(|s| s.0 < t) {
+            self.samples.pop_front();
         }
     }
     /// The pose nearest to `t` within `tol`.
@@ -200,9 +213,11 @@ mod tests {
         t.push(100, [1.0; 3]);
         t.push(300, [3.0; 3]);
         t.push(200, [2.0; 3]);
-        t.finish();
         assert_eq!(t.nearest(240, 50), Some([2.0; 3]));
         assert_eq!(t.nearest(260, 50), Some([3.0; 3]));
         assert_eq!(t.nearest(1000, 50), None);
+        t.forget_before(150);
+        assert_eq!((t.len(), t.seen()), (2, 3));
+        assert_eq!(t.nearest(100, 60), Some([2.0; 3]));
     }
 }

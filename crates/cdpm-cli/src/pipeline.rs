@@ -21,8 +21,11 @@ use std::collections::VecDeque;
 use std::sync::Arc;
 use std::sync::mpsc::sync_channel;
 
+use std::collections::BTreeMap;
+
 use cdpm_analysis::{BatchInput, BatchOutput, DynRobot};
-use cdpm_core::{PoseModel, SolverOptions};
+use cdpm_core::{Measurement, PoseModel, SolverOptions};
+use serde::Serialize;
 
 use crate::commands::fuse::Estimator;
 use crate::copy_through::Copy;
@@ -80,6 +83,22 @@ pub struct Segment<'a> {
     pub last: bool,
 }
 
+/// The probability of the χ² test of each estimate (`fits` in the diagnostics): a true
+/// minimum with σ that are the real noise fails it once in a thousand samples.
+pub const FIT_PROBABILITY: f64 = 0.999;
+
+/// A sample's measurement is flagged (`outlier` in the diagnostics) when its normalised
+/// residual `w (z − h(x))` exceeds this in magnitude: with σ the real noise, a 5σ residual
+/// happens about once in 1.7 million measurements.
+pub const OUTLIER_THRESHOLD: f64 = 5.0;
+
+/// One estimator's results of a batch, and which estimates pass the χ² test.
+#[derive(Debug, Clone, Default)]
+pub struct Solved {
+    pub out: BatchOutput,
+    pub fits: Vec<bool>,
+}
+
 /// One estimator's warm-started sequence of batches.
 pub struct SolveStage<'r> {
     robot: &'r DynRobot,
@@ -104,10 +123,19 @@ impl<'r> SolveStage<'r> {
         }
     }
 
-    /// Solves a batch, each sample warm-started from the previous converged one. A batch the
-    /// robot rejects (wrong shape; cannot happen for batches built by [`Batch::push`]) gives
-    /// an empty output, counted as failed samples by the [`OutputStage`].
-    pub fn solve(&mut self, b: &Batch) -> BatchOutput {
+    /// Solves a batch, each sample warm-started from the previous converged one, and tests
+    /// each estimate's cost ([`FIT_PROBABILITY`]). A batch the robot rejects (wrong shape;
+    /// cannot happen for batches built by [`Batch::push`]) gives an empty output, counted as
+    /// failed samples by the [`OutputStage`].
+    pub fn solve(&mut self, b: &Batch) -> Solved {
+        let out = self.estimate(b);
+        let fits = (0..out.cost.len())
+            .map(|k| self.robot.fits(&out, k, FIT_PROBABILITY))
+            .collect();
+        Solved { out, fits }
+    }
+
+    fn estimate(&mut self, b: &Batch) -> BatchOutput {
         let s = b.len();
         if s == 0 {
             return BatchOutput::default();
@@ -135,6 +163,19 @@ impl<'r> SolveStage<'r> {
     }
 }
 
+/// Flags ([`OUTLIER_THRESHOLD`]) of one cable's measurements over a run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct CableFlags {
+    /// Cable number, from 1.
+    pub cable: usize,
+    pub length: u64,
+    pub theta: u64,
+    pub phi: u64,
+}
+
+/// Distinct failure reasons kept per estimator (the rest are counted under "other").
+const MAX_REASONS: usize = 16;
+
 /// One estimator's output channels and counts.
 #[derive(Debug, Clone)]
 pub struct EstimatorState {
@@ -146,6 +187,13 @@ pub struct EstimatorState {
     pub not_converged: u64,
     pub failed: u64,
     pub iterations: u64,
+    /// Estimates whose cost passes / fails the χ² test ([`FIT_PROBABILITY`]).
+    pub fitting: u64,
+    pub not_fitting: u64,
+    /// Per cable, the samples whose worst measurement was flagged.
+    pub flags: Vec<CableFlags>,
+    /// Why samples failed: the solver's message, and how many samples.
+    pub failures: BTreeMap<String, u64>,
 }
 
 impl EstimatorState {
@@ -161,6 +209,37 @@ impl EstimatorState {
             not_converged: 0,
             failed: 0,
             iterations: 0,
+            fitting: 0,
+            not_fitting: 0,
+            flags: Vec::new(),
+            failures: BTreeMap::new(),
+        }
+    }
+
+    fn fail(&mut self, samples: u64, reason: String) {
+        self.failed += samples;
+        let key = if self.failures.len() < MAX_REASONS || self.failures.contains_key(&reason) {
+            reason
+        } else {
+            "other reasons".to_string()
+        };
+        *self.failures.entry(key).or_insert(0) += samples;
+    }
+
+    fn flag(&mut self, cable: usize, m: Measurement, cables: usize) {
+        if self.flags.is_empty() {
+            self.flags = (1..=cables)
+                .map(|cable| CableFlags {
+                    cable,
+                    ..CableFlags::default()
+                })
+                .collect();
+        }
+        let f = &mut self.flags[cable];
+        match m {
+            Measurement::Length => f.length += 1,
+            Measurement::Theta => f.theta += 1,
+            Measurement::Phi => f.phi += 1,
         }
     }
 }
@@ -169,11 +248,29 @@ impl EstimatorState {
 /// the ground truth around its time has been read.
 type Positions = (u64, [[f64; 3]; 3]);
 
-/// Encodes the estimates, queues them with the copied input, and compares them with the
-/// ground truth.
+/// Estimates waiting for their ground truth beyond which the oldest is evaluated with the
+/// truth read so far (a truth topic that stopped, or lags far behind).
+const MAX_PENDING: usize = 1 << 16;
+
+/// Ground truth kept before the newest evaluated estimate, for estimates that come out of
+/// order \[ns\].
+const TRUTH_KEPT_NS: u64 = 10_000_000_000;
+
+/// What the encoders of one estimate need from the [`OutputStage`].
+struct Encoding<'s> {
+    model: PoseModel,
+    n: usize,
+    m: usize,
+    frame: &'s str,
+    frame_json: &'s [u8],
+}
+
+/// Encodes and compares the estimates, and queues them with the copied input; see the
+/// module documentation.
 pub struct OutputStage {
     model: PoseModel,
     n: usize,
+    m: usize,
     frame: String,
     /// The frame id as JSON.
     frame_json: Vec<u8>,
@@ -182,9 +279,11 @@ pub struct OutputStage {
     pub states: Vec<EstimatorState>,
     diag_id: u16,
     tolerance_ns: u64,
-    /// Ground truth read so far (sorted at the end).
+    /// The window of ground truth that pending and later estimates can need.
     pub truth: Truth,
     pending: VecDeque<Positions>,
+    /// The newest time of an evaluated estimate.
+    evaluated: u64,
     /// Samples matched to a ground-truth pose.
     pub matched: u64,
 }
@@ -205,6 +304,7 @@ impl OutputStage {
         OutputStage {
             model: robot.model(),
             n: robot.dof(),
+            m: robot.cables(),
             frame: frame.to_string(),
             frame_json,
             buf: Vec::new(),
@@ -213,6 +313,7 @@ impl OutputStage {
             tolerance_ns,
             truth: Truth::default(),
             pending: VecDeque::new(),
+            evaluated: 0,
             matched: 0,
         }
     }
@@ -222,7 +323,7 @@ impl OutputStage {
     pub fn write<'a>(
         &mut self,
         seg: Segment<'a>,
-        outs: &[BatchOutput],
+        outs: &[Solved],
         w: &mut Chunker<'a>,
     ) -> Result<(), CliError> {
         for c in seg.copies {
@@ -234,112 +335,59 @@ impl OutputStage {
                 } => w.copy_channel_as(&channel, id, schema_id),
                 Copy::Message(m) => w.copy_message(&m),
                 Copy::Chunk(raw) => w.copy_chunk(raw),
+                Copy::Record(r) => w.copy_record(r),
             }
             .map_err(stopped)?;
         }
         for (t, p) in seg.truth {
             self.truth.push(t, p);
         }
-        if seg.last {
-            self.truth.finish();
-        }
         self.encode(&seg.batch, outs, w)?;
         self.evaluate(seg.last);
         Ok(())
     }
 
-    fn encode(
-        &mut self,
-        b: &Batch,
-        outs: &[BatchOutput],
-        w: &mut Chunker<'_>,
-    ) -> Result<(), CliError> {
+    fn encode(&mut self, b: &Batch, outs: &[Solved], w: &mut Chunker<'_>) -> Result<(), CliError> {
         let (s, n) = (b.len(), self.n);
         if s == 0 {
             return Ok(());
         }
-        let axes = robot::covariance_axes(self.model);
         // A rejected batch: every sample failed.
-        let usable: Vec<bool> = outs.iter().map(|o| o.poses.len() == s * n).collect();
+        let usable: Vec<bool> = outs.iter().map(|o| o.out.poses.len() == s * n).collect();
         for (st, ok) in self.states.iter_mut().zip(&usable) {
             if !ok {
-                st.failed += s as u64;
+                st.fail(s as u64, "the solver rejected the batch".into());
             }
         }
+        let enc = Encoding {
+            model: self.model,
+            n,
+            m: self.m,
+            frame: &self.frame,
+            frame_json: &self.frame_json,
+        };
         let buf = &mut self.buf;
         for k in 0..s {
             let (t, log_time) = (b.t[k], b.log_time[k]);
             let mut positions = [[f64::NAN; 3]; 3];
             // Entries in name order, as the diagnostics message lists them.
             let mut diag: [Option<(usize, fast_encode::DiagFields)>; 3] = [None; 3];
-            for (j, (st, out)) in self.states.iter_mut().zip(outs).enumerate() {
+            for (j, (st, solved)) in self.states.iter_mut().zip(outs).enumerate() {
                 if !usable[j] {
                     continue;
                 }
-                let x = &out.poses[k * n..(k + 1) * n];
-                let conv = out.converged(k);
+                let (fields, p) = encode_estimate(&enc, st, solved, k, (t, log_time), buf, w)?;
+                positions[j] = p;
                 let rank = match st.estimator {
                     Estimator::Angles => 0,
                     Estimator::Fusion => 1,
                     Estimator::Lengths => 2,
                 };
-                diag[rank] = Some((
-                    j,
-                    fast_encode::DiagFields {
-                        converged: conv,
-                        iterations: out.iterations[k],
-                        cost: out.cost[k].is_finite().then_some(out.cost[k]),
-                        error: None,
-                    },
-                ));
-                if out.errors[k].is_some() || !x.iter().all(|v| v.is_finite()) {
-                    st.failed += 1;
-                    continue;
-                }
-                if conv {
-                    st.converged += 1;
-                } else {
-                    st.not_converged += 1;
-                }
-                st.iterations += u64::from(out.iterations[k]);
-                let (p, quat) = robot::to_position_quaternion(self.model, x);
-                if conv {
-                    positions[j] = p;
-                }
-                let mut cov = [0.0; 36];
-                let c = &out.covariance[k * n * n..(k + 1) * n * n];
-                for (a, &ia) in axes.iter().enumerate() {
-                    for (bb, &ib) in axes.iter().enumerate() {
-                        let v = c[a * n + bb];
-                        cov[ia * 6 + ib] = if v.is_finite() { v } else { 0.0 };
-                    }
-                }
-                if !c.iter().all(|v| v.is_finite()) {
-                    cov[0] = -1.0; // ROS: "covariance unknown"
-                }
-                fast_encode::pose_with_covariance_stamped(
-                    buf,
-                    Time::from_nanos(t),
-                    &self.frame,
-                    p,
-                    quat,
-                    &cov,
-                );
-                w.write_raw(st.pose_id, log_time, log_time, buf)
-                    .map_err(stopped)?;
-                fast_encode::pose_in_frame(
-                    buf,
-                    foxglove::Timestamp::from_nanos(t),
-                    &self.frame_json,
-                    p,
-                    quat,
-                );
-                w.write_raw(st.fox_id, log_time, log_time, buf)
-                    .map_err(stopped)?;
+                diag[rank] = Some((j, fields));
             }
             fast_encode::diag_start(buf, t);
             for (j, mut fields) in diag.into_iter().flatten() {
-                let err = outs[j].errors[k].map(|e| e.to_string());
+                let err = outs[j].out.errors[k].map(|e| e.to_string());
                 fields.error = err.as_deref();
                 fast_encode::diag_entry(buf, self.states[j].estimator.name(), &fields);
             }
@@ -352,18 +400,18 @@ impl OutputStage {
     }
 
     /// Matches the pending estimates whose ground truth has been read (all of them when
-    /// `all`) to the nearest ground-truth pose.
+    /// `all`) to the nearest ground-truth pose, then forgets the truth no estimate can need.
     fn evaluate(&mut self, all: bool) {
-        let pending = &mut self.pending;
-        if self.truth.is_empty() && !all {
+        if self.truth.seen() == 0 && !all {
             // Keep nothing while no truth has been seen: estimates before the first truth
             // message are matched at the end.
-            if pending.len() > 1 << 16 {
+            let pending = &mut self.pending;
+            if pending.len() > MAX_PENDING {
                 // Logs without ground truth: do not hold estimates forever.
                 let newest = pending.back().map_or(0, |p| p.0);
                 while pending
                     .front()
-                    .is_some_and(|p| p.0 + 10_000_000_000 < newest)
+                    .is_some_and(|p| p.0.saturating_add(TRUTH_KEPT_NS) < newest)
                 {
                     pending.pop_front();
                 }
@@ -371,14 +419,16 @@ impl OutputStage {
             return;
         }
         let tol = self.tolerance_ns;
-        let latest = self.truth.samples.last().map_or(0, |s| s.0);
-        while let Some((t, _)) = pending.front() {
-            if !all && t.saturating_add(tol) >= latest {
+        let latest = self.truth.latest().unwrap_or(0);
+        while let Some(&(t, _)) = self.pending.front() {
+            let waiting = t.saturating_add(tol) >= latest && self.pending.len() <= MAX_PENDING;
+            if !all && waiting {
                 break;
             }
-            let Some((t, poses)) = pending.pop_front() else {
+            let Some((t, poses)) = self.pending.pop_front() else {
                 break;
             };
+            self.evaluated = self.evaluated.max(t);
             let Some(g) = self.truth.nearest(t, tol) else {
                 continue;
             };
@@ -387,7 +437,104 @@ impl OutputStage {
                 s.acc.add([p[0] - g[0], p[1] - g[1], p[2] - g[2]]);
             }
         }
+        let keep = tol.saturating_add(TRUTH_KEPT_NS);
+        self.truth
+            .forget_before(self.evaluated.saturating_sub(keep));
     }
+}
+
+/// Encodes one estimator's estimate of sample `k` (at `times`: stamp, log time) and counts
+/// it; returns its diagnostics entry (without the error text) and its position for the
+/// ground-truth comparison (NaN when it did not converge).
+fn encode_estimate<'o>(
+    enc: &Encoding<'_>,
+    st: &mut EstimatorState,
+    solved: &'o Solved,
+    k: usize,
+    times: (u64, u64),
+    buf: &mut Vec<u8>,
+    w: &mut Chunker<'_>,
+) -> Result<(fast_encode::DiagFields<'o>, [f64; 3]), CliError> {
+    let (t, log_time) = times;
+    let (n, out) = (enc.n, &solved.out);
+    let x = &out.poses[k * n..(k + 1) * n];
+    let conv = out.converged(k);
+    let mut fields = fast_encode::DiagFields {
+        converged: conv,
+        iterations: out.iterations[k],
+        cost: out.cost[k].is_finite().then_some(out.cost[k]),
+        error: None,
+        fits: None,
+        outlier: None,
+    };
+    let mut position = [f64::NAN; 3];
+    if let Some(e) = out.errors[k] {
+        st.fail(1, e.to_string());
+        return Ok((fields, position));
+    }
+    if !x.iter().all(|v| v.is_finite()) {
+        st.fail(1, "the estimate is not finite".into());
+        return Ok((fields, position));
+    }
+    if conv {
+        st.converged += 1;
+    } else {
+        st.not_converged += 1;
+    }
+    st.iterations += u64::from(out.iterations[k]);
+    let fits = solved.fits.get(k).copied().unwrap_or(false);
+    fields.fits = Some(fits);
+    if fits {
+        st.fitting += 1;
+    } else {
+        st.not_fitting += 1;
+    }
+    if let Some((cable, m, r)) = out.worst_residual(k, enc.m)
+        && r.abs() > OUTLIER_THRESHOLD
+    {
+        st.flag(cable, m, enc.m);
+        fields.outlier = Some(fast_encode::Outlier {
+            cable: cable + 1,
+            sensor: m.name(),
+            residual: r,
+            residuals: &out.residuals[k * 3 * enc.m..(k + 1) * 3 * enc.m],
+        });
+    }
+    let (p, quat) = robot::to_position_quaternion(enc.model, x);
+    if conv {
+        position = p;
+    }
+    let cov = ros_covariance(enc, &out.covariance[k * n * n..(k + 1) * n * n]);
+    fast_encode::pose_with_covariance_stamped(buf, Time::from_nanos(t), enc.frame, p, quat, &cov);
+    w.write_raw(st.pose_id, log_time, log_time, buf)
+        .map_err(stopped)?;
+    fast_encode::pose_in_frame(
+        buf,
+        foxglove::Timestamp::from_nanos(t),
+        enc.frame_json,
+        p,
+        quat,
+    );
+    w.write_raw(st.fox_id, log_time, log_time, buf)
+        .map_err(stopped)?;
+    Ok((fields, position))
+}
+
+/// The ROS 6×6 covariance of a pose's `N × N` one (unknown: `-1` in `[0]`).
+fn ros_covariance(enc: &Encoding<'_>, c: &[f64]) -> [f64; 36] {
+    let n = enc.n;
+    let axes = robot::covariance_axes(enc.model);
+    let mut cov = [0.0; 36];
+    for (a, &ia) in axes.iter().enumerate() {
+        for (bb, &ib) in axes.iter().enumerate() {
+            let v = c[a * n + bb];
+            cov[ia * 6 + ib] = if v.is_finite() { v } else { 0.0 };
+        }
+    }
+    if !c.iter().all(|v| v.is_finite()) {
+        cov[0] = -1.0; // ROS: "covariance unknown"
+    }
+    cov
 }
 
 fn stopped(_: WriterStopped) -> CliError {
@@ -427,7 +574,7 @@ fn run_sequential<'a, R>(
 ) -> (R, Result<(), CliError>) {
     let mut result = Ok(());
     let r = read(&mut |seg: Segment<'a>| {
-        let outs: Vec<BatchOutput> = solvers.iter_mut().map(|s| s.solve(&seg.batch)).collect();
+        let outs: Vec<Solved> = solvers.iter_mut().map(|s| s.solve(&seg.batch)).collect();
         match output.write(seg, &outs, w) {
             Ok(()) => true,
             Err(e) => {
@@ -451,7 +598,7 @@ fn run_parallel<'a, R: Send>(
         let mut out_rxs = Vec::new();
         for mut s in solvers {
             let (batch_tx, batch_rx) = sync_channel::<Arc<Batch>>(DEPTH);
-            let (out_tx, out_rx) = sync_channel::<BatchOutput>(DEPTH);
+            let (out_tx, out_rx) = sync_channel::<Solved>(DEPTH);
             // Ends when the reader is done (its sender dropped) or the output stage has
             // stopped (its receiver dropped).
             scope.spawn(move || {

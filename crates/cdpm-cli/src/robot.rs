@@ -17,6 +17,11 @@ pub const COGIRO_TOML: &str = include_str!("../robots/cogiro.toml");
 pub const ROBOT_HELP: &str = "Robot description (TOML, the format of `Robot.from_toml`), or a \
 built-in one: `builtin:paper_planar`, `builtin:cogiro`";
 
+/// Whether `--robot` names a built-in robot rather than a file.
+pub fn is_builtin(spec: &Path) -> bool {
+    spec.to_string_lossy().starts_with("builtin:")
+}
+
 /// Reads `--robot`: a TOML file or `builtin:<name>`.
 pub fn load(spec: &Path) -> Result<DynRobot, CliError> {
     let s = spec.to_string_lossy();

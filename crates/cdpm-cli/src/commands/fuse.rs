@@ -16,13 +16,16 @@ use crate::error::{CliError, print_stdout};
 use crate::input::Partial;
 use crate::log_input::{LogInput, OpenedLog, open_log};
 use crate::mcap_io::{
-    ChunkCompression, ChunkOptions, CopyIds, McapEvent, McapFile, McapFileWriter, ReadError,
-    WriterStopped, summary_max_ids, with_chunk_writer,
+    ChunkCompression, ChunkOptions, CopyIds, Finished, McapEvent, McapFile, McapFileWriter,
+    ReadError, WriterStopped, summary_max_ids, with_chunk_writer,
 };
 use crate::metrics::EstimatorErrors;
-use crate::pipeline::{self, Batch, EstimatorState, OutputStage, Segment, SolveStage, Submit};
-use crate::robot;
+use crate::pipeline::{
+    self, Batch, CableFlags, EstimatorState, FIT_PROBABILITY, OUTLIER_THRESHOLD, OutputStage,
+    Segment, SolveStage, Submit,
+};
 use crate::ros2::PoseWithCovarianceStamped;
+use crate::{outputs, robot, verdict};
 
 /// Help text after the options.
 pub const AFTER_HELP: &str = "\
@@ -183,6 +186,11 @@ pub struct FuseArgs {
     /// sample instead of 4); for comparison.
     #[arg(long)]
     pub gauss_newton: bool,
+    /// Exit 1 (and write nothing) when the robot file probably does not match the log:
+    /// most of the log's joint names unused, cables without measurements, or residuals
+    /// beyond what the robot's σ explain in most samples. Without it, that is a warning.
+    #[arg(long)]
+    pub strict: bool,
     /// Print nothing on stdout but the final summary line.
     #[arg(short, long)]
     pub quiet: bool,
@@ -219,8 +227,24 @@ pub struct EstimatorReport {
     pub not_converged: u64,
     pub failed: u64,
     pub mean_iterations: f64,
+    /// Estimates whose cost is / is not what the robot's σ explain (χ² test at
+    /// `fit_probability`).
+    pub fitting: u64,
+    pub not_fitting: u64,
+    /// Per cable, the samples whose worst-fitting measurement was this cable's length, θ or
+    /// φ with a normalised residual above `outlier_threshold` (empty when none was).
+    pub flags: Vec<CableFlags>,
+    /// Why samples failed, most frequent first.
+    pub failures: Vec<FailureCount>,
     /// Against ground truth, when there is some.
     pub errors: Option<EstimatorErrors>,
+}
+
+/// A reason samples failed, and how many.
+#[derive(Debug, Clone, Serialize)]
+pub struct FailureCount {
+    pub reason: String,
+    pub samples: u64,
 }
 
 /// How the input went into the output: its chunks as they were stored where their channels
@@ -229,6 +253,8 @@ pub struct EstimatorReport {
 pub struct CopyCounts {
     pub chunks_copied_whole: u64,
     pub messages_copied_one_by_one: u64,
+    /// Attachment and metadata records, copied as stored.
+    pub attachments_and_metadata: u64,
 }
 
 /// Everything `fuse` reports (`--report` writes this).
@@ -243,93 +269,128 @@ pub struct FuseReport {
     /// How the input was copied into the output (none with `--no-copy`).
     pub copied: Option<CopyCounts>,
     pub align_samples: usize,
+    /// The probability of each estimate's χ² test.
+    pub fit_probability: f64,
+    /// The normalised residual above which a measurement is flagged.
+    pub outlier_threshold: f64,
     pub estimators: Vec<EstimatorReport>,
+    /// Why the robot file probably does not match the log (empty when nothing says so).
+    pub mismatch: Vec<String>,
     pub seconds: f64,
     /// Where reading stopped, if the input is damaged.
     pub read_error: Option<String>,
 }
 
-/// Runs the estimators over a log; returns the report (also when the input is damaged: then
-/// `read_error` is set).
-pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
-    let started = Instant::now();
-    let desc = robot.description();
-    let model = robot.model();
-    let n = robot.dof();
-    let mut estimators = args.estimators.clone();
-    estimators.sort();
-    estimators.dedup();
-    if estimators.is_empty() {
-        return Err(CliError::Usage("no estimator selected".into()));
-    }
-    let x_init = match &args.initial {
-        Some(x) if x.len() == n && x.iter().all(|v| v.is_finite()) => x.clone(),
-        Some(x) => {
-            return Err(CliError::Usage(format!(
-                "--initial: the {} model has {n} coordinates, got {} (finite values)",
-                model.name(),
-                x.len()
-            )));
-        }
-        None => robot::workspace_centre(robot),
-    };
-    let batch = args.batch.clamp(1, 1 << 20);
+/// What the arguments ask of the stages, checked.
+struct Plan {
+    estimators: Vec<Estimator>,
+    x_init: Vec<f64>,
+    chunk_options: ChunkOptions,
+    pose_compression: ChunkCompression,
+}
 
-    let OpenedLog {
-        file,
-        input,
-        gt_topic,
-        tolerance_ns: tol,
-    } = open_log(
-        &args.input,
-        desc,
-        &args.joints,
-        &args.topic,
-        args.ground_truth.as_deref(),
-        args.pairing_tolerance_ms,
-    )?;
-    let levels = zstd::compression_level_range();
-    for (flag, level) in [
-        ("--compression-level", args.compression_level),
-        ("--pose-compression-level", args.pose_compression_level),
-    ] {
-        if !levels.contains(&level) {
-            return Err(CliError::Usage(format!(
-                "{flag} {level}: zstd levels go from {} to {}",
-                levels.start(),
-                levels.end()
-            )));
+impl Plan {
+    fn new(args: &FuseArgs, robot: &DynRobot) -> Result<Self, CliError> {
+        let n = robot.dof();
+        let mut estimators = args.estimators.clone();
+        estimators.sort();
+        estimators.dedup();
+        if estimators.is_empty() {
+            return Err(CliError::Usage("no estimator selected".into()));
         }
+        let x_init = match &args.initial {
+            Some(x) if x.len() == n && x.iter().all(|v| v.is_finite()) => x.clone(),
+            Some(x) => {
+                return Err(CliError::Usage(format!(
+                    "--initial: the {} model has {n} coordinates, got {} (finite values)",
+                    robot.model().name(),
+                    x.len()
+                )));
+            }
+            None => robot::workspace_centre(robot),
+        };
+        let levels = zstd::compression_level_range();
+        for (flag, level) in [
+            ("--compression-level", args.compression_level),
+            ("--pose-compression-level", args.pose_compression_level),
+        ] {
+            if !levels.contains(&level) {
+                return Err(CliError::Usage(format!(
+                    "{flag} {level}: zstd levels go from {} to {}",
+                    levels.start(),
+                    levels.end()
+                )));
+            }
+        }
+        let compression = |level| match args.compression {
+            OutputCompression::Zstd => ChunkCompression::Zstd(level),
+            OutputCompression::Lz4 => ChunkCompression::Lz4,
+            OutputCompression::None => ChunkCompression::None,
+        };
+        Ok(Plan {
+            estimators,
+            x_init,
+            pose_compression: compression(args.pose_compression_level),
+            chunk_options: ChunkOptions {
+                compression: compression(args.compression_level),
+                chunk_size: args.chunk_size.clamp(1 << 10, 1 << 28),
+                ..ChunkOptions::default()
+            },
+        })
     }
-    let compression = |level| match args.compression {
-        OutputCompression::Zstd => ChunkCompression::Zstd(level),
-        OutputCompression::Lz4 => ChunkCompression::Lz4,
-        OutputCompression::None => ChunkCompression::None,
-    };
-    let pose_compression = compression(args.pose_compression_level);
-    let chunk_options = ChunkOptions {
-        compression: compression(args.compression_level),
-        chunk_size: args.chunk_size.clamp(1 << 10, 1 << 28),
-        ..ChunkOptions::default()
-    };
-    let mut solvers = Vec::new();
-    for &est in &estimators {
-        solvers.push(SolveStage::new(
-            robot,
-            est,
-            SolverOptions {
+}
+
+/// Checks the output and report paths against the inputs and each other, before any work;
+/// returns the output path to write.
+pub fn check_paths(args: &FuseArgs) -> Result<PathBuf, CliError> {
+    let mut inputs: Vec<(&str, &Path)> = vec![("input", &args.input)];
+    if !robot::is_builtin(&args.robot) {
+        inputs.push(("--robot file", &args.robot));
+    }
+    let out = outputs::check_output(&args.output, &inputs)?;
+    if let Some(report) = &args.report {
+        inputs.push(("output", &args.output));
+        outputs::check_output(report, &inputs)?;
+    }
+    Ok(out)
+}
+
+/// What the stages left: the complete output (not yet moved onto its path), what reading
+/// left, and the output stage's counts.
+struct Ran {
+    finished: Finished,
+    read: ReadOutcome,
+    output: OutputStage,
+}
+
+/// Reads, solves and writes; see the module documentation of [`crate::pipeline`].
+fn run_stages(
+    args: &FuseArgs,
+    robot: &DynRobot,
+    plan: &Plan,
+    log: (McapFile, LogInput, u64),
+    target: &Path,
+) -> Result<Ran, CliError> {
+    let (file, input, tol) = log;
+    let batch = args.batch.clamp(1, 1 << 20);
+    let solvers = plan
+        .estimators
+        .iter()
+        .map(|&est| {
+            let options = SolverOptions {
                 newton: !args.gauss_newton,
                 ..SolverOptions::default()
-            },
-            x_init.clone(),
-        ));
-    }
+            };
+            SolveStage::new(robot, est, options, plan.x_init.clone())
+        })
+        .collect();
     let parallel = !args.sequential;
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get().min(8));
-    let out_file = McapFileWriter::create(&args.output, &chunk_options)?;
+    let opts = &plan.chunk_options;
+    let out_file = McapFileWriter::create(target, opts)?;
     let progress = progress_bar(file.bytes().len() as u64);
     let file = &file;
-    let (written, staged) = with_chunk_writer(out_file, &chunk_options, parallel, threads, |w| {
+    let (written, staged) = with_chunk_writer(out_file, opts, parallel, threads, |w| {
         if !args.no_copy
             && let Some((schema, channel)) = summary_max_ids(file.bytes())
             && schema.max(channel) < 60_000
@@ -339,8 +400,8 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
             w.first_ids(schema + 1, channel + 1);
         }
         let mut states = Vec::new();
-        let poses = w.add_group(pose_compression);
-        for &est in &estimators {
+        let poses = w.add_group(plan.pose_compression);
+        for &est in &plan.estimators {
             let base = format!("/cdpm/{}", est.name());
             let pose_id = w.add_ros2_channel::<PoseWithCovarianceStamped>(&base)?;
             w.set_group(pose_id, poses);
@@ -354,54 +415,120 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
         }
         let diag_id = w.add_json_channel("/cdpm/diagnostics", "cdpm.Diagnostics", DIAG_SCHEMA)?;
         let copy = (!args.no_copy).then(|| CopyThrough::new(CopyIds::new(w.ids())));
-        let mut output = OutputStage::new(robot, &desc.log.frame_id, states, diag_id, tol);
+        let frame = &robot.description().log.frame_id;
+        let mut output = OutputStage::new(robot, frame, states, diag_id, tol);
         let (read, looped) = pipeline::run(parallel, solvers, &mut output, w, |submit| {
             read_segments(file, input, batch, copy, &progress, submit)
         });
         Ok::<_, WriterStopped>((output, read, looped))
     });
+    progress.finish_and_clear();
     // A write error stops the stages: the writer's error is the one to report.
-    let out = written?;
+    let finished = written?;
     let (output, read, looped) =
         staged.map_err(|_| CliError::Data("the output writer stopped".into()))?;
     looped?;
+    Ok(Ran {
+        finished,
+        read,
+        output,
+    })
+}
+
+/// One estimator's report from its final state.
+fn estimator_report(s: EstimatorState, has_truth: bool) -> EstimatorReport {
+    let solved = s.converged + s.not_converged;
+    let mut failures: Vec<FailureCount> = s
+        .failures
+        .into_iter()
+        .map(|(reason, samples)| FailureCount { reason, samples })
+        .collect();
+    failures.sort_by(|a, b| b.samples.cmp(&a.samples).then(a.reason.cmp(&b.reason)));
+    EstimatorReport {
+        estimator: s.estimator,
+        converged: s.converged,
+        not_converged: s.not_converged,
+        failed: s.failed,
+        mean_iterations: if solved == 0 {
+            0.0
+        } else {
+            s.iterations as f64 / solved as f64
+        },
+        fitting: s.fitting,
+        not_fitting: s.not_fitting,
+        flags: s.flags,
+        failures,
+        errors: has_truth.then(|| s.acc.finish()),
+    }
+}
+
+/// Runs the estimators over a log; returns the report (also when the input is damaged: then
+/// `read_error` is set, and the output holds what was read). A run that found no sample, or
+/// in which no estimator solved any (or, with `--strict`, whose robot file probably does not
+/// match the log), is an error and writes nothing.
+pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
+    let started = Instant::now();
+    let target = check_paths(args)?;
+    let plan = Plan::new(args, robot)?;
+    let patterns = args.joints.patterns()?;
+    let OpenedLog {
+        file,
+        input,
+        gt_topic,
+        tolerance_ns,
+    } = open_log(
+        &args.input,
+        robot.description(),
+        &args.joints,
+        &args.topic,
+        args.ground_truth.as_deref(),
+        args.pairing_tolerance_ms,
+    )?;
+    let topics = input.topics().to_vec();
+    let ran = run_stages(args, robot, &plan, (file, input, tolerance_ns), &target)?;
     let ReadOutcome {
         input,
         error: read_error,
         copied,
-    } = read;
+    } = ran.read;
     let counts = input.counts;
-    progress.finish_and_clear();
-
+    if counts.samples == 0 {
+        // Nothing to show: a damaged file's own error, else what the log holds.
+        return Err(match read_error {
+            Some(e) => CliError::Input {
+                path: args.input.clone(),
+                source: Box::new(e),
+            },
+            None => verdict::no_measurements(&args.input, &counts, &patterns, &topics),
+        });
+    }
     let OutputStage {
         states,
         truth,
         matched,
         ..
-    } = output;
-    let has_truth = !truth.is_empty();
-    let estimators = states
+    } = ran.output;
+    let has_truth = truth.seen() > 0;
+    let estimators: Vec<EstimatorReport> = states
         .into_iter()
-        .map(|s| {
-            let solved = s.converged + s.not_converged;
-            EstimatorReport {
-                estimator: s.estimator,
-                converged: s.converged,
-                not_converged: s.not_converged,
-                failed: s.failed,
-                mean_iterations: if solved == 0 {
-                    0.0
-                } else {
-                    s.iterations as f64 / solved as f64
-                },
-                errors: has_truth.then(|| s.acc.finish()),
-            }
-        })
+        .map(|s| estimator_report(s, has_truth))
         .collect();
+    if let Some(e) = verdict::nothing_solved(&args.input, &counts, &estimators, robot, &patterns) {
+        return Err(e);
+    }
+    let mismatch = verdict::mismatch(&counts, &estimators, robot, &patterns);
+    if args.strict && !mismatch.is_empty() {
+        return Err(CliError::RobotMismatch {
+            input: args.input.clone(),
+            reason: mismatch.join("; "),
+        });
+    }
+    let out = ran.finished.persist()?;
     Ok(FuseReport {
         input: args.input.display().to_string(),
         output: out.display().to_string(),
-        robot: desc
+        robot: robot
+            .description()
             .name
             .clone()
             .unwrap_or_else(|| args.robot.display().to_string()),
@@ -410,7 +537,10 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
         ground_truth_matched: matched,
         copied,
         align_samples: args.align_samples.max(1),
+        fit_probability: FIT_PROBABILITY,
+        outlier_threshold: OUTLIER_THRESHOLD,
         estimators,
+        mismatch,
         seconds: started.elapsed().as_secs_f64(),
         read_error: read_error.map(|e| e.to_string()),
     })
@@ -433,7 +563,26 @@ const DIAG_SCHEMA: &str = r##"{
         "converged": {"type": "boolean"},
         "iterations": {"type": "integer"},
         "cost": {"type": ["number", "null"], "description": "weighted least-squares cost at the estimate"},
-        "error": {"type": "string", "description": "why no estimate (absent when there is one)"}
+        "error": {"type": "string", "description": "why no estimate (absent when there is one)"},
+        "fits": {"type": "boolean", "description": "the cost is what the robot's sigma explain (chi-squared test at p = 0.999; absent without an estimate)"},
+        "outlier": {
+          "type": "object",
+          "description": "the measurement whose normalised residual w (z - h(x)) is largest, when it exceeds 5 in magnitude (absent otherwise)",
+          "properties": {
+            "cable": {"type": "integer", "description": "cable number, from 1"},
+            "sensor": {"enum": ["length", "theta", "phi"]},
+            "residual": {"type": "number"},
+            "residuals": {
+              "type": "object",
+              "description": "every normalised residual of the sample, per cable (null: not in use)",
+              "properties": {
+                "length": {"type": "array", "items": {"type": ["number", "null"]}},
+                "theta": {"type": "array", "items": {"type": ["number", "null"]}},
+                "phi": {"type": "array", "items": {"type": ["number", "null"]}}
+              }
+            }
+          }
+        }
       }
     }
   }
@@ -470,6 +619,7 @@ fn read_segments<'a>(
         c.as_ref().map(|c| CopyCounts {
             chunks_copied_whole: c.chunks,
             messages_copied_one_by_one: c.messages,
+            attachments_and_metadata: c.records,
         })
     };
     loop {
@@ -492,6 +642,12 @@ fn read_segments<'a>(
             McapEvent::ChunkEnd(span) => {
                 if let Some(cp) = &mut copy {
                     cp.chunk_end(span);
+                }
+                continue;
+            }
+            McapEvent::Outer(r) => {
+                if let Some(cp) = &mut copy {
+                    cp.record(r);
                 }
                 continue;
             }
@@ -619,6 +775,32 @@ pub fn error_table(report: &FuseReport, with_paper: bool) -> String {
     s
 }
 
+/// The flagged measurements per estimator and cable, if any.
+fn flags_text(r: &FuseReport) -> String {
+    let mut s = String::new();
+    for e in &r.estimators {
+        let flagged: Vec<String> = e
+            .flags
+            .iter()
+            .flat_map(|f| {
+                [("length", f.length), ("theta", f.theta), ("phi", f.phi)]
+                    .into_iter()
+                    .filter(|(_, n)| *n > 0)
+                    .map(move |(m, n)| format!("cable {} {m}: {n}", f.cable))
+            })
+            .collect();
+        if !flagged.is_empty() {
+            s.push_str(&format!(
+                "  {}: samples whose worst measurement is beyond {} σ: {}\n",
+                e.estimator.name(),
+                r.outlier_threshold,
+                flagged.join(", ")
+            ));
+        }
+    }
+    s
+}
+
 /// The text summary of a report.
 pub fn summary_text(r: &FuseReport, with_paper: bool) -> String {
     let c = &r.input_counts;
@@ -634,6 +816,7 @@ pub fn summary_text(r: &FuseReport, with_paper: bool) -> String {
             e.converged.to_string(),
             e.not_converged.to_string(),
             e.failed.to_string(),
+            e.not_fitting.to_string(),
             format!("{:.2}", e.mean_iterations),
         ]);
     }
@@ -644,10 +827,12 @@ pub fn summary_text(r: &FuseReport, with_paper: bool) -> String {
             "converged",
             "not converged",
             "failed",
+            "not fitting σ",
             "mean iterations",
         ],
         &est_rows,
     ));
+    s.push_str(&flags_text(r));
     let mut notes = Vec::new();
     let mut note = |n: u64, what: &str| {
         if n > 0 {
@@ -691,23 +876,41 @@ pub fn summary_text(r: &FuseReport, with_paper: bool) -> String {
     s
 }
 
-/// Writes a report as pretty JSON.
+/// Writes a report as pretty JSON (complete or not at all).
 pub fn write_report(path: &Path, r: &FuseReport) -> Result<(), CliError> {
     let mut text = serde_json::to_string_pretty(r).unwrap_or_default();
     text.push('\n');
-    std::fs::write(path, text).map_err(|source| CliError::WriteFile {
-        path: path.to_path_buf(),
-        source,
-    })
+    outputs::write_atomic(path, text.as_bytes())
+}
+
+/// The warnings of a finished run, for stderr.
+pub fn warnings(r: &FuseReport) -> String {
+    let mut s = String::new();
+    if !r.mismatch.is_empty() {
+        s.push_str("cdpm: warning: the robot file probably does not match the log (--strict makes this an error):\n");
+        for m in &r.mismatch {
+            s.push_str(&format!("  {m}\n"));
+        }
+    }
+    if !r.input_counts.discovered_topics.is_empty() {
+        s.push_str(&format!(
+            "cdpm: note: measurements read from {}, found by their schema (the robot file's topics are not in the log)\n",
+            r.input_counts.discovered_topics.join(", ")
+        ));
+    }
+    s
 }
 
 /// Runs `cdpm fuse`.
 pub fn run(args: &FuseArgs) -> Result<(), CliError> {
+    // The paths first: a bad one is reported before the robot file is even read.
+    check_paths(args)?;
     let robot = robot::load(&args.robot)?;
     let report = fuse(args, &robot)?;
     if let Some(p) = &args.report {
         write_report(p, &report)?;
     }
+    eprint!("{}", warnings(&report));
     let text = summary_text(&report, false);
     if args.quiet {
         print_stdout(text.lines().next().unwrap_or_default())?;
@@ -718,23 +921,13 @@ pub fn run(args: &FuseArgs) -> Result<(), CliError> {
     finish_status(&report)
 }
 
-/// The exit status of a finished fuse: damage or no samples is an error.
+/// The exit status of a finished fuse: a damaged input is an error, though what was read
+/// was processed and written.
 pub fn finish_status(report: &FuseReport) -> Result<(), CliError> {
     if let Some(e) = &report.read_error {
         return Err(CliError::Data(format!(
             "{}: {e}; the output holds the {} messages read before that",
             report.input, report.input_counts.messages
-        )));
-    }
-    if report.input_counts.samples == 0 {
-        return Err(CliError::Data(format!(
-            "{}: no cable measurement found (looked for JointState or JSON on {}; see `cdpm info`)",
-            report.input,
-            if report.input_counts.missing_topics.is_empty() {
-                "the measurement topics".to_string()
-            } else {
-                report.input_counts.missing_topics.join(", ")
-            }
         )));
     }
     Ok(())

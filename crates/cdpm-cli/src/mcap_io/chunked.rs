@@ -24,12 +24,13 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::sync::{Arc, Mutex};
 
-use mcap::records::{ChunkIndex, op};
+use mcap::records::op;
 use mcap::{Channel, MAGIC, Message};
 
-use super::reader::ChunkSpan;
+use super::reader::{ChunkSpan, OuterRecord};
 use super::streaming::StreamingFile;
-use super::writer::{WriteError, persist, temp_file_for};
+use super::summary::{self, ChunkEntry, Indexes, Listing};
+use super::writer::{Finished, WriteError, flushed, temp_file_for};
 use crate::foxglove;
 use crate::ros2::{self, Ros2Message};
 
@@ -83,24 +84,24 @@ impl Default for ChunkOptions {
     }
 }
 
-fn put_str(buf: &mut Vec<u8>, s: &str) {
+pub(super) fn put_str(buf: &mut Vec<u8>, s: &str) {
     buf.extend_from_slice(&(s.len() as u32).to_le_bytes());
     buf.extend_from_slice(s.as_bytes());
 }
 
 /// Opcode and a length to fill in later; returns where the length is.
-fn open_record(buf: &mut Vec<u8>, opcode: u8) -> usize {
+pub(super) fn open_record(buf: &mut Vec<u8>, opcode: u8) -> usize {
     buf.push(opcode);
     buf.extend_from_slice(&[0; 8]);
     buf.len() - 8
 }
 
-fn close_record(buf: &mut [u8], at: usize) {
+pub(super) fn close_record(buf: &mut [u8], at: usize) {
     let len = (buf.len() - at - 8) as u64;
     buf[at..at + 8].copy_from_slice(&len.to_le_bytes());
 }
 
-fn schema_record(buf: &mut Vec<u8>, id: u16, s: &SchemaDef) {
+pub(super) fn schema_record(buf: &mut Vec<u8>, id: u16, s: &SchemaDef) {
     let at = open_record(buf, op::SCHEMA);
     buf.extend_from_slice(&id.to_le_bytes());
     put_str(buf, &s.name);
@@ -110,7 +111,7 @@ fn schema_record(buf: &mut Vec<u8>, id: u16, s: &SchemaDef) {
     close_record(buf, at);
 }
 
-fn channel_record(buf: &mut Vec<u8>, id: u16, c: &ChannelDef) {
+pub(super) fn channel_record(buf: &mut Vec<u8>, id: u16, c: &ChannelDef) {
     let at = open_record(buf, op::CHANNEL);
     buf.extend_from_slice(&id.to_le_bytes());
     buf.extend_from_slice(&c.schema_id.to_le_bytes());
@@ -126,24 +127,15 @@ fn channel_record(buf: &mut Vec<u8>, id: u16, c: &ChannelDef) {
     close_record(buf, at);
 }
 
-/// A map of u16 keys to u64 values, as MCAP stores it (byte length, then the entries).
-fn put_int_map(buf: &mut Vec<u8>, map: &BTreeMap<u16, u64>) {
-    buf.extend_from_slice(&((map.len() * 10) as u32).to_le_bytes());
-    for (k, v) in map {
-        buf.extend_from_slice(&k.to_le_bytes());
-        buf.extend_from_slice(&v.to_le_bytes());
-    }
-}
-
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
-struct SchemaDef {
+pub(super) struct SchemaDef {
     name: String,
     encoding: String,
     data: Vec<u8>,
 }
 
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
-struct ChannelDef {
+pub(super) struct ChannelDef {
     schema_id: u16,
     topic: String,
     message_encoding: String,
@@ -188,12 +180,15 @@ enum Job<'a> {
     Raw(RawChunk<'a>),
     /// Records to write as they are, outside chunks.
     Records(Vec<u8>),
+    /// An input's attachment or metadata record to copy.
+    Outer(OuterRecord<'a>),
 }
 
 /// A job done: what the file thread writes.
 enum Ready<'a> {
     Chunk(ReadyChunk<'a>),
     Records(Vec<u8>),
+    Outer(OuterRecord<'a>),
 }
 
 /// A chunk record, its message index records laid out, ready to write.
@@ -265,6 +260,7 @@ impl Compressors {
     fn prepare<'a>(&mut self, job: Job<'a>) -> std::io::Result<Ready<'a>> {
         match job {
             Job::Records(r) => Ok(Ready::Records(r)),
+            Job::Outer(r) => Ok(Ready::Outer(r)),
             Job::Raw(raw) => {
                 let (indexes, index_offsets) = message_indexes(raw.index);
                 let s = raw.span;
@@ -314,7 +310,8 @@ pub struct McapFileWriter {
     pos: u64,
     /// CRC of the data section so far (from the magic on).
     crc: crc32fast::Hasher,
-    chunk_indexes: Vec<ChunkIndex>,
+    /// The summary's indexes (taken by `finish`).
+    indexes: Option<Indexes>,
     /// Tests: writing fails past this many bytes, as on a full disk.
     #[cfg(test)]
     fail_after: Option<u64>,
@@ -325,12 +322,15 @@ impl McapFileWriter {
     pub fn create(path: impl AsRef<Path>, options: &ChunkOptions) -> Result<Self, WriteError> {
         let target = path.as_ref().to_path_buf();
         let temp = temp_file_for(&target)?;
+        let dir = temp.path().parent().unwrap_or(Path::new(".")).to_path_buf();
+        let indexes =
+            Indexes::new(&dir).map_err(|source| WriteError::CreateTemp { dir, source })?;
         let mut w = McapFileWriter {
             target,
             out: BufWriter::with_capacity(1 << 20, StreamingFile::new(temp)),
             pos: 0,
             crc: crc32fast::Hasher::new(),
-            chunk_indexes: Vec::new(),
+            indexes: Some(indexes),
             #[cfg(test)]
             fail_after: None,
         };
@@ -362,115 +362,79 @@ impl McapFileWriter {
         })
     }
 
+    fn io(&self, source: std::io::Error) -> WriteError {
+        WriteError::Io {
+            path: self.target.clone(),
+            source,
+        }
+    }
+
     fn write(&mut self, r: &Ready<'_>) -> Result<(), WriteError> {
         let c = match r {
             Ready::Records(bytes) => return self.put(bytes),
+            Ready::Outer(rec) => {
+                if let Some(ix) = &mut self.indexes {
+                    ix.outer(self.pos, rec);
+                }
+                return self.put(rec.record);
+            }
             Ready::Chunk(c) => c,
         };
         let start = self.pos;
         self.put(&c.record)?;
         let index_start = self.pos;
         self.put(&c.indexes)?;
-        self.chunk_indexes.push(ChunkIndex {
-            message_start_time: c.bounds.0,
-            message_end_time: c.bounds.1,
-            chunk_start_offset: start,
-            chunk_length: c.record.len() as u64,
-            message_index_offsets: c
-                .index_offsets
-                .iter()
-                .map(|&(ch, off)| (ch, index_start + off))
-                .collect(),
+        let offsets: Vec<(u16, u64)> = c
+            .index_offsets
+            .iter()
+            .map(|&(ch, off)| (ch, index_start + off))
+            .collect();
+        let entry = ChunkEntry {
+            start,
+            length: c.record.len() as u64,
+            bounds: c.bounds,
+            message_indexes: &offsets,
             message_index_length: c.indexes.len() as u64,
-            compression: c.compression.clone(),
+            compression: &c.compression,
             compressed_size: c.compressed_size,
             uncompressed_size: c.uncompressed_size,
-        });
-        Ok(())
+        };
+        match &mut self.indexes {
+            Some(ix) => ix.chunk(&entry).map_err(|e| self.io(e)),
+            None => Err(WriteError::Stopped),
+        }
     }
 
-    /// Writes the data end, the summary and the footer, syncs the file and moves it onto
-    /// the output path; returns that path.
-    fn finish(mut self, summary: &SummaryContent) -> Result<PathBuf, WriteError> {
+    /// Writes the data end, the summary and the footer; returns the complete file, to be
+    /// persisted onto the output path (or dropped, which deletes it).
+    fn finish(mut self, content: &SummaryContent) -> Result<Finished, WriteError> {
         let mut end = Vec::new();
         let at = open_record(&mut end, op::DATA_END);
         end.extend_from_slice(&self.crc.clone().finalize().to_le_bytes());
         close_record(&mut end, at);
         self.put(&end)?;
-
-        let summary_start = self.pos;
-        let mut s = Vec::new();
-        let mut groups = Vec::new();
-        let mut group = |s: &mut Vec<u8>, opcode: u8, start: usize| {
-            if s.len() > start {
-                groups.push((opcode, start, s.len() - start));
-            }
+        let st = &content.stats;
+        let listing = Listing {
+            schemas: &content.schemas,
+            channels: &content.channels,
+            message_count: st.channel_message_counts.values().sum(),
+            bounds: st.bounds.unwrap_or((0, 0)),
+            channel_message_counts: &st.channel_message_counts,
         };
-        let g = s.len();
-        for (&id, def) in &summary.schemas {
-            schema_record(&mut s, id, def);
+        let start = self.pos;
+        let indexes = self.indexes.take().ok_or(WriteError::Stopped)?;
+        let mut failure = None;
+        let written = summary::write(start, &listing, indexes, &mut |b| {
+            self.put(b).map_err(|e| {
+                let io = std::io::Error::other(e.to_string());
+                failure = Some(e);
+                io
+            })
+        });
+        if let Err(e) = written {
+            return Err(failure.unwrap_or_else(|| self.io(e)));
         }
-        group(&mut s, op::SCHEMA, g);
-        let g = s.len();
-        for (&id, def) in &summary.channels {
-            channel_record(&mut s, id, def);
-        }
-        group(&mut s, op::CHANNEL, g);
-        let g = s.len();
-        let at = open_record(&mut s, op::STATISTICS);
-        let st = &summary.stats;
-        s.extend_from_slice(
-            &st.channel_message_counts
-                .values()
-                .sum::<u64>()
-                .to_le_bytes(),
-        );
-        s.extend_from_slice(&(summary.schemas.len() as u16).to_le_bytes());
-        s.extend_from_slice(&(summary.channels.len() as u32).to_le_bytes());
-        s.extend_from_slice(&0u32.to_le_bytes()); // attachments
-        s.extend_from_slice(&0u32.to_le_bytes()); // metadata
-        s.extend_from_slice(&(self.chunk_indexes.len() as u32).to_le_bytes());
-        let bounds = st.bounds.unwrap_or((0, 0));
-        s.extend_from_slice(&bounds.0.to_le_bytes());
-        s.extend_from_slice(&bounds.1.to_le_bytes());
-        put_int_map(&mut s, &st.channel_message_counts);
-        close_record(&mut s, at);
-        group(&mut s, op::STATISTICS, g);
-        let g = s.len();
-        for c in &self.chunk_indexes {
-            let at = open_record(&mut s, op::CHUNK_INDEX);
-            s.extend_from_slice(&c.message_start_time.to_le_bytes());
-            s.extend_from_slice(&c.message_end_time.to_le_bytes());
-            s.extend_from_slice(&c.chunk_start_offset.to_le_bytes());
-            s.extend_from_slice(&c.chunk_length.to_le_bytes());
-            put_int_map(&mut s, &c.message_index_offsets);
-            s.extend_from_slice(&c.message_index_length.to_le_bytes());
-            put_str(&mut s, &c.compression);
-            s.extend_from_slice(&c.compressed_size.to_le_bytes());
-            s.extend_from_slice(&c.uncompressed_size.to_le_bytes());
-            close_record(&mut s, at);
-        }
-        group(&mut s, op::CHUNK_INDEX, g);
-        let offsets_start = s.len();
-        for (opcode, start, len) in groups {
-            let at = open_record(&mut s, op::SUMMARY_OFFSET);
-            s.push(opcode);
-            s.extend_from_slice(&(summary_start + start as u64).to_le_bytes());
-            s.extend_from_slice(&(len as u64).to_le_bytes());
-            close_record(&mut s, at);
-        }
-        // Written out, not closed later: the CRC below covers its length.
-        s.push(op::FOOTER);
-        s.extend_from_slice(&20u64.to_le_bytes());
-        s.extend_from_slice(&summary_start.to_le_bytes());
-        s.extend_from_slice(&(summary_start + offsets_start as u64).to_le_bytes());
-        // The summary CRC covers the summary section and the footer up to this field.
-        let crc = crc32fast::hash(&s);
-        s.extend_from_slice(&crc.to_le_bytes());
-        s.extend_from_slice(MAGIC);
-        self.put(&s)?;
-        persist(self.out, &self.target)?;
-        Ok(self.target)
+        flushed(self.out, &self.target)
     }
 }
 
@@ -882,6 +846,12 @@ impl<'a> Chunker<'a> {
         self.message(id, m.sequence, m.log_time, m.publish_time, &m.data)
     }
 
+    /// Copies an attachment or metadata record of the input unchanged (outside chunks, next
+    /// in file order).
+    pub fn copy_record(&mut self, r: OuterRecord<'a>) -> Result<(), WriterStopped> {
+        self.sink.put(Job::Outer(r))
+    }
+
     /// Copies a chunk of the input unchanged. Its channels must have been added with their
     /// input IDs ([`Chunker::copy_channel_as`]).
     pub fn copy_chunk(&mut self, raw: RawChunk<'a>) -> Result<(), WriterStopped> {
@@ -1013,7 +983,8 @@ impl CopyIds {
 }
 
 /// Runs `f` with a [`Chunker`] writing into `file`, then finishes the file. Returns the
-/// file's outcome (the output path, or the first write error) and `f`'s. When writing fails,
+/// file's outcome (the complete file, not yet moved onto the output path, or the first
+/// write error) and `f`'s. When writing fails,
 /// the chunker's calls fail with [`WriterStopped`] from then on.
 ///
 /// `parallel`: chunks are compressed on `threads` worker threads and written on another,
@@ -1024,7 +995,7 @@ pub fn with_chunk_writer<'a, R>(
     parallel: bool,
     threads: usize,
     f: impl FnOnce(&mut Chunker<'a>) -> R,
-) -> (Result<PathBuf, WriteError>, R) {
+) -> (Result<Finished, WriteError>, R) {
     let compression = options.compression;
     let chunk_size = options.chunk_size.max(1);
     // Runs `f`, flushes the open chunk; returns f's result, the summary, the first error on

@@ -105,7 +105,7 @@ fn write(
             }
         }
     });
-    assert_eq!(written.unwrap(), out);
+    assert_eq!(written.unwrap().persist().unwrap(), out);
     std::fs::read(&out).unwrap()
 }
 

@@ -7,6 +7,7 @@ mod error;
 mod reader;
 mod stats;
 mod streaming;
+mod summary;
 mod writer;
 
 pub use chunk::MAX_CHUNK_SIZE;
@@ -15,9 +16,12 @@ pub use chunked::{
     with_chunk_writer,
 };
 pub use error::{ReadError, ReadErrorKind, opcode_name};
-pub use reader::{ChunkSpan, McapEvent, McapFile, McapWalker, summary_max_ids};
+pub use reader::{
+    ChunkSpan, McapEvent, McapFile, McapWalker, OuterKind, OuterRecord, SummaryChannel,
+    summary_channels, summary_max_ids,
+};
 pub use stats::{ChannelStats, FileStats, scan};
-pub use writer::{AtomicMcapWriter, WriteError};
+pub use writer::{AtomicMcapWriter, Finished, WriteError};
 
 #[cfg(test)]
 mod tests;

@@ -72,20 +72,7 @@ impl McapFile {
 /// one. A hint only (the summary is not otherwise trusted): e.g. for numbering new channels
 /// after the file's own.
 pub fn summary_max_ids(bytes: &[u8]) -> Option<(u16, u16)> {
-    // The footer: opcode, length, summary start, summary offset start, CRC; then the magic.
-    const FOOTER: usize = 1 + 8 + 8 + 8 + 4;
-    let n = bytes.len();
-    if n < 2 * MAGIC.len() + FOOTER || !bytes.ends_with(MAGIC) {
-        return None;
-    }
-    let footer = n - MAGIC.len() - FOOTER;
-    if bytes[footer] != op::FOOTER {
-        return None;
-    }
-    let start = u64::from_le_bytes(bytes[footer + 9..footer + 17].try_into().ok()?);
-    let start = usize::try_from(start)
-        .ok()
-        .filter(|&s| s >= MAGIC.len() && s < footer)?;
+    let (start, footer) = summary_range(bytes)?;
     let (mut schemas, mut channels, mut pos) = (0u16, 0u16, start);
     while pos < footer {
         let (opcode, body, end) = split_record(&bytes[..footer], pos).ok()?;
@@ -102,6 +89,62 @@ pub fn summary_max_ids(bytes: &[u8]) -> Option<(u16, u16)> {
     Some((schemas, channels))
 }
 
+/// A channel as the file's summary lists it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SummaryChannel {
+    pub id: u16,
+    pub topic: String,
+    /// The schema's name (empty for none).
+    pub schema: String,
+    pub message_encoding: String,
+}
+
+/// The channels listed in the file's summary, if it has a readable one (a hint, like
+/// [`summary_max_ids`]: e.g. to know every topic of the file before reading it).
+pub fn summary_channels(bytes: &[u8]) -> Option<Vec<SummaryChannel>> {
+    let (start, footer) = summary_range(bytes)?;
+    let mut schemas = HashMap::new();
+    let mut channels = Vec::new();
+    let mut pos = start;
+    while pos < footer {
+        let (opcode, body, end) = split_record(&bytes[..footer], pos).ok()?;
+        match parse_record(opcode, body) {
+            Ok(Record::Schema { header, .. }) => {
+                schemas.insert(header.id, header.name);
+            }
+            Ok(Record::Channel(c)) => channels.push(SummaryChannel {
+                id: c.id,
+                topic: c.topic,
+                schema: schemas.get(&c.schema_id).cloned().unwrap_or_default(),
+                message_encoding: c.message_encoding,
+            }),
+            _ => {}
+        }
+        pos = end;
+    }
+    Some(channels)
+}
+
+/// Where the summary section starts and the footer record starts, if the file ends with a
+/// footer and its closing magic.
+fn summary_range(bytes: &[u8]) -> Option<(usize, usize)> {
+    // The footer: opcode, length, summary start, summary offset start, CRC; then the magic.
+    const FOOTER: usize = 1 + 8 + 8 + 8 + 4;
+    let n = bytes.len();
+    if n < 2 * MAGIC.len() + FOOTER || !bytes.ends_with(MAGIC) {
+        return None;
+    }
+    let footer = n - MAGIC.len() - FOOTER;
+    if bytes[footer] != op::FOOTER {
+        return None;
+    }
+    let start = u64::from_le_bytes(bytes[footer + 9..footer + 17].try_into().ok()?);
+    let start = usize::try_from(start)
+        .ok()
+        .filter(|&s| s >= MAGIC.len() && s < footer)?;
+    Some((start, footer))
+}
+
 /// What the walker hands out.
 #[derive(Debug)]
 pub enum McapEvent<'a> {
@@ -116,6 +159,32 @@ pub enum McapEvent<'a> {
     /// The end of a chunk whose every record was read (only with
     /// [`McapWalker::with_chunk_ends`]).
     ChunkEnd(ChunkSpan<'a>),
+    /// An attachment or metadata record of the data section, as stored.
+    Outer(OuterRecord<'a>),
+}
+
+/// An attachment or metadata record, as stored (for copying it unchanged), with what its
+/// summary index needs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OuterRecord<'a> {
+    /// The whole record: opcode, length and body (its CRC included, for an attachment).
+    pub record: &'a [u8],
+    pub kind: OuterKind,
+}
+
+/// What an [`OuterRecord`] is.
+#[derive(Debug, Clone, PartialEq)]
+pub enum OuterKind {
+    Attachment {
+        log_time: u64,
+        create_time: u64,
+        name: String,
+        media_type: String,
+        data_size: u64,
+    },
+    Metadata {
+        name: String,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -485,6 +554,22 @@ impl<'a> Iterator for McapWalker<'a> {
                     }
                 },
                 Record::DataEnd(_) => self.phase = Phase::Summary,
+                Record::Attachment { header, data, .. } if self.phase == Phase::Data => {
+                    let kind = OuterKind::Attachment {
+                        log_time: header.log_time,
+                        create_time: header.create_time,
+                        name: header.name,
+                        media_type: header.media_type,
+                        data_size: data.len() as u64,
+                    };
+                    let record = &buf[at..end];
+                    return Some(Ok(McapEvent::Outer(OuterRecord { record, kind })));
+                }
+                Record::Metadata(m) if self.phase == Phase::Data => {
+                    let kind = OuterKind::Metadata { name: m.name };
+                    let record = &buf[at..end];
+                    return Some(Ok(McapEvent::Outer(OuterRecord { record, kind })));
+                }
                 Record::Footer(_) => {
                     let tail = &buf[self.pos..];
                     if tail.len() < MAGIC.len() && MAGIC.starts_with(tail) {

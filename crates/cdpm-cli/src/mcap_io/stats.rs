@@ -62,7 +62,7 @@ pub fn scan(bytes: &[u8]) -> FileStats {
     for event in McapWalker::new(bytes) {
         match event {
             Ok(McapEvent::Header(h)) => header = Some(h),
-            Ok(McapEvent::Schema(_) | McapEvent::ChunkEnd(_)) => {}
+            Ok(McapEvent::Schema(_) | McapEvent::ChunkEnd(_) | McapEvent::Outer(_)) => {}
             Ok(McapEvent::Channel(c)) => {
                 channels.insert(
                     c.id,

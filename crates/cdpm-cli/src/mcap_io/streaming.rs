@@ -15,14 +15,14 @@
 
 use std::io::{self, Seek, SeekFrom, Write};
 
-use tempfile::NamedTempFile;
+use crate::outputs::TempOutput;
 
 /// Bytes between two write-backs.
 const WINDOW: u64 = 64 << 20;
 
 /// A temporary output file that writes its data back every `window` bytes.
 pub(crate) struct StreamingFile {
-    file: NamedTempFile,
+    file: TempOutput,
     window: u64,
     /// Current position, and the furthest any write reached.
     pos: u64,
@@ -32,12 +32,12 @@ pub(crate) struct StreamingFile {
 }
 
 impl StreamingFile {
-    pub(super) fn new(file: NamedTempFile) -> Self {
+    pub(super) fn new(file: TempOutput) -> Self {
         Self::with_window(file, WINDOW)
     }
 
     /// With a small window, for tests.
-    pub(super) fn with_window(file: NamedTempFile, window: u64) -> Self {
+    pub(super) fn with_window(file: TempOutput, window: u64) -> Self {
         StreamingFile {
             file,
             window: window.max(1),
@@ -48,7 +48,7 @@ impl StreamingFile {
     }
 
     /// The temporary file, for the final sync and rename.
-    pub(super) fn into_inner(self) -> NamedTempFile {
+    pub(super) fn into_inner(self) -> TempOutput {
         self.file
     }
 
@@ -71,7 +71,7 @@ impl StreamingFile {
 
 impl Write for StreamingFile {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        let n = self.file.write(buf)?;
+        let n = self.file.as_file_mut().write(buf)?;
         self.pos += n as u64;
         self.end = self.end.max(self.pos);
         if self.end - self.synced >= self.window {
@@ -81,13 +81,13 @@ impl Write for StreamingFile {
     }
 
     fn flush(&mut self) -> io::Result<()> {
-        self.file.flush()
+        self.file.as_file_mut().flush()
     }
 }
 
 impl Seek for StreamingFile {
     fn seek(&mut self, to: SeekFrom) -> io::Result<u64> {
-        self.pos = self.file.seek(to)?;
+        self.pos = self.file.as_file_mut().seek(to)?;
         Ok(self.pos)
     }
 }
@@ -101,7 +101,7 @@ mod tests {
     #[test]
     fn writes_back_without_changing_the_bytes() {
         let dir = tempfile::tempdir().unwrap();
-        let temp = NamedTempFile::new_in(dir.path()).unwrap();
+        let temp = TempOutput::new(&dir.path().join("out.bin")).unwrap();
         let path = temp.path().to_path_buf();
         let mut f = StreamingFile::with_window(temp, 4096);
         let mut expected = Vec::new();

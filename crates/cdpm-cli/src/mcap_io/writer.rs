@@ -11,9 +11,10 @@ use std::path::{Path, PathBuf};
 
 use mcap::records::MessageHeader;
 use mcap::{Channel, McapError, Message, WriteOptions, Writer};
-use tempfile::NamedTempFile;
 
 use super::streaming::StreamingFile;
+
+use crate::outputs::TempOutput;
 
 use crate::foxglove;
 use crate::ros2::{self, Ros2Message};
@@ -254,45 +255,65 @@ impl AtomicMcapWriter {
     }
 }
 
-/// A temporary file next to `target`, to be [`persist`]ed onto it; deleted if dropped.
-pub(super) fn temp_file_for(target: &Path) -> Result<NamedTempFile, WriteError> {
-    let dir = match target.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = target
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "output".into());
-    let mut builder = tempfile::Builder::new();
-    let prefix = format!(".{name}.");
-    builder.prefix(&prefix).suffix(".partial");
-    // The output is an ordinary file: rw for everyone the umask allows, not tempfile's
-    // owner-only default.
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        builder.permissions(std::fs::Permissions::from_mode(0o666));
+/// A temporary file next to `target` ([`TempOutput`]), to be [`persist`]ed onto it; deleted
+/// if dropped.
+pub(super) fn temp_file_for(target: &Path) -> Result<TempOutput, WriteError> {
+    TempOutput::new(target).map_err(|source| WriteError::CreateTemp {
+        dir: target
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .map_or_else(|| PathBuf::from("."), Path::to_path_buf),
+        source,
+    })
+}
+
+/// A complete output in its temporary file, flushed: [`Finished::persist`] moves it onto
+/// the output path, dropping it deletes it (a run that turns out to have failed writes
+/// nothing).
+#[must_use = "dropping a finished output deletes it"]
+pub struct Finished {
+    temp: TempOutput,
+    target: PathBuf,
+}
+
+impl Finished {
+    /// The output path it goes to.
+    pub fn target(&self) -> &Path {
+        &self.target
     }
-    builder
-        .tempfile_in(&dir)
-        .map_err(|source| WriteError::CreateTemp { dir, source })
+
+    /// Syncs the file and moves it onto the output path; returns that path.
+    pub fn persist(self) -> Result<PathBuf, WriteError> {
+        let target = self.target;
+        self.temp
+            .persist(&target)
+            .map_err(|source| WriteError::Persist {
+                path: target.clone(),
+                source,
+            })?;
+        Ok(target)
+    }
+}
+
+/// Flushes a finished temporary file, ready to persist onto `target`.
+pub(super) fn flushed(
+    buffered: BufWriter<StreamingFile>,
+    target: &Path,
+) -> Result<Finished, WriteError> {
+    let temp = buffered
+        .into_inner()
+        .map_err(|e| WriteError::Io {
+            path: target.to_path_buf(),
+            source: e.into_error(),
+        })?
+        .into_inner();
+    Ok(Finished {
+        temp,
+        target: target.to_path_buf(),
+    })
 }
 
 /// Flushes and syncs a finished temporary file, and moves it onto `target`.
 pub(super) fn persist(buffered: BufWriter<StreamingFile>, target: &Path) -> Result<(), WriteError> {
-    let io = |source| WriteError::Io {
-        path: target.to_path_buf(),
-        source,
-    };
-    let temp = buffered
-        .into_inner()
-        .map_err(|e| io(e.into_error()))?
-        .into_inner();
-    temp.as_file().sync_all().map_err(io)?;
-    temp.persist(target).map_err(|e| WriteError::Persist {
-        path: target.to_path_buf(),
-        source: e.error,
-    })?;
-    Ok(())
+    flushed(buffered, target)?.persist().map(drop)
 }
