@@ -218,6 +218,7 @@ mod tests {
         assert_eq!(t.nearest(1000, 50), None);
         t.forget_before(150);
         assert_eq!((t.len(), t.seen()), (2, 3));
-        assert_eq!(t.nearest(100, 60), Some([2.0; 3]));
+        assert_eq!(t.nearest(160, 60), Some([2.0; 3]));
+        assert_eq!(t.nearest(100, 60), None);
     }
 }

@@ -118,6 +118,36 @@ pub fn check_output(path: &Path, inputs: &[(&str, &Path)]) -> Result<PathBuf, Cl
     Ok(target)
 }
 
+/// Checks an output folder (created if missing) and the files a command writes into it
+/// (`names`) against its inputs, before any work.
+pub fn check_output_folder(
+    dir: &Path,
+    names: &[&str],
+    inputs: &[(&str, &Path)],
+) -> Result<(), CliError> {
+    if let Ok(m) = std::fs::metadata(dir)
+        && !m.is_dir()
+    {
+        return Err(CliError::OutputPath {
+            path: dir.to_path_buf(),
+            problem: OutputProblem::FolderNotADirectory(dir.to_path_buf()),
+        });
+    }
+    for name in names {
+        let path = dir.join(name);
+        for (role, input) in inputs {
+            if same_file(&path, input) {
+                return Err(CliError::OutputIsInput {
+                    output: path,
+                    role: (*role).to_string(),
+                    other: input.to_path_buf(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
 /// An example file name inside a directory the user gave as output.
 fn suggest(dir: &Path) -> String {
     dir.join("out.mcap").display().to_string()
@@ -168,20 +198,23 @@ pub struct TempOutput {
     _registered: Registered,
 }
 
-/// A path in the signal handler's list, for as long as this lives.
+/// A path in the signal handlers' lists, for as long as this lives.
 #[derive(Debug)]
-struct Registered(PathBuf);
+struct Registered(PathBuf, Option<usize>);
 
 impl Registered {
     fn new(path: &Path) -> Self {
         live().push(path.to_path_buf());
-        Registered(path.to_path_buf())
+        Registered(path.to_path_buf(), crate::mcap_io::fault::add_temp(path))
     }
 }
 
 impl Drop for Registered {
     fn drop(&mut self) {
         live().retain(|p| *p != self.0);
+        if let Some(slot) = self.1 {
+            crate::mcap_io::fault::remove_temp(slot);
+        }
     }
 }
 

@@ -427,9 +427,20 @@ pub fn report_text(r: &CalibrationReport, output: &str) -> String {
     s
 }
 
+/// Checks the output path against the inputs (the log, and the `--robot` file the
+/// calibrated file must not replace) before any work.
+pub fn check_paths(args: &CalibrateArgs) -> Result<std::path::PathBuf, CliError> {
+    let mut inputs: Vec<(&str, &std::path::Path)> = vec![("input", &args.input)];
+    if !robot::is_builtin(&args.robot) {
+        inputs.push(("--robot file", &args.robot));
+    }
+    crate::outputs::check_output(&args.output, &inputs)
+}
+
 /// Runs `cdpm calibrate`.
 pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     let started = Instant::now();
+    let target = check_paths(args)?;
     let robot = robot::load(&args.robot)?;
     let (data, cal) = calibrate(args, &robot)?;
     let c = &data.counts;
@@ -455,9 +466,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     for t in &c.missing_topics {
         eprintln!("  note: topic {t} is not in the log");
     }
-    cal.robot
-        .to_toml_file(&args.output)
-        .map_err(|e| CliError::Data(e.to_string()))?;
+    crate::outputs::write_atomic(&target, cal.robot.to_toml_string().as_bytes())?;
     eprintln!(
         "cdpm calibrate: done in {:.2} s",
         started.elapsed().as_secs_f64()

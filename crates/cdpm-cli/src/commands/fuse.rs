@@ -1021,16 +1021,17 @@ mod tests {
         assert!(fusion.converged >= 295);
         let err = fusion.errors.as_ref().unwrap();
         assert!(err.raw.rms_cm > 0.01 && err.raw.rms_cm < 20.0, "{err:?}");
-        // Cut the log in half: what was read is processed, the damage is reported.
+        // Cut inside its only chunk: no sample can be read, so the run fails with the
+        // reader's error and writes nothing (a cut log with readable samples is processed:
+        // pipeline's tests).
         let bytes = std::fs::read(&sim).unwrap();
         let cut = dir.path().join("cut.mcap");
         std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
         let out2 = dir.path().join("out2.mcap");
-        let r = fuse(&fuse_args(spec, cut, out2.clone(), &[]), &robot).unwrap();
-        assert!(r.read_error.is_some());
-        assert!(r.input_counts.samples < 300);
-        assert!(finish_status(&r).is_err());
-        assert!(out2.exists());
+        let e = fuse(&fuse_args(spec, cut, out2.clone(), &[]), &robot).unwrap_err();
+        assert!(matches!(e, CliError::Input { .. }), "{e}");
+        assert!(!out2.exists());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 3);
     }
 
     #[test]

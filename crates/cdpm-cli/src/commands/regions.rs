@@ -525,6 +525,8 @@ pub fn summary_text(report: &RegionsReport) -> String {
 
 /// Runs `cdpm regions`.
 pub fn run(args: &RegionsArgs) -> Result<(), CliError> {
+    let files = ["fig5_regions.svg", "fig6_closeup.svg", "regions.json"];
+    crate::outputs::check_output_folder(&args.out, &files, &[("--robot file", &args.robot)])?;
     let report = compute(args)?;
     print_stdout(&summary_text(&report))
 }

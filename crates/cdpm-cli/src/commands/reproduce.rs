@@ -704,6 +704,7 @@ fn summary(r: &Results) -> String {
 
 /// Runs `cdpm reproduce`.
 pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
+    crate::outputs::check_output_folder(&args.out, &[], &[])?;
     let r = compute(args)?;
     write(&args.out, "README.md", &readme(&r, args))?;
     let mut json = serde_json::to_string_pretty(&r).unwrap_or_default();

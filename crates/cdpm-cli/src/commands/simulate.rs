@@ -570,6 +570,11 @@ pub fn simulate(args: &SimulateArgs, robot: &DynRobot) -> Result<SimulateReport,
 
 /// Runs `cdpm simulate`.
 pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
+    if !robot::is_builtin(&args.robot) {
+        crate::outputs::check_output(&args.output, &[("--robot file", &args.robot)])?;
+    } else {
+        crate::outputs::check_output(&args.output, &[])?;
+    }
     let robot = robot::load(&args.robot)?;
     let r = simulate(args, &robot)?;
     print_stdout(&format!(

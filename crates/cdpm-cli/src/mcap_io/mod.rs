@@ -4,6 +4,7 @@
 mod chunk;
 pub(crate) mod chunked;
 mod error;
+pub mod fault;
 mod reader;
 mod stats;
 mod streaming;

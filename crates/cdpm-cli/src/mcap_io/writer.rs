@@ -270,6 +270,7 @@ pub(super) fn temp_file_for(target: &Path) -> Result<TempOutput, WriteError> {
 /// A complete output in its temporary file, flushed: [`Finished::persist`] moves it onto
 /// the output path, dropping it deletes it (a run that turns out to have failed writes
 /// nothing).
+#[derive(Debug)]
 #[must_use = "dropping a finished output deletes it"]
 pub struct Finished {
     temp: TempOutput,
