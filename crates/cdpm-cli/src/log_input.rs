@@ -433,7 +433,11 @@ impl LogInput {
                         }
                     }
                 }
-                self.pairer.push(p, &mut self.ready);
+                // A message of none of the robot's joints (another device on the topic) is
+                // no sample.
+                if p.given.contains(&true) {
+                    self.pairer.push(p, &mut self.ready);
+                }
             }
             Role::Json => {
                 let j: JsonSample = match serde_json::from_slice(&msg.data) {
