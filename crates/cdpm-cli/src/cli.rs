@@ -11,8 +11,15 @@ use crate::joint_names::JointPatterns;
 pub const EXIT_CODES_HELP: &str = "\
 Exit codes:
   0  success
-  1  input unreadable or corrupt, or output not written (what could be read is printed first)
-  2  usage error (bad arguments)";
+  1  input unreadable or corrupt, nothing usable in it, nothing solved, or output not written
+     (a failed run writes nothing at its output paths; a cut input's readable part is the one
+     exception, see `cdpm fuse --help`)
+  2  usage error (bad arguments, invalid robot file, an output that is an input or cannot be
+     written), found before any work
+
+Outputs are written to a hidden `.<name>.cdpm-XXXXXX.partial` next to them and renamed when
+complete; SIGINT, SIGTERM and SIGHUP remove it, and after a SIGKILL the next run to the same
+output removes it.";
 
 /// Pose estimation for cable-driven parallel robots, on MCAP logs (ROS 2 bags, Foxglove
 /// recordings).

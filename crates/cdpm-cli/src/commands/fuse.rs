@@ -31,14 +31,17 @@ use crate::{outputs, robot, verdict};
 pub const AFTER_HELP: &str = "\
 Input: sensor_msgs/msg/JointState (cdr) on the robot file's [log] joint_states topics (or \
 --topic), joints named by the robot file or the --*-joint patterns; or the JSON input channel \
-(schema cdpm.CableSample, see the README). Lengths and angles may come in separate messages or \
-topics: messages within the pairing tolerance form one sample.
+(schema cdpm.CableSample, see the README). Without --topic, when none of the robot file's \
+topics is in the log, the JointState and cdpm.CableSample channels are used whatever their \
+topic. Lengths and angles may come in separate messages or topics: messages within the \
+pairing tolerance form one sample.
 
-Output: every input message copied through (unless --no-copy), and per estimator \
+Output: every input message, attachment and metadata record copied through (unless \
+--no-copy), and per estimator \
 /cdpm/<estimator> (geometry_msgs/msg/PoseWithCovarianceStamped, cdr), \
 /cdpm/<estimator>/foxglove (foxglove.PoseInFrame, json), and /cdpm/diagnostics (json: \
-converged, iterations, cost per estimator). The output is written to a temporary file next to \
-it and renamed when complete. The input's chunks are copied as they are stored (still \
+converged, iterations, cost, fits, outlier per estimator). The output is written to a \
+temporary file next to it and renamed when complete. The input's chunks are copied as they are stored (still \
 compressed) when its channels can keep their IDs, which is the usual case; otherwise, and for \
 a damaged chunk, message by message. The poses get chunks of their own.
 
@@ -54,12 +57,23 @@ Ground truth: with a geometry_msgs/msg/PoseStamped topic (default /ground_truth)
 max position error per estimator are printed, raw (Table I of the paper) and after removing the \
 initial offset (Table II: the mean error of the first --align-samples matched samples).
 
+Checks: each estimate's cost is tested against what the robot's σ explain (χ² with the \
+measurements' degrees of freedom at p = 0.999: `fits` in /cdpm/diagnostics); a measurement \
+whose normalised residual w (z − h(x)) exceeds 5 is flagged there (`outlier`: cable, sensor, \
+every residual of the sample) and counted per cable and sensor in the report. A run whose log \
+names joints the robot does not have, leaves most of its joints unused, lacks cables of the \
+robot, or whose estimates mostly do not fit, is reported as a probable robot/log mismatch \
+(stderr and the report's `mismatch`); --strict makes that an error.
+
 Exit codes:
   0  success
-  1  the input is truncated or corrupt (what could be read is processed and written, and where
-     reading stopped is on stderr), holds no usable measurement, or the output could not be
-     written
-  2  usage error (bad arguments, invalid robot file)";
+  1  the input is unreadable or holds no usable measurement, no estimator solved any sample \
+(the message says why), --strict found a robot/log mismatch, or the output could not be \
+written: nothing is written. A truncated or corrupt input whose readable part holds samples is \
+the exception: that part is processed and written, and where reading stopped is on stderr.
+  2  usage error (bad arguments, invalid robot file, an output that is the input, the robot \
+file or the report, a directory, or in a folder that is missing or not writable), found \
+before any work";
 
 /// The three estimators.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, ValueEnum, Serialize)]
