@@ -315,14 +315,15 @@ pub fn remove_stale(target: &Path) -> usize {
             continue;
         };
         // Fails while the run that writes it is alive (its lock ends only with it).
-        if file.try_lock().is_ok() && is_same_open_file(&file, &path) {
-            if std::fs::remove_file(&path).is_ok() {
-                eprintln!(
-                    "cdpm: removed {}, left by an interrupted run",
-                    path.display()
-                );
-                removed += 1;
-            }
+        if file.try_lock().is_ok()
+            && is_same_open_file(&file, &path)
+            && std::fs::remove_file(&path).is_ok()
+        {
+            eprintln!(
+                "cdpm: removed {}, left by an interrupted run",
+                path.display()
+            );
+            removed += 1;
         }
     }
     removed
