@@ -36,6 +36,10 @@ length_offset / theta_offset / phi_offset / length_scale and the new anchors and
 `cdpm fuse --robot calibrated.toml` applies them. The report goes to stdout, diagnostics to \
 stderr.
 
+Memory: every sample used is held in memory, with its rows of the calibration's Jacobian: a \
+fixed cost per sample that grows with the cable count and the parameters estimated (measured \
+in the README); --max-samples bounds it, --window picks the part of the log.
+
 Exit codes:
   0  success
   1  the input is unreadable, truncated or corrupt, holds too few usable measurements, the \
