@@ -36,9 +36,9 @@ length_offset / theta_offset / phi_offset / length_scale and the new anchors and
 `cdpm fuse --robot calibrated.toml` applies them. The report goes to stdout, diagnostics to \
 stderr.
 
-Memory: every sample used is held in memory, with its rows of the calibration's Jacobian: a \
-fixed cost per sample that grows with the cable count and the parameters estimated (measured \
-in the README); --max-samples bounds it, --window picks the part of the log.
+Memory: every sample of the log is held while it is read (windowing and --max-samples are \
+applied after reading), about 0.33 KB per sample for an 8-cable robot (measured in the \
+README), plus the calibration's rows for the samples used.
 
 Exit codes:
   0  success
