@@ -5,14 +5,34 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-echo "== cargo test --workspace (unit, integration and doc tests; benches are compiled by clippy)"
+# Every Rust target is built once, by `cargo test`. The `cdpm` binary (built for the CLI's
+# integration tests) and the `write_fixture` example that pytest runs are taken from that
+# build: `cargo build -p cdpm-cli` would resolve the dependencies' features without the
+# workspace's dev-dependencies and compile clap, cdr, cdpm-analysis and the CLI again.
+echo "== cargo test --workspace: build (unit, integration and doc tests; benches are compiled by clippy)"
+artifacts="$(mktemp)"
+trap 'rm -f "$artifacts"' EXIT
+cargo test --workspace --no-run --message-format=json-render-diagnostics >"$artifacts"
+executable() { # kind name: the path of the executable that the build above wrote
+  python3 - "$artifacts" "$1" "$2" <<'EOF'
+import json, sys
+path, kind, name = sys.argv[1:]
+found = [m["executable"] for m in map(json.loads, open(path))
+         if m.get("reason") == "compiler-artifact" and m.get("executable")
+         and m["target"]["name"] == name and kind in m["target"]["kind"]]
+if not found:
+    sys.exit(f"cargo test --no-run built no {kind} named {name}")
+print(found[-1])
+EOF
+}
+CDPM_BIN="$(executable bin cdpm)"
+CDPM_WRITE_FIXTURE="$(executable example write_fixture)"
+export CDPM_BIN CDPM_WRITE_FIXTURE
+
+echo "== cargo test --workspace: run"
 cargo test --workspace
 
-echo "== the cdpm binary for the Python end-to-end tests"
-cargo build -p cdpm-cli
-export CDPM_BIN="${CARGO_TARGET_DIR:-$PWD/target}/debug/cdpm"
-
-echo "== Python: venv, pip install ./crates/cdpm-py[test], pytest"
+echo "== Python: venv, pip install ./crates/cdpm-py[test], pytest (cdpm binary: $CDPM_BIN)"
 VENV="${CDPM_VENV:-$PWD/.venv}"
 [ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
 "$VENV/bin/python" -m pip install --quiet --upgrade pip

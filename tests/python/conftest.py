@@ -1,10 +1,13 @@
 """Shared fixtures: the cdpm binary, the example that writes a Rust fixture, ROS 2 msgdefs, and
 the builders of the CLI tests' logs and robot files.
 
-The binary is `$CDPM_BIN` if set, else `debug/cdpm` under `$CARGO_TARGET_DIR` (default:
-`target/` at the repository root), built with `cargo build -p cdpm-cli` when missing.
+The tests run what the current source builds: `$CDPM_BIN` and `$CDPM_WRITE_FIXTURE` when set
+(`scripts/test-all.sh` sets them to the executables that its `cargo test` build just wrote),
+else the executables that `cargo build -p cdpm-cli` reports, run once per session (cargo
+rebuilds whatever the source changed since the last build, and does nothing otherwise).
 """
 
+import json
 import math
 import os
 import subprocess
@@ -92,29 +95,33 @@ def planar_measure(x, y):
     return (math.hypot(x, y), math.hypot(1 - x, y), math.atan2(x, -y), math.atan2(1 - x, -y))
 
 
-def _target_dir() -> Path:
-    return Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
-
-
-def _built(path: Path, cargo_args: list) -> Path:
-    if not path.exists():
-        subprocess.run(["cargo", "build", "-p", "cdpm-cli", *cargo_args], cwd=REPO, check=True)
-    assert path.exists(), f"{path} still missing after cargo build"
-    return path
+def _cargo_built(env: str, cargo_args: list, kind: str, name: str) -> Path:
+    """`$env` if set, else the executable `name` (a target of `kind`) that `cargo build
+    -p cdpm-cli *cargo_args` builds from the current source."""
+    if env in os.environ:
+        path = Path(os.environ[env])
+        assert path.is_file(), f"${env} = {path} is not a file"
+        return path
+    out = subprocess.run(
+        ["cargo", "build", "-p", "cdpm-cli", *cargo_args, "--message-format=json-render-diagnostics"],
+        cwd=REPO, check=True, stdout=subprocess.PIPE, text=True,
+    ).stdout
+    found = [m["executable"] for m in map(json.loads, out.splitlines())
+             if m.get("reason") == "compiler-artifact" and m.get("executable")
+             and m["target"]["name"] == name and kind in m["target"]["kind"]]
+    assert found, f"cargo build -p cdpm-cli {' '.join(cargo_args)} built no {kind} {name}"
+    return Path(found[-1])
 
 
 @pytest.fixture(scope="session")
 def cdpm_bin() -> Path:
-    if "CDPM_BIN" in os.environ:
-        return Path(os.environ["CDPM_BIN"])
-    return _built(_target_dir() / "debug" / "cdpm", [])
+    return _cargo_built("CDPM_BIN", ["--bin", "cdpm"], "bin", "cdpm")
 
 
 @pytest.fixture(scope="session")
 def write_fixture_bin() -> Path:
-    return _built(
-        _target_dir() / "debug" / "examples" / "write_fixture", ["--example", "write_fixture"]
-    )
+    return _cargo_built("CDPM_WRITE_FIXTURE", ["--example", "write_fixture"], "example",
+                        "write_fixture")
 
 
 @pytest.fixture
