@@ -6,3 +6,8 @@
 
 pub use cdpm_analysis as analysis;
 pub use cdpm_core::*;
+
+/// The README's Rust examples, compiled and run by `cargo test --doc`.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -25,8 +25,10 @@
 //! anchor = [1.0, 0.0]
 //!
 //! [log]                         # where the CLI finds the measurements (all optional)
-//! joint_states = "/joint_states"
-//! ground_truth = "/ground_truth"
+//! joint_states = ["/joint_states"]  # JointState (or JSON) topics; lengths and angles may be apart
+//! ground_truth = "/ground_truth"    # geometry_msgs/msg/PoseStamped reference poses
+//! # frame_id = "world"          # frame_id of the estimated poses
+//! # pairing_tolerance_ns = 500000  # messages this close in time form one sample
 //! ```
 
 use serde::{Deserialize, Serialize};

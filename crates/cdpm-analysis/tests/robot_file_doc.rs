@@ -1,0 +1,80 @@
+//! The robot-file format is documented by the TOML example at the top of
+//! `src/robot_file.rs`. These tests read that example out of the source and parse it, and
+//! parse it again with each optional key it shows commented out switched on, so that the
+//! documentation cannot drift from the format.
+
+use cdpm_analysis::RobotDescription;
+
+const SOURCE: &str = include_str!("../src/robot_file.rs");
+
+/// The ```toml blocks of the module documentation (`//!` lines).
+fn toml_blocks() -> Vec<String> {
+    let mut blocks = Vec::new();
+    let mut current: Option<String> = None;
+    for line in SOURCE.lines().filter_map(|l| l.strip_prefix("//!")) {
+        let text = line.strip_prefix(' ').unwrap_or(line);
+        match (&mut current, text.trim()) {
+            (None, "```toml") => current = Some(String::new()),
+            (Some(_), "```") => blocks.push(current.take().unwrap()),
+            (Some(block), _) => {
+                block.push_str(text);
+                block.push('\n');
+            }
+            (None, _) => {}
+        }
+    }
+    assert!(current.is_none(), "unterminated ```toml block");
+    blocks
+}
+
+/// The lines of `block` that show an optional key commented out (`# key = value`), with
+/// their index, and the line switched on.
+fn commented_keys(block: &str) -> Vec<(usize, String)> {
+    block
+        .lines()
+        .enumerate()
+        .filter_map(|(i, l)| {
+            let rest = l.trim_start().strip_prefix("# ")?;
+            let (key, _) = rest.split_once(" = ")?;
+            key.chars()
+                .all(|c| c.is_ascii_lowercase() || c == '_')
+                .then(|| (i, rest.to_string()))
+        })
+        .collect()
+}
+
+#[test]
+fn the_documented_example_parses() {
+    let blocks = toml_blocks();
+    assert_eq!(blocks.len(), 1, "one example in the format's documentation");
+    let d = RobotDescription::from_toml_str(&blocks[0], "robot_file.rs documentation")
+        .unwrap_or_else(|e| panic!("the documented example does not parse: {e}"));
+    assert_eq!(d.name.as_deref(), Some("paper planar robot"));
+    assert_eq!(d.cables.len(), 2);
+    assert_eq!(d.cables[1].anchor, vec![1.0, 0.0]);
+    assert_eq!(d.log.joint_states, vec!["/joint_states".to_string()]);
+    assert_eq!(d.log.ground_truth, "/ground_truth");
+    // A robot can be built from it.
+    cdpm_analysis::DynRobot::new(d).unwrap();
+}
+
+#[test]
+fn every_optional_key_shown_is_a_key_of_the_format() {
+    let block = &toml_blocks()[0];
+    let keys = commented_keys(block);
+    assert!(keys.len() >= 10, "{keys:?}");
+    for (i, line) in keys {
+        let text: String = block
+            .lines()
+            .enumerate()
+            .map(|(j, l)| if j == i { line.as_str() } else { l })
+            .collect::<Vec<_>>()
+            .join("\n");
+        // Deserialisation only: some keys belong to other models than the example's
+        // (`attachment` to rigid bodies, `theta_offset` to spatial robots), which the
+        // validation of `from_toml_str` rejects with a message naming them.
+        if let Err(e) = toml::from_str::<RobotDescription>(&text) {
+            panic!("documented key `{line}` does not parse: {e}");
+        }
+    }
+}
