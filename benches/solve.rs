@@ -1,4 +1,4 @@
-//! Latency of one fusion step and of one warm-started solve (issue 2), for the paper's
+//! Latency of one fusion step and of one warm-started solve, for the paper's
 //! planar robot (2 cables, 2 DOF) and an 8-cable 6-DOF robot; lengths, angles, fusion;
 //! f64 and f32. Each warm-started solve starts from the previous sample's estimate along a
 //! periodic 1 kHz trajectory with sensor noise at the paper's σ.
@@ -7,7 +7,7 @@
 //! planar fused warm solve written out by hand for this one robot (scalar 2-D algebra, no
 //! validation, no damping safeguard, no covariance), with the same termination, checked
 //! to give the same poses. It measures how fast a warm-started Gauss–Newton solve of this
-//! problem can be on the machine, the floor under the issue's 100 ns target.
+//! problem can be on the machine. Results: `docs/performance.md`.
 
 use std::hint::black_box;
 

@@ -1,5 +1,5 @@
 //! How often does the lengths-only solver reach the true pose of CoGiRo (8 cables, 6 DOF)
-//! from a bad initial guess? (issue 2: ≥ 99.5 % of statically feasible poses.)
+//! from a bad initial guess? Results: `docs/performance.md` (convergence from far).
 //!
 //! Poses: position uniform in the box x ∈ [−5, 5], y ∈ [−3.5, 3.5], z ∈ [0.5, 3.5] m,
 //! ZYX Euler angles uniform in ±20°, kept when statically feasible for CoGiRo's 91 kg

@@ -1,4 +1,4 @@
-//! Guard of the CoGiRo convergence rate (issue 2): lengths only, initial errors up to
+//! Guard of the CoGiRo convergence rate: lengths only, initial errors up to
 //! ±1 m per axis and ±40° per ZYX angle, statically feasible poses. The example runs the
 //! full experiment; this test runs 400 poses in debug and requires the same ≥ 99.5 %.
 

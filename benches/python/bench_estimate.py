@@ -76,10 +76,8 @@ def main() -> int:
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # one core
     scale = 10 if args.quick else 1
     print(f"cdpm {cdpm.__version__}, Python {sys.version.split()[0]}, numpy {np.__version__}, one core")
-    planar = bench("planar point, 2 cables, fused", cdpm.Robot.planar_point([[0, 0], [1, 0]]), 1_000_000 // scale, args.repeats, args.tol, not args.gauss_newton)
-    six = bench("6-DOF, 8 cables (CoGiRo-like), fused", cogiro_like(), 200_000 // scale, args.repeats, args.tol, not args.gauss_newton)
-    print(f"targets: planar >= 1,000,000/s: {'met' if planar >= 1e6 else 'NOT met'}; "
-          f"6-DOF >= 200,000/s: {'met' if six >= 2e5 else 'NOT met'}")
+    bench("planar point, 2 cables, fused", cdpm.Robot.planar_point([[0, 0], [1, 0]]), 1_000_000 // scale, args.repeats, args.tol, not args.gauss_newton)
+    bench("6-DOF, 8 cables (CoGiRo-like), fused", cogiro_like(), 200_000 // scale, args.repeats, args.tol, not args.gauss_newton)
     return 0
 
 

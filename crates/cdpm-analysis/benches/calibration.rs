@@ -1,5 +1,5 @@
-//! Calibration speed (issue 7 targets: a 100,000-sample planar log in ≤ 5 s, a
-//! 10,000-sample 8-cable 6-DOF log in ≤ 30 s). `cargo bench -p cdpm-analysis --bench calibration`
+//! Calibration speed: a 100,000-sample planar log and a 10,000-sample 8-cable 6-DOF log.
+//! `cargo bench -p cdpm-analysis --bench calibration`; results in `docs/performance.md`.
 
 #[path = "../tests/calibration_sim/mod.rs"]
 mod sim;

@@ -1,5 +1,5 @@
-//! Error-region speed (issue 4 targets: one 2-D box ≤ 200 µs, a Fig. 5 map of 10,000 poses
-//! ≤ 5 s). `cargo bench -p cdpm-analysis --bench regions`
+//! Error-region speed: one box, and a Fig. 5 map of 10,000 poses.
+//! `cargo bench -p cdpm-analysis --bench regions`; results in `docs/performance.md`.
 //!
 //! - `box_2d/<method>/{auto,lp}`: the paper's planar robot at (0.5, −0.3), ±0.02 m, ±1.8°;
 //!   `auto` is the default path of `error_box` (exact polygon), `lp` `error_box_lp`.
@@ -8,8 +8,7 @@
 //!   [−0.02, 0.005] rad, where the mirrored-vertex shortcut cannot apply (2n LPs, not n).
 //! - `fig5_map`: `workspace_map` over a 100 × 100 `planar_grid` (lengths, angles and fused
 //!   region at each pose, on all cores), default (`auto`) and `BoxMethod::Lp` boxes.
-//! - `tensions`: the minimum-norm tension QP of the same spatial point robot (statics, also
-//!   issue 4).
+//! - `tensions`: the minimum-norm tension QP of the same spatial point robot (statics).
 
 use std::hint::black_box;
 

@@ -1,4 +1,4 @@
-//! Self-calibration on simulated logs with the paper's error sources (issue 7).
+//! Self-calibration on simulated logs with the paper's error sources.
 //!
 //! `cargo run --release -p cdpm-analysis --example calibrate_sim [planar_samples] [spatial_samples]`
 //!

@@ -1,4 +1,4 @@
-//! Self-calibration from a log (issue 7): sensor offsets, optionally anchors, anchor-frame
+//! Self-calibration from a log: sensor offsets, optionally anchors, anchor-frame
 //! rotations and a length scale, estimated together with every pose of the log.
 //!
 //! ## Sensor model (the robot file's fields)

@@ -1,4 +1,4 @@
-//! Self-calibration (issue 7): recovery of simulated offsets, accuracy after calibration,
+//! Self-calibration: recovery of simulated offsets, accuracy after calibration,
 //! robustness to outliers, gauge and observability reporting, errors, robot-file round trip.
 
 mod calibration_sim;

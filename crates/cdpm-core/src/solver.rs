@@ -70,10 +70,9 @@ pub struct SolverOptions<T> {
     /// `AᵀW²A − Σ w² r ∇²h` (the second derivatives of the measurements weighted by
     /// their residuals; [`NormalEquations::hessian`](crate::NormalEquations)), where it
     /// is positive definite, and converge quadratically. Fast Gauss–Newton solves (fused,
-    /// lengths only) never pay for the second derivatives. Measured: angles-only warm
-    /// solves on CoGiRo 5.45 → 4.13 iterations, `cdpm fuse` on a simulated CoGiRo log
-    /// 11.4 → 4.3. The optimum is the same and the covariance is always `(AᵀW²A)⁻¹`;
-    /// `false` is plain Gauss–Newton, as in the paper.
+    /// lengths only) never pay for the second derivatives; the iterations saved are in
+    /// `docs/performance.md` (Newton steps). The optimum is the same and the covariance is
+    /// always `(AᵀW²A)⁻¹`; `false` is plain Gauss–Newton, as in the paper.
     pub newton: bool,
 }
 

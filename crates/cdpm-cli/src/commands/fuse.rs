@@ -47,11 +47,10 @@ a damaged chunk, message by message. The poses get chunks of their own.
 
 Speed and size: the reader, each estimator, the chunk compressors and the file writer run on \
 their own threads; --sequential runs them in turn on one thread and writes the same bytes. \
-After the solver, compression is most of the work. Measured on a CoGiRo log (README), \
-relative to the defaults (zstd level 1 for JSON chunks, -3 for pose chunks: 1.3 KB per \
-sample): --pose-compression-level 1: 10 % more work, 2 % smaller; --compression-level -3 \
---pose-compression-level -7: 8 % less work, 19 % larger; --compression lz4: as much work, \
-24 % larger; --compression none: 29 % less work, 2.1 x the size.
+After the solver, compression is most of the work: the defaults are zstd level 1 for JSON \
+chunks and -3 for pose chunks; higher levels give smaller files for more work, lower levels \
+and --compression none the opposite, lz4 is larger for about as much work (measured: \
+docs/performance.md in the repository).
 
 Ground truth: with a geometry_msgs/msg/PoseStamped topic (default /ground_truth), the rms and \
 max position error per estimator are printed, raw (Table I of the paper) and after removing the \

@@ -1,12 +1,10 @@
 //! The output file: written once, front to back, and not kept in the page cache.
 //!
-//! `fuse` writes gigabytes (1.3 KB per sample and estimator set: 4.7 GB for a 1-hour 1 kHz
-//! log) that nobody reads back during the run. Left to the kernel, those pages pile up in
-//! the page cache until writeback throttles the writer, and on this project's VM the
-//! writing process then spends 12–16 s of system time on 4.6 GB (measured with a plain
-//! `write` loop: 14–18 s wall) against 1.4 s when every 64 MiB written is synced and then
-//! dropped from the cache (3.4–3.7 s wall) — and `cdpm fuse` over the 1-hour log spent
-//! 12.6–14 s of its 63 s CPU time there. So every [`WINDOW`] bytes the file is synced
+//! `fuse` writes gigabytes that nobody reads back during the run. Left to the kernel, those
+//! pages pile up in the page cache until writeback throttles the writer, which then spends
+//! many times more system time than when every 64 MiB written is synced and dropped from the
+//! cache (measured with a plain `write` loop and with `cdpm fuse` over a 1-hour log:
+//! `docs/performance.md`, "Output write-back"). So every [`WINDOW`] bytes the file is synced
 //! (`fdatasync`, which the final `fsync` before the rename would do anyway) and, where the
 //! platform has `posix_fadvise`, the synced range is declared not needed.
 //!
