@@ -7,8 +7,11 @@ import json
 import math
 import tomllib
 
+import numpy as np
 import pytest
 from mcap_ros2.writer import Writer as Ros2Writer
+
+import cdpm
 
 from conftest import (
     PLANAR_JOINTS, T0, joint_state, planar_measure, planar_pose_stamped, planar_robot_toml,
@@ -25,6 +28,16 @@ def truth_xy(i):
     return 0.5 + 0.25 * math.sin(i / 40), -0.6 + 0.2 * math.cos(i / 23)
 
 
+def readings(i):
+    """The raw readings of sample `i`, in PLANAR_JOINTS order: the true values, the offsets
+    and a small deterministic noise."""
+    x, y = truth_xy(i)
+    l1, l2, p1, p2 = planar_measure(x, y)
+    e = 1e-4 * math.sin(7.3 * i)
+    return [l1 + LENGTH_OFFSETS[0] + e, p1 + PHI_OFFSETS[0] - e,
+            l2 + LENGTH_OFFSETS[1] - e, p2 + PHI_OFFSETS[1] + e]
+
+
 def write_offset_bag(path, n=800):
     with open(path, "wb") as f:
         w = Ros2Writer(f, chunk_size=4096)
@@ -32,11 +45,7 @@ def write_offset_bag(path, n=800):
         for i in range(n):
             t = T0 + i * 10_000_000
             x, y = truth_xy(i)
-            l1, l2, p1, p2 = planar_measure(x, y)
-            # Small deterministic "noise".
-            e = 1e-4 * math.sin(7.3 * i)
-            pos = [l1 + LENGTH_OFFSETS[0] + e, p1 + PHI_OFFSETS[0] - e,
-                   l2 + LENGTH_OFFSETS[1] - e, p2 + PHI_OFFSETS[1] + e]
+            pos = readings(i)
             w.write_message("/joint_states", js, joint_state(t, PLANAR_JOINTS, pos), log_time=t)
             w.write_message("/ground_truth", ps, planar_pose_stamped(t, x, y), log_time=t)
         w.finish()
@@ -66,9 +75,17 @@ def test_calibrate_recovers_offsets_and_improves_fusion(run_cdpm, robot, tmp_pat
     assert "400 used" in r.stderr
     doc = tomllib.loads(cal.read_text())
     cables = doc["cable"]
+    # The command calibrates with the library: `cdpm.calibrate` on the 400 samples it keeps
+    # (every other one) gives the same offsets.
+    raw = np.array([readings(i) for i in range(0, 800, 2)])
+    _, report = cdpm.calibrate(cdpm.Robot.from_toml(robot), raw[:, [0, 2]], raw[:, [1, 3]])
+    lib = {p["name"]: p["estimate"] for p in report["parameters"]}
     for i in range(2):
-        assert abs(cables[i]["length_offset"] - LENGTH_OFFSETS[i]) < 2e-3
-        assert abs(cables[i]["phi_offset"] - PHI_OFFSETS[i]) < 5e-3
+        for kind, true in [("length", LENGTH_OFFSETS[i]), ("phi", PHI_OFFSETS[i])]:
+            value = cables[i][f"{kind}_offset"]
+            assert value == pytest.approx(lib[f"cable[{i}].{kind}_offset"], rel=1e-9, abs=1e-12)
+            # The noise is at most 1e-4 on any reading.
+            assert abs(value - true) < 1e-4, (i, kind, value, true)
     nominal = fusion_rms(run_cdpm, bag, robot, tmp_path, "nominal")
     calibrated = fusion_rms(run_cdpm, bag, cal, tmp_path, "calibrated")
     assert calibrated < 0.3 * nominal, (nominal, calibrated)

@@ -8,12 +8,15 @@ import math
 import numpy as np
 import pytest
 from mcap.reader import make_reader
+from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
 from mcap.writer import Writer as McapWriter
 from mcap_ros2.decoder import DecoderFactory
 from mcap_ros2.writer import Writer as Ros2Writer
 
+import cdpm
 from conftest import (
-    PLANAR_JOINTS, T0, joint_state, planar_measure, planar_pose_stamped, planar_robot_toml,
+    PLANAR_JOINTS, REPO, T0, joint_state, planar_measure, planar_pose_stamped, planar_robot_toml,
     register_msgdefs,
 )
 
@@ -67,6 +70,47 @@ def read_all(path):
                 decoded = json.loads(message.data)
             out.setdefault(channel.topic, []).append((schema, channel, message, decoded))
     return out
+
+
+def stamp_ns(msg):
+    return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+
+
+def nearest(stamped, t, tolerance_ns=500_000):
+    """The message of `stamped` ({stamp: message}) nearest to `t` within the tolerance."""
+    keys = np.array(sorted(stamped))
+    k = keys[np.argmin(np.abs(keys - t))]
+    return stamped[k] if abs(k - t) <= tolerance_ns else None
+
+
+def joint_values(messages, cables, kinds):
+    """{stamp: {(cable, kind): value}} of decoded JointState messages."""
+    out = {}
+    for *_, msg in messages:
+        values = dict(zip(msg.name, msg.position))
+        out[stamp_ns(msg)] = {(i, k): values.get(f"cable{i + 1}_{k}", np.nan)
+                              for i in range(cables) for k in kinds}
+    return out
+
+
+def estimates_and_truth(by_topic, estimator):
+    """The estimator's poses as (stamp, position, rotation vector), and the ground truth
+    positions by stamp, decoded by the official reader."""
+    poses = []
+    for *_, msg in by_topic[f"/cdpm/{estimator}"]:
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        poses.append((stamp_ns(msg), np.array([p.x, p.y, p.z]),
+                      Rotation.from_quat([q.x, q.y, q.z, q.w]).as_rotvec()))
+    truth = {stamp_ns(msg): np.array([msg.pose.position.x, msg.pose.position.y,
+                                      msg.pose.position.z])
+             for *_, msg in by_topic["/ground_truth"]}
+    return poses, truth
+
+
+def rms_cm(poses, truth, dims):
+    """The rms position error [cm] against the nearest ground truth within 0.5 ms."""
+    e = [p[:dims] - nearest(truth, t)[:dims] for t, p, _ in poses if nearest(truth, t) is not None]
+    return 100 * math.sqrt(np.mean([v @ v for v in e])), len(e)
 
 
 @pytest.fixture
@@ -186,6 +230,9 @@ def test_no_measurements_exit_1(run_cdpm, robot, tmp_path):
 
 
 def test_simulate_reproducible_and_fusable(run_cdpm, tmp_path):
+    """The paper's robot with every simulated error source: each fused pose is the optimum
+    of eq. (19) for the measurements of its message, computed independently by SciPy, and
+    the reported rms is the one of those poses against the ground truth."""
     a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
     for p in (a, b):
         r = run_cdpm("simulate", "--robot", "builtin:paper_planar", "-o", p, "--samples", 500,
@@ -204,10 +251,33 @@ def test_simulate_reproducible_and_fusable(run_cdpm, tmp_path):
     assert r.returncode == 0, r.stderr
     rep = json.loads((tmp_path / "r.json").read_text())
     fusion = [e for e in rep["estimators"] if e["estimator"] == "fusion"][0]
-    assert 0.1 < fusion["errors"]["raw"]["rms_cm"] < 10
+
+    # The robot file's σ; anchors (0, 0), (1, 0); default anchor frames (docs/conventions.md).
+    sl, sa = 0.01, 0.0349
+    measured = joint_values(js, 2, ["length", "phi"])
+    fused = read_all(out)
+    poses, truth = estimates_and_truth(fused, "fusion")
+    assert len(poses) == fusion["converged"] >= 490
+    for t, p, _ in poses:
+        z = measured[t]
+
+        def residuals(x):
+            h = {(0, "length"): math.hypot(x[0], x[1]), (1, "length"): math.hypot(1 - x[0], x[1]),
+                 (0, "phi"): math.atan2(x[0], -x[1]), (1, "phi"): math.atan2(1 - x[0], -x[1])}
+            return np.array([(z[k] - h[k]) / (sl if k[1] == "length" else sa)
+                             for k in h if not math.isnan(z[k])])
+
+        ref = least_squares(residuals, nearest(truth, t)[:2], xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        assert np.abs(p[:2] - ref.x).max() < 1e-6, (t, p, ref.x)
+    rms, matched = rms_cm(poses, truth, 2)
+    assert fusion["errors"]["raw"]["samples"] == matched
+    assert fusion["errors"]["raw"]["rms_cm"] == pytest.approx(rms, rel=1e-9)
 
 
 def test_simulate_split_and_spatial(run_cdpm, tmp_path):
+    """CoGiRo, lengths and angles on separate topics: each fused pose, paired from the two
+    messages, is the optimum of the library's estimator for them (a solve started at it
+    stays there), and the reported rms is the one of those poses."""
     p = tmp_path / "s.mcap"
     r = run_cdpm("simulate", "--robot", "builtin:cogiro", "-o", p, "--samples", 200,
                  "--split-topics")
@@ -223,7 +293,30 @@ def test_simulate_split_and_spatial(run_cdpm, tmp_path):
     assert rep["input_counts"]["samples"] == 200
     fusion = [e for e in rep["estimators"] if e["estimator"] == "fusion"][0]
     assert fusion["converged"] >= 195
-    assert fusion["errors"]["raw"]["rms_cm"] < 20
+
+    robot = cdpm.Robot.from_toml(REPO / "crates/cdpm-cli/robots/cogiro.toml")
+    m = robot.cables
+    lengths_by_t = joint_values(by_topic["/joint_states/lengths"], m, ["length"])
+    angles_by_t = joint_values(by_topic["/joint_states/angles"], m, ["theta", "phi"])
+    poses, truth = estimates_and_truth(read_all(out), "fusion")
+    assert len(poses) == fusion["converged"]
+    lengths = np.full((len(poses), m), np.nan)
+    angles = np.full((len(poses), m, 2), np.nan)
+    for k, (t, _, _) in enumerate(poses):
+        lz, az = nearest(lengths_by_t, t), nearest(angles_by_t, t)
+        for i in range(m):
+            if lz is not None:
+                lengths[k, i] = lz[(i, "length")]
+            if az is not None:
+                angles[k, i] = [az[(i, "theta")], az[(i, "phi")]]
+    x0 = np.array([np.concatenate([p, rv]) for _, p, rv in poses])
+    again = robot.estimate(lengths, angles, x0=x0, warm_start=False)
+    assert again.converged.all()
+    assert np.abs(again.poses[:, :3] - x0[:, :3]).max() < 1e-6
+    assert np.abs(again.poses[:, 3:] - x0[:, 3:]).max() < 1e-6
+    rms, matched = rms_cm(poses, truth, 3)
+    assert fusion["errors"]["raw"]["samples"] == matched
+    assert fusion["errors"]["raw"]["rms_cm"] == pytest.approx(rms, rel=1e-9)
 
 
 def test_demo(run_cdpm, tmp_path):

@@ -29,6 +29,31 @@ def simulate(robot: cdpm.Robot, poses: np.ndarray, lo: np.ndarray, ao: np.ndarra
     return lengths, angles
 
 
+def derived_offset_std(robot: cdpm.Robot, truth: np.ndarray, sl: float, sa: float) -> dict[str, float]:
+    """The standard deviation of every sensor offset that Gaussian noise (σ_l, σ_a) on each
+    reading leaves when the offsets are estimated together with every pose of `truth`, to
+    first order: the inverse of the Schur complement Σ_k (W − W H (HᵀWH)⁻¹ HᵀW), with H the
+    readings' derivative by the pose from central differences of `measure` (independent of
+    the calibration code)."""
+    n, m = robot.dof, robot.cables
+
+    def readings(x: np.ndarray) -> np.ndarray:
+        lengths, angles = robot.measure(x)
+        return np.concatenate([lengths[:, :, None], angles.reshape(len(x), m, -1)], axis=2).reshape(len(x), -1)
+
+    per_cable = readings(truth[:1]).shape[1] // m
+    h = 1e-6
+    jac = np.stack([(readings(truth + h * e) - readings(truth - h * e)) / (2 * h) for e in np.eye(n)], axis=2)
+    w = np.tile([sl**-2] + [sa**-2] * (per_cable - 1), m)
+    info = np.zeros((len(w), len(w)))
+    for hk in jac:
+        hw = hk.T * w
+        info += np.diag(w) - hw.T @ np.linalg.solve(hw @ hk, hw)
+    sigma = np.sqrt(np.diag(np.linalg.inv(info)))
+    kinds = ["length", "phi"] if per_cable == 2 else ["length", "theta", "phi"]
+    return {f"cable[{i}].{k}_offset": sigma[per_cable * i + j] for i in range(m) for j, k in enumerate(kinds)}
+
+
 def rms(e: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum(e**2, axis=-1))))
 
@@ -48,17 +73,23 @@ def test_planar_offsets_recovered_and_fused_estimate_improves() -> None:
     assert report["poses"].shape == (200, 2)
     assert report["samples_used"] == 200
     est = {p["name"]: p for p in report["parameters"]}
-    for i in range(2):
-        p = est[f"cable[{i}].length_offset"]
-        assert p["estimate"] == pytest.approx(length_offsets[i], abs=5e-4)
-        assert p["std_dev"] < 5e-4 and p["observable"]
-        q = est[f"cable[{i}].phi_offset"]
-        assert q["estimate"] == pytest.approx(phi_offsets[i], abs=math.radians(0.05))
+    sigma = derived_offset_std(nominal, truth, 1e-4, 2e-4)
+    true = {"cable[0].length_offset": length_offsets[0], "cable[1].length_offset": length_offsets[1],
+            "cable[0].phi_offset": phi_offsets[0], "cable[1].phi_offset": phi_offsets[1]}
+    assert set(est) == set(true) == set(sigma)
+    for name, value in true.items():
+        p = est[name]
+        assert p["observable"]
+        assert abs(p["estimate"] - value) < 4.5 * sigma[name], (name, p, sigma[name])
+        assert p["std_dev"] == pytest.approx(sigma[name], rel=0.1), name
     # the calibrated robot carries the offsets
     d = calibrated.to_dict()
     assert d["cable"][0]["length_offset"] == pytest.approx(est["cable[0].length_offset"]["estimate"])
-    # the residual σ matches the simulated noise (the robot's σ are the noise's)
-    assert 0.7 < report["residual_sigma"] < 1.4
+    # The residual σ matches the simulated noise (the robot's σ are the noise's): σ̂² is
+    # χ²(dof)/dof, whose square root has a standard deviation of 1/√(2 dof).
+    dof = report["residuals"] - 2 * report["samples_used"] - len(report["parameters"])
+    assert dof == 200 * 4 - 200 * 2 - 4
+    assert abs(report["residual_sigma"] - 1) < 4.5 / math.sqrt(2 * dof)
 
     # fresh poses: the calibrated fused estimate beats the nominal one against the truth
     test = planar_trajectory(50, rng)
@@ -79,11 +110,13 @@ def test_spatial_offsets_recovered() -> None:
     lengths, angles = simulate(nominal, truth, lo, ao, rng)
     calibrated, report = cdpm.calibrate(nominal, lengths, angles, loss="squared")
     assert report["converged"]
-    est = {p["name"]: p["estimate"] for p in report["parameters"]}
+    est = {p["name"]: p for p in report["parameters"]}
+    sigma = derived_offset_std(nominal, truth, 1e-4, 2e-4)
     for i in range(4):
-        assert est[f"cable[{i}].length_offset"] == pytest.approx(lo[i], abs=5e-4)
-        assert est[f"cable[{i}].theta_offset"] == pytest.approx(ao[i, 0], abs=1e-3)
-        assert est[f"cable[{i}].phi_offset"] == pytest.approx(ao[i, 1], abs=1e-3)
+        for name, value in [("length", lo[i]), ("theta", ao[i, 0]), ("phi", ao[i, 1])]:
+            key = f"cable[{i}].{name}_offset"
+            assert abs(est[key]["estimate"] - value) < 4.5 * sigma[key], (key, est[key], sigma[key])
+            assert est[key]["std_dev"] == pytest.approx(sigma[key], rel=0.1), key
     test = spatial_trajectory(30, rng)
     tl, ta = simulate(nominal, test, lo, ao, rng)
     e_nom = nominal.estimate(tl, ta).poses - test

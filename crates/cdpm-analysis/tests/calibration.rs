@@ -38,16 +38,45 @@ fn planar_case(
     (nominal, faulty, log)
 }
 
-/// Every offset of `truth` is estimated within 5σ.
-fn assert_offsets_recovered(r: &CalibrationReport, truth: &RobotDescription) {
-    for (name, truth) in offsets_of(truth) {
-        let p = r.parameter(&name).unwrap();
+/// The true value of `p` in `truth` (the description that simulated the log).
+fn true_value(truth: &RobotDescription, p: sim::Param) -> f64 {
+    let c = |i: usize| &truth.cables[i];
+    match p {
+        sim::Param::LengthOffset(i) => c(i).length_offset.unwrap_or(0.0),
+        sim::Param::ThetaOffset(i) => c(i).theta_offset.unwrap_or(0.0),
+        sim::Param::PhiOffset(i) => c(i).phi_offset.unwrap_or(0.0),
+        sim::Param::LengthScale => truth.length_scale.unwrap_or(1.0),
+    }
+}
+
+/// Every parameter in `params` is estimated within 4.5 σ of its true value, σ being the
+/// standard deviation that the simulated noise and the trajectory `poses` leave
+/// ([`sim::derived_std_devs`], not the estimator's own). With `std_dev_within` the
+/// report's σ must also agree with that σ to this relative tolerance.
+fn assert_recovered(
+    r: &CalibrationReport,
+    truth: &RobotDescription,
+    poses: &[f64],
+    params: &[sim::Param],
+    std_dev_within: Option<f64>,
+) {
+    let derived = sim::derived_std_devs(truth, poses, params);
+    for (&p, sigma) in params.iter().zip(derived) {
+        let name = p.name();
+        let est = r.parameter(&name).unwrap();
+        let truth = true_value(truth, p);
         assert!(
-            (p.estimate - truth).abs() < 5.0 * p.std_dev,
-            "{name}: {} vs {truth} ± {}",
-            p.estimate,
-            p.std_dev
+            (est.estimate - truth).abs() < 4.5 * sigma,
+            "{name}: {} vs {truth}, σ {sigma}",
+            est.estimate
         );
+        if let Some(tol) = std_dev_within {
+            assert!(
+                (est.std_dev / sigma - 1.0).abs() < tol,
+                "{name}: reported σ {} vs {sigma} from the simulated noise",
+                est.std_dev
+            );
+        }
     }
 }
 
@@ -77,7 +106,7 @@ fn planar_offsets_recovered_and_accuracy_beats_table_ii() {
     for (name, _) in offsets_of(&faulty) {
         assert!(r.parameter(&name).unwrap().observable, "{name}");
     }
-    assert_offsets_recovered(r, &faulty);
+    assert_recovered(r, &faulty, &log.truth, &sim::offsets(&faulty), Some(0.1));
     let (rms0, _, _) = sim::fused_error(&nominal, &log);
     let (rms1, max1, failed) = sim::fused_error(&cal.robot, &log);
     assert_eq!(failed, 0);
@@ -98,7 +127,7 @@ fn spatial_8_cables_offsets_recovered() {
     let r = &cal.report;
     assert!(r.converged);
     assert_eq!(r.rank, 24);
-    assert_offsets_recovered(r, &faulty);
+    assert_recovered(r, &faulty, &log.truth, &sim::offsets(&faulty), Some(0.1));
     let (rms1, max1, _) = sim::fused_error(&cal.robot, &log);
     assert!(rms1 < 0.004 && max1 < 0.01, "rms {rms1} max {max1}");
 }
@@ -164,7 +193,8 @@ fn outliers_are_downweighted() {
     for cal in [&huber, &cauchy] {
         let r = &cal.report;
         assert!(r.downweighted > 30, "{}", r.downweighted);
-        assert_offsets_recovered(r, &faulty);
+        // The outliers cost the robust estimators some efficiency: no σ comparison.
+        assert_recovered(r, &faulty, &log.truth, &sim::offsets(&faulty), None);
     }
 }
 
@@ -250,8 +280,10 @@ fn length_scale_is_estimated() {
         ..CalibrationOptions::default()
     };
     let cal = calibrate(&nominal, &log.data(), &opts).unwrap();
+    let mut params = sim::offsets(&faulty);
+    params.push(sim::Param::LengthScale);
+    assert_recovered(&cal.report, &faulty, &log.truth, &params, Some(0.1));
     let p = cal.report.parameter("length_scale").unwrap();
-    assert!((p.estimate - 1.01).abs() < 5.0 * p.std_dev, "{p:?}");
     assert_eq!(cal.robot.length_scale, Some(p.estimate));
 }
 

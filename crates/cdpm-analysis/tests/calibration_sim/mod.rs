@@ -213,3 +213,105 @@ pub fn fused_error(robot: &RobotDescription, log: &SimLog) -> (f64, f64, usize) 
         failed,
     )
 }
+
+/// A calibrated parameter, for [`derived_std_devs`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Param {
+    LengthOffset(usize),
+    ThetaOffset(usize),
+    PhiOffset(usize),
+    LengthScale,
+}
+
+impl Param {
+    /// The name the calibration report gives it.
+    pub fn name(self) -> String {
+        match self {
+            Param::LengthOffset(i) => format!("cable[{i}].length_offset"),
+            Param::ThetaOffset(i) => format!("cable[{i}].theta_offset"),
+            Param::PhiOffset(i) => format!("cable[{i}].phi_offset"),
+            Param::LengthScale => "length_scale".into(),
+        }
+    }
+}
+
+/// Every offset of `d`'s sensors, in the report's order.
+pub fn offsets(d: &RobotDescription) -> Vec<Param> {
+    let planar = matches!(
+        d.model,
+        cdpm_analysis::robot_file::ModelName::PlanarPoint
+            | cdpm_analysis::robot_file::ModelName::PlanarRigid
+    );
+    let mut out = Vec::new();
+    for i in 0..d.cables.len() {
+        out.push(Param::LengthOffset(i));
+        if !planar {
+            out.push(Param::ThetaOffset(i));
+        }
+        out.push(Param::PhiOffset(i));
+    }
+    out
+}
+
+/// The standard deviations of `params` that the noise of [`simulate`] (σ = [`SIGMA_LENGTH`],
+/// [`SIGMA_ANGLE_DEG`] on every reading) leaves when they are estimated together with every
+/// pose of `truth`, to first order: the inverse of the Schur complement
+/// `Σ_k Bᵀ (W − W H (Hᵀ W H)⁻¹ Hᵀ W) B` over the samples, with `H` the readings' derivative
+/// by the pose (central differences of `measure`, independent of the calibration code and
+/// of the analytic Jacobians) and `B` by the parameters (1 for an offset, `ρ` for the scale).
+pub fn derived_std_devs(robot: &RobotDescription, truth: &[f64], params: &[Param]) -> Vec<f64> {
+    use nalgebra::{DMatrix, DVector};
+    let r = DynRobot::new(robot.clone()).unwrap();
+    let (m, n) = (r.cables(), r.dof());
+    let planar = offsets(robot).len() == 2 * m;
+    // Readings in use: (cable, 0 = length / 1 = θ / 2 = φ), as `measure` lays them out.
+    let readings: Vec<(usize, usize)> = (0..m)
+        .flat_map(|i| {
+            let kinds: &[usize] = if planar { &[0, 2] } else { &[0, 1, 2] };
+            kinds.iter().map(move |&k| (i, k))
+        })
+        .collect();
+    let w = DVector::from_iterator(
+        readings.len(),
+        readings.iter().map(|&(_, k)| {
+            let s = if k == 0 { SIGMA_LENGTH } else { SIGMA_ANGLE_DEG.to_radians() };
+            1.0 / (s * s)
+        }),
+    );
+    let wm = DMatrix::from_diagonal(&w);
+    let mut info = DMatrix::<f64>::zeros(params.len(), params.len());
+    let h = 1e-6;
+    for x in truth.chunks(n) {
+        let z = r.measure(x).unwrap();
+        let mut hm = DMatrix::<f64>::zeros(readings.len(), n);
+        for j in 0..n {
+            let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+            xp[j] += h;
+            xm[j] -= h;
+            let (zp, zm) = (r.measure(&xp).unwrap(), r.measure(&xm).unwrap());
+            for (row, &(i, k)) in readings.iter().enumerate() {
+                hm[(row, j)] = (zp[3 * i + k] - zm[3 * i + k]) / (2.0 * h);
+            }
+        }
+        let mut b = DMatrix::<f64>::zeros(readings.len(), params.len());
+        for (row, &(i, k)) in readings.iter().enumerate() {
+            for (c, p) in params.iter().enumerate() {
+                b[(row, c)] = match (*p, k) {
+                    (Param::LengthOffset(pi), 0) | (Param::ThetaOffset(pi), 1) | (Param::PhiOffset(pi), 2)
+                        if pi == i =>
+                    {
+                        1.0
+                    }
+                    (Param::LengthScale, 0) => z[3 * i],
+                    _ => 0.0,
+                };
+            }
+        }
+        let hw = hm.transpose() * &wm;
+        let pose_info = (&hw * &hm).try_inverse().unwrap();
+        let projected = &wm - hw.transpose() * pose_info * &hw;
+        info += b.transpose() * projected * &b;
+    }
+    let cov = info.try_inverse().expect("parameters not identifiable from the log");
+    (0..params.len()).map(|c| cov[(c, c)].sqrt()).collect()
+}

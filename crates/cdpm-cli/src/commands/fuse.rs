@@ -1017,8 +1017,102 @@ mod tests {
         assert!(out.exists());
     }
 
+    /// √(trace of the position block of `(AᵀΣ⁻¹A)⁻¹`) at `pose`: the rms position error an
+    /// estimator has when every measurement it uses carries white noise at the robot
+    /// file's σ. Derived from the Jacobian rows and the σ alone, independently of the
+    /// solver and of the pipeline.
+    fn predicted_rms(robot: &DynRobot, pose: &[f64], method: Method) -> f64 {
+        let d = robot.description();
+        assert!(d.cables.iter().all(|c| c.sigma_length.is_none()
+            && c.sigma_theta.is_none()
+            && c.sigma_phi.is_none()));
+        assert_eq!((d.alpha_length, d.alpha_angle), (1.0, 1.0));
+        let rows = robot.jacobian(pose, method).unwrap();
+        let n = robot.dof();
+        let mut info = nalgebra::DMatrix::<f64>::zeros(n, n);
+        for (r, (_, m)) in rows.labels.iter().enumerate() {
+            let sigma = match m {
+                cdpm_core::Measurement::Length => d.sigma_length,
+                _ => d.sigma_angle,
+            };
+            let a = rows.a.row(r);
+            info += a.transpose() * a / (sigma * sigma);
+        }
+        let p = info.try_inverse().unwrap();
+        let dims = if robot.model().is_planar() { 2 } else { 3 };
+        (0..dims).map(|k| p[(k, k)]).sum::<f64>().sqrt()
+    }
+
+    /// White noise at the robot file's σ on every length and angle, nothing else, the
+    /// platform held at the workspace centre (the simulation's `--amplitude 0`; rigid
+    /// bodies still turn slowly: `rotations` lists the corners of the rotation vectors the
+    /// simulation visits). Each estimator's rms position error over the 300 samples must be
+    /// within ±15 % of the error the covariance predicts: the mean of 300 squared errors
+    /// has a relative standard deviation of at most √(2/300) = 8 %, the rms half that, so
+    /// the band is more than 3.5 σ wide, and a solver, pairing or metric off by 15 % fails.
+    fn white_noise_errors_match_the_covariance(spec: &str, rotations: &[[f64; 3]]) -> FuseReport {
+        let dir = tempfile::tempdir().unwrap();
+        let robot = robot::load(Path::new(spec)).unwrap();
+        let d = robot.description();
+        let errors = ErrorModel {
+            length_noise: d.sigma_length,
+            angle_noise: d.sigma_angle,
+            ..ErrorModel::none()
+        };
+        let sim = dir.path().join("sim.mcap");
+        let args = SimulateArgs {
+            amplitude: Some(0.0),
+            ..sim_args(spec, sim.clone(), errors, false)
+        };
+        simulate(&args, &robot).unwrap();
+        let out = dir.path().join("out.mcap");
+        let r = fuse(&fuse_args(spec, sim, out, &[]), &robot).unwrap();
+        assert_eq!(r.ground_truth_matched, 300);
+        let centre = robot::workspace_centre(&robot);
+        for e in &r.estimators {
+            assert_eq!(e.converged, 300, "{:?}", e.estimator);
+            let predicted: Vec<f64> = rotations
+                .iter()
+                .map(|rot| {
+                    let mut pose = centre.clone();
+                    if pose.len() == 6 {
+                        pose[3..].copy_from_slice(rot);
+                    }
+                    predicted_rms(&robot, &pose, e.estimator.method())
+                })
+                .collect();
+            let lo = predicted.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = predicted.iter().copied().fold(0.0, f64::max);
+            let rms = e.errors.as_ref().unwrap().raw.rms_cm / 100.0;
+            assert!(
+                (0.85 * lo..=1.15 * hi).contains(&rms),
+                "{spec} {:?}: rms {rms} m, predicted {lo}..{hi} m",
+                e.estimator
+            );
+        }
+        r
+    }
+
     #[test]
-    fn noisy_spatial_log_and_damage() {
+    fn planar_white_noise_errors_match_the_covariance() {
+        white_noise_errors_match_the_covariance("builtin:paper_planar", &[[0.0; 3]]);
+    }
+
+    #[test]
+    fn spatial_white_noise_errors_match_the_covariance() {
+        let mut corners = vec![];
+        for rx in [-0.03, 0.03] {
+            for ry in [-0.06, 0.0] {
+                for rz in [-0.1, 0.1] {
+                    corners.push([rx, ry, rz]);
+                }
+            }
+        }
+        white_noise_errors_match_the_covariance("builtin:cogiro", &corners);
+    }
+
+    #[test]
+    fn spatial_log_cut_in_its_only_chunk_writes_nothing() {
         let dir = tempfile::tempdir().unwrap();
         let spec = "builtin:cogiro";
         let robot = robot::load(Path::new(spec)).unwrap();
@@ -1029,11 +1123,9 @@ mod tests {
         )
         .unwrap();
         let out = dir.path().join("out.mcap");
-        let r = fuse(&fuse_args(spec, sim.clone(), out, &[]), &robot).unwrap();
-        let fusion = &r.estimators[2];
-        assert!(fusion.converged >= 295);
-        let err = fusion.errors.as_ref().unwrap();
-        assert!(err.raw.rms_cm > 0.01 && err.raw.rms_cm < 20.0, "{err:?}");
+        let whole = fuse(&fuse_args(spec, sim.clone(), out, &[]), &robot).unwrap();
+        assert!(whole.read_error.is_none());
+        finish_status(&whole).unwrap();
         // Cut inside its only chunk: no sample can be read, so the run fails with the
         // reader's error and writes nothing (a cut log with readable samples is processed:
         // pipeline's tests).
