@@ -50,11 +50,9 @@ def stacked(robot: cdpm.Robot, l: np.ndarray, a: np.ndarray, method: str) -> np.
 
 def scipy_solve(robot: cdpm.Robot, z: np.ndarray, x0: np.ndarray, method: str) -> np.ndarray:
     w = reference_weights(robot, method)
-    is_angle = np.array(
-        [False] * 0
-        + [k for _ in range(robot.cables) for k in ([False] if method != "angles" else [])
-           + ([True] * (1 if robot.model.startswith("planar") else 2) if method != "lengths" else [])]
-    )
+    angles_per_cable = 1 if robot.model.startswith("planar") else 2
+    per_cable = ([False] if method != "angles" else []) + ([True] * angles_per_cable if method != "lengths" else [])
+    is_angle = np.array(per_cable * robot.cables)
 
     def res(x: np.ndarray) -> np.ndarray:
         r = z - reference_h(robot, x, method)

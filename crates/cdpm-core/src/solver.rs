@@ -56,8 +56,8 @@ pub struct SolverOptions<T> {
     /// of F and keeps the lowest cost. At the true pose with Gaussian noise of standard
     /// deviation σ the cost is χ²-distributed with (used − N) degrees of freedom, so the
     /// default factor 2 restarts about one true minimum in 10⁴ (fused 8-cable robot),
-    /// where a factor 1 would restart one in seven; on CoGiRo from far starts it keeps
-    /// 99.9 % of solves at the true pose (`examples/cogiro_convergence.rs`). `None`
+    /// where a factor 1 would restart one in seven. What restarts buy from far starts on
+    /// CoGiRo: `examples/cogiro_convergence.rs`, results in `docs/performance.md`. `None`
     /// disables restarts (a bounded worst-case time for hard real-time loops).
     pub restart_cost: Option<T>,
     /// Newton steps where Gauss–Newton is slow (default `true`). Gauss–Newton converges

@@ -183,8 +183,8 @@ pub struct FuseArgs {
     /// fast level.
     #[arg(long, value_name = "LEVEL", default_value_t = -3, allow_negative_numbers = true)]
     pub pose_compression_level: i32,
-    /// Uncompressed size of the output's chunks in bytes (from 256 KiB to 4 MiB, size and time
-    /// change by less than 1 %).
+    /// Uncompressed size of the output's chunks in bytes (size and time depend little on it
+    /// between 256 KiB and 4 MiB).
     #[arg(long, value_name = "BYTES", default_value_t = 1 << 20)]
     pub chunk_size: usize,
     /// Samples per solver batch.
