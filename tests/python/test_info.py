@@ -1,9 +1,13 @@
 """`cdpm info` on MCAP files written by the official Python writers (mcap, mcap-ros2-support)."""
 
+import io
 import json
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
+from mcap.records import Chunk, Message
+from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import Writer as McapWriter
 from mcap_ros2.writer import Writer as Ros2Writer
 
@@ -54,6 +58,25 @@ def write_bag(path, n=200, truth_topic="/ground_truth", names=CABLE_NAMES):
                 w.write_message(truth_topic, ps, pose_stamped(t, 0.001 * i), log_time=t)
         w.finish()
     return path
+
+
+def messages_before(data, cut):
+    """By the official reader: (messages in the chunks that end before byte `cut`, messages
+    in the chunk that `cut` falls into)."""
+    summary = make_reader(io.BytesIO(data)).get_summary()
+    whole = partial = 0
+    for ci in summary.chunk_indexes:
+        start, end = ci.chunk_start_offset, ci.chunk_start_offset + ci.chunk_length
+        if start >= cut:
+            continue
+        chunk = next(r for r in StreamReader(io.BytesIO(data[start:end]), skip_magic=True,
+                                             emit_chunks=True).records if isinstance(r, Chunk))
+        n = sum(isinstance(r, Message) for r in breakup_chunk(chunk))
+        if end <= cut:
+            whole += n
+        else:
+            partial += n
+    return whole, partial
 
 
 def info_json(run_cdpm, path, *args):
@@ -159,7 +182,9 @@ def test_truncated_bag(tmp_path, run_cdpm, fraction):
     assert "at byte" in r.stderr and "cut.mcap" in r.stderr
     assert info["error"] is not None and info["truncated"]
     assert info["error_offset"] <= len(data) * fraction
-    assert 0 <= info["message_count"] <= 600
+    # Every message of the chunks before the cut is counted, none after it.
+    whole, partial = messages_before(data, int(len(data) * fraction))
+    assert whole <= info["message_count"] <= whole + partial, (whole, partial)
     if fraction >= 0.5:
         # Whole chunks before the cut are kept, and so is what cdpm can use.
         assert info["message_count"] > 0
