@@ -274,7 +274,11 @@ pub fn derived_std_devs(robot: &RobotDescription, truth: &[f64], params: &[Param
     let w = DVector::from_iterator(
         readings.len(),
         readings.iter().map(|&(_, k)| {
-            let s = if k == 0 { SIGMA_LENGTH } else { SIGMA_ANGLE_DEG.to_radians() };
+            let s = if k == 0 {
+                SIGMA_LENGTH
+            } else {
+                SIGMA_ANGLE_DEG.to_radians()
+            };
             1.0 / (s * s)
         }),
     );
@@ -297,7 +301,9 @@ pub fn derived_std_devs(robot: &RobotDescription, truth: &[f64], params: &[Param
         for (row, &(i, k)) in readings.iter().enumerate() {
             for (c, p) in params.iter().enumerate() {
                 b[(row, c)] = match (*p, k) {
-                    (Param::LengthOffset(pi), 0) | (Param::ThetaOffset(pi), 1) | (Param::PhiOffset(pi), 2)
+                    (Param::LengthOffset(pi), 0)
+                    | (Param::ThetaOffset(pi), 1)
+                    | (Param::PhiOffset(pi), 2)
                         if pi == i =>
                     {
                         1.0
@@ -312,6 +318,8 @@ pub fn derived_std_devs(robot: &RobotDescription, truth: &[f64], params: &[Param
         let projected = &wm - hw.transpose() * pose_info * &hw;
         info += b.transpose() * projected * &b;
     }
-    let cov = info.try_inverse().expect("parameters not identifiable from the log");
+    let cov = info
+        .try_inverse()
+        .expect("parameters not identifiable from the log");
     (0..params.len()).map(|c| cov[(c, c)].sqrt()).collect()
 }

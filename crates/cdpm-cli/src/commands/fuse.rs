@@ -1023,9 +1023,11 @@ mod tests {
     /// solver and of the pipeline.
     fn predicted_rms(robot: &DynRobot, pose: &[f64], method: Method) -> f64 {
         let d = robot.description();
-        assert!(d.cables.iter().all(|c| c.sigma_length.is_none()
-            && c.sigma_theta.is_none()
-            && c.sigma_phi.is_none()));
+        assert!(
+            d.cables.iter().all(|c| c.sigma_length.is_none()
+                && c.sigma_theta.is_none()
+                && c.sigma_phi.is_none())
+        );
         assert_eq!((d.alpha_length, d.alpha_angle), (1.0, 1.0));
         let rows = robot.jacobian(pose, method).unwrap();
         let n = robot.dof();
