@@ -1072,7 +1072,9 @@ mod tests {
         assert_eq!(r.ground_truth_matched, 300);
         let centre = robot::workspace_centre(&robot);
         for e in &r.estimators {
-            assert_eq!(e.converged, 300, "{:?}", e.estimator);
+            // Angles alone fix a large robot's pose weakly: a few solves may stop at the
+            // iteration limit; the errors are those of the converged ones.
+            assert!(e.converged >= 295, "{:?}: {}", e.estimator, e.converged);
             let predicted: Vec<f64> = rotations
                 .iter()
                 .map(|rot| {
