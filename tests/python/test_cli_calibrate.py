@@ -84,8 +84,9 @@ def test_calibrate_recovers_offsets_and_improves_fusion(run_cdpm, robot, tmp_pat
         for kind, true in [("length", LENGTH_OFFSETS[i]), ("phi", PHI_OFFSETS[i])]:
             value = cables[i][f"{kind}_offset"]
             assert value == pytest.approx(lib[f"cable[{i}].{kind}_offset"], rel=1e-9, abs=1e-12)
-            # The noise is at most 1e-4 on any reading.
-            assert abs(value - true) < 1e-4, (i, kind, value, true)
+            # The noise has an amplitude of 1e-4 on every reading; 400 samples average it
+            # down by about √400 (4.5 times that as the bound).
+            assert abs(value - true) < 4.5 * 1e-4 / math.sqrt(400), (i, kind, value, true)
     nominal = fusion_rms(run_cdpm, bag, robot, tmp_path, "nominal")
     calibrated = fusion_rms(run_cdpm, bag, cal, tmp_path, "calibrated")
     assert calibrated < 0.3 * nominal, (nominal, calibrated)
