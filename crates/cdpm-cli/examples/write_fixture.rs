@@ -13,6 +13,7 @@
 
 use std::process::ExitCode;
 
+use cdpm_cli::channels::{MessageChannels as _, WriteMessages as _};
 use cdpm_cli::foxglove;
 use cdpm_cli::mcap_io::{AtomicMcapWriter, WriteError};
 use cdpm_cli::ros2::{

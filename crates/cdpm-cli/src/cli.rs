@@ -1,11 +1,10 @@
 //! The command line: one [`Command`] variant per subcommand, each handled by a file in
 //! [`crate::commands`]. To add a command, add its file there and a variant here.
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Parser, Subcommand};
 
 use crate::commands;
 use crate::error::CliError;
-use crate::joint_names::JointPatterns;
 
 /// Exit codes shared by every command (listed in `--help`).
 pub const EXIT_CODES_HELP: &str = "\
@@ -74,34 +73,6 @@ impl Command {
             Command::Reproduce(args) => commands::reproduce::run(&args),
             Command::Calibrate(args) => commands::calibrate::run(&args),
         }
-    }
-}
-
-/// Names of the `sensor_msgs/msg/JointState` joints that carry cable measurements; `<i>`
-/// stands for the cable number, from 1.
-#[derive(Debug, Clone, Args)]
-pub struct JointPatternArgs {
-    /// Name pattern of the cable-length joints.
-    #[arg(long, value_name = "PATTERN", default_value = "cable<i>_length")]
-    pub length_joint: String,
-    /// Name pattern of the joints of the first cable angle (θ, about the anchor's x axis).
-    #[arg(long, value_name = "PATTERN", default_value = "cable<i>_theta")]
-    pub theta_joint: String,
-    /// Name pattern of the joints of the second cable angle (φ, about the anchor's y axis).
-    #[arg(long, value_name = "PATTERN", default_value = "cable<i>_phi")]
-    pub phi_joint: String,
-}
-
-impl JointPatternArgs {
-    /// The patterns, checked.
-    pub fn patterns(&self) -> Result<JointPatterns, CliError> {
-        let p = JointPatterns {
-            length: self.length_joint.clone(),
-            theta: self.theta_joint.clone(),
-            phi: self.phi_joint.clone(),
-        };
-        p.validate().map_err(|e| CliError::Usage(e.to_string()))?;
-        Ok(p)
     }
 }
 

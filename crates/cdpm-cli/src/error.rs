@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 
+use cdpm_analysis::calibration::CalibrationError;
+
 use crate::mcap_io::{ReadError, WriteError};
 
 /// Exit code: success.
@@ -47,7 +49,7 @@ pub enum CliError {
     #[error("{}: {problem}", path.display())]
     OutputPath {
         path: PathBuf,
-        problem: crate::outputs::OutputProblem,
+        problem: OutputProblem,
     },
     /// The log holds no measurement of the robot's cables; `holds` lists what it holds.
     #[error("{}: no cable measurement found: {reason}\n{holds}", input.display())]
@@ -69,6 +71,27 @@ pub enum CliError {
     /// Arguments that clap accepts but that make no sense.
     #[error("{0}")]
     Usage(String),
+    /// A stage of the `fuse` pipeline stopped before the end (after an error it reports
+    /// itself, or a panic).
+    #[error("{0} stopped")]
+    Stopped(Stage),
+    /// The input is damaged after its first samples: what was read was processed and
+    /// written, and this says where reading stopped.
+    #[error("{}: {reason}; the output holds the {messages} messages read before that", input.display())]
+    PartlyRead {
+        input: PathBuf,
+        reason: String,
+        messages: u64,
+    },
+    /// The log holds no sample (in the time window, with `in_window`) to calibrate with.
+    #[error("{}: no cable measurement found{} (see `cdpm info`)", input.display(), if *in_window { " in the window" } else { "" })]
+    NoSamples { input: PathBuf, in_window: bool },
+    /// Calibration was refused (an option) or could not estimate (the data).
+    #[error(transparent)]
+    Calibration(cdpm_analysis::calibration::CalibrationError),
+    /// A `--*-joint` name pattern is malformed.
+    #[error(transparent)]
+    JointPattern(#[from] crate::joint_names::BadPattern),
     /// Standard output is gone (other than a closed pipe, which is not an error).
     #[error("cannot write to standard output: {0}")]
     Stdout(std::io::Error),
@@ -85,12 +108,61 @@ impl CliError {
             | CliError::NoMeasurements { .. }
             | CliError::NothingSolved { .. }
             | CliError::RobotMismatch { .. }
-            | CliError::WriteFile { .. } => EXIT_DATA,
+            | CliError::WriteFile { .. }
+            | CliError::Stopped(_)
+            | CliError::PartlyRead { .. }
+            | CliError::NoSamples { .. } => EXIT_DATA,
+            CliError::Calibration(e) => match e {
+                CalibrationError::Robot(_)
+                | CalibrationError::InvalidOption { .. }
+                | CalibrationError::NothingToEstimate(_) => EXIT_USAGE,
+                CalibrationError::Unobservable(_)
+                | CalibrationError::TooFewReadings { .. }
+                | CalibrationError::Shape(_)
+                | CalibrationError::Numerical(_) => EXIT_DATA,
+            },
             CliError::Usage(_)
+            | CliError::JointPattern(_)
             | CliError::Robot(_)
             | CliError::OutputIsInput { .. }
             | CliError::OutputPath { .. } => EXIT_USAGE,
         }
+    }
+}
+
+/// What is wrong with an output path.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputProblem {
+    #[error("is a directory; give a file name (e.g. {0})")]
+    IsDirectory(String),
+    #[error(
+        "exists and is not a regular file (a device, FIFO or socket); outputs are replaced by renaming, so only regular files can be written"
+    )]
+    NotRegularFile,
+    #[error("its folder {} does not exist", .0.display())]
+    MissingFolder(PathBuf),
+    #[error("{} is not a folder", .0.display())]
+    FolderNotADirectory(PathBuf),
+    #[error("cannot create files in {}: {source}", .dir.display())]
+    NotWritable {
+        dir: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+/// The stages of `cdpm fuse` that can stop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    Writer,
+    Solver,
+}
+
+impl std::fmt::Display for Stage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Stage::Writer => "the output writer",
+            Stage::Solver => "a solver thread",
+        })
     }
 }
 

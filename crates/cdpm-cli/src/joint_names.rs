@@ -6,6 +6,8 @@
 use std::collections::BTreeMap;
 use std::fmt;
 
+use clap::Args;
+
 /// The three name patterns.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct JointPatterns {
@@ -28,6 +30,34 @@ impl Default for JointPatterns {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("joint name pattern `{0}` must contain `<i>` exactly once (e.g. `cable<i>_length`)")]
 pub struct BadPattern(pub String);
+
+/// Names of the `sensor_msgs/msg/JointState` joints that carry cable measurements; `<i>`
+/// stands for the cable number, from 1.
+#[derive(Debug, Clone, Args)]
+pub struct JointPatternArgs {
+    /// Name pattern of the cable-length joints.
+    #[arg(long, value_name = "PATTERN", default_value = "cable<i>_length")]
+    pub length_joint: String,
+    /// Name pattern of the joints of the first cable angle (θ, about the anchor's x axis).
+    #[arg(long, value_name = "PATTERN", default_value = "cable<i>_theta")]
+    pub theta_joint: String,
+    /// Name pattern of the joints of the second cable angle (φ, about the anchor's y axis).
+    #[arg(long, value_name = "PATTERN", default_value = "cable<i>_phi")]
+    pub phi_joint: String,
+}
+
+impl JointPatternArgs {
+    /// The patterns, checked.
+    pub fn patterns(&self) -> Result<JointPatterns, BadPattern> {
+        let p = JointPatterns {
+            length: self.length_joint.clone(),
+            theta: self.theta_joint.clone(),
+            phi: self.phi_joint.clone(),
+        };
+        p.validate()?;
+        Ok(p)
+    }
+}
 
 /// Where a cable's measurements are in the `name`/`position` arrays.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]

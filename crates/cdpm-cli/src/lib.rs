@@ -1,24 +1,29 @@
 //! The `cdpm` command's library: MCAP input and output, ROS 2 and Foxglove messages, and the
 //! subcommands. `src/main.rs` only calls [`main`].
 
-pub mod cli;
+// Public: what the integration tests, the example and the binary use.
+pub mod channels;
+mod cli;
 pub mod commands;
-pub mod copy_through;
+mod copy_through;
 pub mod error;
-pub mod fast_encode;
-pub mod format;
+mod fast_encode;
+mod fault;
+mod format;
 pub mod foxglove;
-pub mod input;
-pub mod joint_names;
-pub mod log_input;
+mod input;
+mod joint_names;
+mod log_input;
 pub mod mcap_io;
-pub mod metrics;
-pub mod outputs;
-pub mod pipeline;
+mod metrics;
+mod outputs;
+mod pipeline;
+mod report;
 pub mod robot;
 pub mod ros2;
-pub mod svg;
-pub mod verdict;
+mod svg;
+mod temp_output;
+mod verdict;
 
 use std::process::ExitCode;
 
@@ -28,7 +33,7 @@ use clap::Parser;
 /// (see [`cli::EXIT_CODES_HELP`]).
 pub fn main() -> ExitCode {
     let cli = cli::Cli::parse();
-    outputs::install_signal_cleanup();
+    temp_output::install_signal_cleanup();
     match cli.command.run() {
         Ok(()) => ExitCode::from(error::EXIT_OK),
         Err(e) => {

@@ -9,12 +9,12 @@ use cdpm_analysis::RobotDescription;
 use mcap::{Channel, Message};
 use serde::Serialize;
 
-use crate::cli::JointPatternArgs;
 use crate::error::CliError;
 use crate::foxglove;
 use crate::input::{
     JSON_SAMPLE_SCHEMA_NAME, JointMap, JsonSample, Pairer, Partial, read_joint_state, slot,
 };
+use crate::joint_names::JointPatternArgs;
 use crate::mcap_io::{McapFile, SummaryChannel, summary_channels};
 use crate::ros2::{self, JointState, PoseStamped};
 

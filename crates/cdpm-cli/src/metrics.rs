@@ -40,13 +40,6 @@ impl Truth {
             _ => self.samples.push_back((t, p)),
         }
     }
-    /// Samples in the window.
-    pub fn len(&self) -> usize {
-        self.samples.len()
-    }
-    pub fn is_empty(&self) -> bool {
-        self.samples.is_empty()
-    }
     /// Samples ever pushed (also those forgotten).
     pub fn seen(&self) -> u64 {
         self.seen
@@ -217,7 +210,7 @@ mod tests {
         assert_eq!(t.nearest(260, 50), Some([3.0; 3]));
         assert_eq!(t.nearest(1000, 50), None);
         t.forget_before(150);
-        assert_eq!((t.len(), t.seen()), (2, 3));
+        assert_eq!((t.samples.len(), t.seen()), (2, 3));
         assert_eq!(t.nearest(160, 60), Some([2.0; 3]));
         assert_eq!(t.nearest(100, 60), None);
     }

@@ -1,58 +1,16 @@
-//! Where the commands write: the checks every output path gets before any work, and the
-//! temporary files outputs are written to.
+//! Where the commands write: the checks every output path gets before any work, and small
+//! outputs written atomically (through [`TempOutput`]).
 //!
 //! **Checks.** [`check_output`] refuses an output that is one of the command's inputs (the
 //! same file, also through hard or symbolic links or another spelling of the path), a
 //! directory, something other than a regular file, a path whose folder is missing, and a
 //! folder that cannot be written — all before the command reads anything.
-//!
-//! **Temporaries.** An output is written to `.<name>.cdpm-XXXXXX.partial` next to it and
-//! renamed onto it when complete, so the output path holds either the previous file or the
-//! new one, complete. The writing process holds an advisory lock (`flock`) on its temporary
-//! for as long as it runs. SIGINT, SIGTERM and SIGHUP remove the temporaries of the running
-//! process before it ends ([`install_signal_cleanup`]). A process killed with SIGKILL (or a
-//! machine that lost power) leaves its temporary behind, unlocked: the next command that
-//! writes the same output finds it, takes the lock — which succeeds only when no live process
-//! holds it — and removes it ([`remove_stale`]). A temporary that another live run is writing
-//! stays locked and is never touched.
 
-use std::ffi::OsString;
-use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 
-use tempfile::NamedTempFile;
-
-use crate::error::CliError;
-
-/// What is wrong with an output path.
-#[derive(Debug, thiserror::Error)]
-pub enum OutputProblem {
-    #[error("is a directory; give a file name (e.g. {0})")]
-    IsDirectory(String),
-    #[error(
-        "exists and is not a regular file (a device, FIFO or socket); outputs are replaced by renaming, so only regular files can be written"
-    )]
-    NotRegularFile,
-    #[error("its folder {} does not exist", .0.display())]
-    MissingFolder(PathBuf),
-    #[error("{} is not a folder", .0.display())]
-    FolderNotADirectory(PathBuf),
-    #[error("cannot create files in {}: {source}", .dir.display())]
-    NotWritable {
-        dir: PathBuf,
-        source: std::io::Error,
-    },
-}
-
-/// The folder a path's file goes into (`.` for a bare file name).
-fn folder_of(path: &Path) -> PathBuf {
-    match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    }
-}
+use crate::error::{CliError, OutputProblem};
+use crate::temp_output::{TempOutput, folder_of};
 
 /// A path's identity for comparison: the canonical form of the file if it exists, else of
 /// its folder joined with its name (`./x` and `x` compare equal, so do two spellings through
@@ -171,164 +129,6 @@ fn check_folder(dir: &Path) -> Result<(), OutputProblem> {
         })
 }
 
-/// The temporaries of this process that a signal must remove.
-static LIVE: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
-
-fn live() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
-    // A panic while holding the lock leaves the list as valid as before.
-    LIVE.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-/// The name prefix of `target`'s temporaries.
-fn temp_prefix(target: &Path) -> OsString {
-    let mut p = OsString::from(".");
-    p.push(target.file_name().unwrap_or_else(|| "output".as_ref()));
-    p.push(".cdpm-");
-    p
-}
-
-const TEMP_SUFFIX: &str = ".partial";
-
-/// A temporary output file next to its target: locked, removed by a signal, deleted when
-/// dropped, and moved onto the target by [`TempOutput::persist`].
-#[derive(Debug)]
-pub struct TempOutput {
-    // Dropped in this order: the file is removed, then it leaves the signal handler's list.
-    file: NamedTempFile,
-    _registered: Registered,
-}
-
-/// A path in the signal handlers' lists, for as long as this lives.
-#[derive(Debug)]
-struct Registered(PathBuf, Option<usize>);
-
-impl Registered {
-    fn new(path: &Path) -> Self {
-        live().push(path.to_path_buf());
-        Registered(path.to_path_buf(), crate::mcap_io::fault::add_temp(path))
-    }
-}
-
-impl Drop for Registered {
-    fn drop(&mut self) {
-        live().retain(|p| *p != self.0);
-        if let Some(slot) = self.1 {
-            crate::mcap_io::fault::remove_temp(slot);
-        }
-    }
-}
-
-impl TempOutput {
-    /// Creates the temporary of `target` (after removing stale ones, see [`remove_stale`]).
-    pub fn new(target: &Path) -> std::io::Result<Self> {
-        remove_stale(target);
-        let dir = folder_of(target);
-        let mut builder = tempfile::Builder::new();
-        let prefix = temp_prefix(target);
-        builder.prefix(&prefix).suffix(TEMP_SUFFIX);
-        // The output is an ordinary file: rw for everyone the umask allows, not tempfile's
-        // owner-only default.
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            builder.permissions(std::fs::Permissions::from_mode(0o666));
-        }
-        for _ in 0..4 {
-            let file = builder.tempfile_in(&dir)?;
-            file.as_file().lock()?;
-            // Between creating and locking, another run's `remove_stale` may have taken it for
-            // stale and removed it: then the path is no longer this file, and we start over.
-            if is_same_open_file(file.as_file(), file.path()) {
-                let registered = Registered::new(file.path());
-                return Ok(TempOutput {
-                    file,
-                    _registered: registered,
-                });
-            }
-        }
-        Err(std::io::Error::other(
-            "the temporary file kept disappearing (another process removes files in this folder)",
-        ))
-    }
-
-    pub fn path(&self) -> &Path {
-        self.file.path()
-    }
-
-    pub fn as_file(&self) -> &File {
-        self.file.as_file()
-    }
-
-    pub fn as_file_mut(&mut self) -> &mut File {
-        self.file.as_file_mut()
-    }
-
-    /// Syncs the file and moves it onto `target` (an atomic replace on one filesystem).
-    pub fn persist(self, target: &Path) -> std::io::Result<()> {
-        self.file.as_file().sync_all()?;
-        let TempOutput { file, _registered } = self;
-        // Under the lock: a signal now either removes the temporary before the rename or
-        // finds the output complete.
-        let mut live = live();
-        let result = file.persist(target);
-        live.retain(|p| *p != _registered.0);
-        drop(live);
-        // Leaves the (already updated) list; a failed persist's file is removed here.
-        drop(_registered);
-        result.map(drop).map_err(|e| e.error)
-    }
-}
-
-fn is_same_open_file(file: &File, path: &Path) -> bool {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::MetadataExt;
-        match (file.metadata(), std::fs::metadata(path)) {
-            (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
-            _ => false,
-        }
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = file;
-        path.exists()
-    }
-}
-
-/// Removes the temporaries of `target` that no live process holds: those a killed run left
-/// (see the module documentation); says so on stderr. Returns how many it removed.
-pub fn remove_stale(target: &Path) -> usize {
-    let dir = folder_of(target);
-    let prefix = temp_prefix(target);
-    let Ok(entries) = std::fs::read_dir(&dir) else {
-        return 0;
-    };
-    let mut removed = 0;
-    for entry in entries.flatten() {
-        let name = entry.file_name();
-        let (n, p) = (name.as_encoded_bytes(), prefix.as_encoded_bytes());
-        if !(n.starts_with(p) && n.ends_with(TEMP_SUFFIX.as_bytes())) {
-            continue;
-        }
-        let path = entry.path();
-        let Ok(file) = File::open(&path) else {
-            continue;
-        };
-        // Fails while the run that writes it is alive (its lock ends only with it).
-        if file.try_lock().is_ok()
-            && is_same_open_file(&file, &path)
-            && std::fs::remove_file(&path).is_ok()
-        {
-            eprintln!(
-                "cdpm: removed {}, left by an interrupted run",
-                path.display()
-            );
-            removed += 1;
-        }
-    }
-    removed
-}
-
 /// Writes a small output (a report, a robot file) through a [`TempOutput`]: complete or
 /// not at all.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
@@ -339,36 +139,6 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
     let mut temp = TempOutput::new(path).map_err(err)?;
     temp.as_file_mut().write_all(bytes).map_err(err)?;
     temp.persist(path).map_err(err)
-}
-
-/// Removes this process's temporaries when it is asked to stop (SIGINT, SIGTERM, SIGHUP),
-/// then ends it by that signal as it would have ended without the handler. On platforms
-/// without Unix signals, nothing.
-pub fn install_signal_cleanup() {
-    #[cfg(unix)]
-    {
-        use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
-        let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else {
-            return;
-        };
-        let spawned = std::thread::Builder::new()
-            .name("cdpm-signals".into())
-            .spawn(move || {
-                if let Some(sig) = signals.forever().next() {
-                    let live = live();
-                    for p in live.iter() {
-                        let _ = std::fs::remove_file(p);
-                    }
-                    if !live.is_empty() {
-                        eprintln!("cdpm: interrupted; the unfinished output was removed");
-                    }
-                    // Held until the process ends: no rename can start after the cleanup.
-                    let _ = signal_hook::low_level::emulate_default_handler(sig);
-                    std::process::exit(128 + sig);
-                }
-            });
-        drop(spawned);
-    }
 }
 
 #[cfg(test)]
@@ -423,23 +193,5 @@ mod tests {
         );
         let ok = dir.path().join("out.mcap");
         assert_eq!(check_output(&ok, &inputs).unwrap(), ok);
-    }
-
-    #[test]
-    fn stale_temporaries_go_live_ones_stay() {
-        let dir = tempfile::tempdir().unwrap();
-        let target = dir.path().join("out.mcap");
-        let live_one = TempOutput::new(&target).unwrap();
-        // One left by a killed run: same naming, nobody holds its lock.
-        let mut name = temp_prefix(&target);
-        name.push("dead00.partial");
-        let stale = dir.path().join(name);
-        std::fs::write(&stale, b"half").unwrap();
-        assert_eq!(remove_stale(&target), 1);
-        assert!(!stale.exists());
-        assert!(live_one.path().exists(), "a live run's temporary is kept");
-        let path = live_one.path().to_path_buf();
-        drop(live_one);
-        assert!(!path.exists());
     }
 }

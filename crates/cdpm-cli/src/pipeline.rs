@@ -24,12 +24,11 @@ use std::sync::mpsc::sync_channel;
 use std::collections::BTreeMap;
 
 use cdpm_analysis::{BatchInput, BatchOutput, DynRobot};
-use cdpm_core::{Measurement, PoseModel, SolverOptions};
+use cdpm_core::{Measurement, Method, PoseModel, SolverOptions};
 use serde::Serialize;
 
-use crate::commands::fuse::Estimator;
 use crate::copy_through::Copy;
-use crate::error::CliError;
+use crate::error::{CliError, Stage};
 use crate::fast_encode;
 use crate::foxglove;
 use crate::input::Partial;
@@ -56,9 +55,6 @@ pub struct Batch {
 impl Batch {
     pub fn len(&self) -> usize {
         self.t.len()
-    }
-    pub fn is_empty(&self) -> bool {
-        self.t.is_empty()
     }
     /// Appends a sample.
     pub fn push(&mut self, p: &Partial) {
@@ -102,7 +98,7 @@ pub struct Solved {
 /// One estimator's warm-started sequence of batches.
 pub struct SolveStage<'r> {
     robot: &'r DynRobot,
-    estimator: Estimator,
+    estimator: Method,
     options: SolverOptions<f64>,
     /// The start of the next batch: the last converged pose so far.
     x0: Vec<f64>,
@@ -111,7 +107,7 @@ pub struct SolveStage<'r> {
 impl<'r> SolveStage<'r> {
     pub fn new(
         robot: &'r DynRobot,
-        estimator: Estimator,
+        estimator: Method,
         options: SolverOptions<f64>,
         x0: Vec<f64>,
     ) -> Self {
@@ -148,7 +144,7 @@ impl<'r> SolveStage<'r> {
             phi: Some(&b.phi),
             x0: &self.x0,
             warm_start: true,
-            method: self.estimator.method(),
+            method: self.estimator,
             options: self.options,
         };
         let out = self.robot.estimate(&input).unwrap_or_default();
@@ -179,7 +175,7 @@ const MAX_REASONS: usize = 16;
 /// One estimator's output channels and counts.
 #[derive(Debug, Clone)]
 pub struct EstimatorState {
-    pub estimator: Estimator,
+    pub estimator: Method,
     pose_id: u16,
     fox_id: u16,
     pub acc: ErrorAccumulator,
@@ -199,7 +195,7 @@ pub struct EstimatorState {
 impl EstimatorState {
     /// An estimator writing on the output channels `pose_id` (PoseWithCovarianceStamped) and
     /// `fox_id` (PoseInFrame).
-    pub fn new(estimator: Estimator, pose_id: u16, fox_id: u16, align_samples: usize) -> Self {
+    pub fn new(estimator: Method, pose_id: u16, fox_id: u16, align_samples: usize) -> Self {
         EstimatorState {
             estimator,
             pose_id,
@@ -379,9 +375,9 @@ impl OutputStage {
                 let (fields, p) = encode_estimate(&enc, st, solved, k, (t, log_time), buf, w)?;
                 positions[j] = p;
                 let rank = match st.estimator {
-                    Estimator::Angles => 0,
-                    Estimator::Fusion => 1,
-                    Estimator::Lengths => 2,
+                    Method::Angles => 0,
+                    Method::Fusion => 1,
+                    Method::Lengths => 2,
                 };
                 diag[rank] = Some((j, fields));
             }
@@ -538,7 +534,7 @@ fn ros_covariance(enc: &Encoding<'_>, c: &[f64]) -> [f64; 36] {
 }
 
 fn stopped(_: WriterStopped) -> CliError {
-    CliError::Data("the output writer stopped".into())
+    CliError::Stopped(Stage::Writer)
 }
 
 /// Hands a segment on; `false` when the stages after the reader have stopped (a write
@@ -629,7 +625,7 @@ fn run_parallel<'a, R: Send>(
                     Ok(o) => outs.push(o),
                     // A solve stage ends early only by panicking, which the scope re-raises.
                     Err(_) => {
-                        result = Err(CliError::Data("a solver thread stopped".into()));
+                        result = Err(CliError::Stopped(Stage::Solver));
                         break 'segments;
                     }
                 }
@@ -717,7 +713,7 @@ mod tests {
         // Without copying, and with only two estimators.
         same_both_ways(spec, &sim, |a| {
             a.no_copy = true;
-            a.estimators = vec![Estimator::Fusion, Estimator::Lengths];
+            a.estimators = vec![Method::Fusion, Method::Lengths];
         });
     }
 
@@ -726,9 +722,9 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let spec = "builtin:cogiro";
         let sim = simulated(dir.path(), spec, 300, false);
-        let newton = same_both_ways(spec, &sim, |a| a.estimators = vec![Estimator::Angles]);
+        let newton = same_both_ways(spec, &sim, |a| a.estimators = vec![Method::Angles]);
         let plain = same_both_ways(spec, &sim, |a| {
-            a.estimators = vec![Estimator::Angles];
+            a.estimators = vec![Method::Angles];
             a.gauss_newton = true;
         });
         let (n, g) = (&newton.estimators[0], &plain.estimators[0]);

@@ -42,23 +42,69 @@ fn nice_ticks(lo: f64, hi: f64, n: usize) -> Vec<f64> {
 
 /// Panels stacked vertically, sharing the time axis.
 pub fn plot(title: &str, x_label: &str, panels: &[Panel]) -> String {
-    let (w, ph) = (900.0, 300.0);
-    let (ml, mr, mt, mb) = (70.0, 150.0, 40.0, 45.0);
-    let h = mt + panels.len() as f64 * ph + 10.0;
+    let h = TOP + panels.len() as f64 * PANEL_HEIGHT + 10.0;
     let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" \
-         viewBox=\"0 0 {w} {h}\" font-family=\"sans-serif\" font-size=\"12\">\n\
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{WIDTH}\" height=\"{h}\" \
+         viewBox=\"0 0 {WIDTH} {h}\" font-family=\"sans-serif\" font-size=\"12\">\n\
          <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
          <text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
-        w / 2.0,
+        WIDTH / 2.0,
         esc(title)
     );
-    let finite = |v: f64| v.is_finite();
+    let time = time_range(panels);
+    for (k, p) in panels.iter().enumerate() {
+        let top = TOP + k as f64 * PANEL_HEIGHT;
+        let frame = Frame {
+            x0: LEFT,
+            x1: WIDTH - RIGHT,
+            y0: top + 10.0,
+            y1: top + PANEL_HEIGHT - BOTTOM,
+            t: time,
+            v: value_range(p),
+        };
+        axes(&mut s, &frame, x_label, p);
+        for (j, se) in p.series.iter().enumerate() {
+            line(&mut s, &frame, j, se);
+        }
+    }
+    s.push_str("</svg>\n");
+    s
+}
+
+const WIDTH: f64 = 900.0;
+const PANEL_HEIGHT: f64 = 300.0;
+/// Margins around each panel's plot area.
+const LEFT: f64 = 70.0;
+const RIGHT: f64 = 150.0;
+const TOP: f64 = 40.0;
+const BOTTOM: f64 = 45.0;
+
+/// A panel's plot area (pixels) and the ranges it shows.
+struct Frame {
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+    t: (f64, f64),
+    v: (f64, f64),
+}
+
+impl Frame {
+    fn sx(&self, t: f64) -> f64 {
+        self.x0 + (t - self.t.0) / (self.t.1 - self.t.0) * (self.x1 - self.x0)
+    }
+    fn sy(&self, v: f64) -> f64 {
+        self.y1 - (v - self.v.0) / (self.v.1 - self.v.0) * (self.y1 - self.y0)
+    }
+}
+
+/// The finite time range of all panels ((0, 1) if there is none).
+fn time_range(panels: &[Panel]) -> (f64, f64) {
     let (mut t0, mut t1) = (f64::INFINITY, f64::NEG_INFINITY);
     for p in panels {
         for se in &p.series {
             for &(t, _) in &se.points {
-                if finite(t) {
+                if t.is_finite() {
                     t0 = t0.min(t);
                     t1 = t1.max(t);
                 }
@@ -66,110 +112,114 @@ pub fn plot(title: &str, x_label: &str, panels: &[Panel]) -> String {
         }
     }
     if t0.partial_cmp(&t1) != Some(std::cmp::Ordering::Less) {
-        t0 = 0.0;
-        t1 = 1.0;
+        (0.0, 1.0)
+    } else {
+        (t0, t1)
     }
-    for (k, p) in panels.iter().enumerate() {
-        let top = mt + k as f64 * ph;
-        let (x0, x1, y0, y1) = (ml, w - mr, top + 10.0, top + ph - mb);
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for se in &p.series {
-            for &(_, v) in &se.points {
-                if finite(v) {
-                    lo = lo.min(v);
-                    hi = hi.max(v);
-                }
+}
+
+/// A panel's finite value range, padded by 5 % (2 wide around a constant).
+fn value_range(p: &Panel) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for se in &p.series {
+        for &(_, v) in &se.points {
+            if v.is_finite() {
+                lo = lo.min(v);
+                hi = hi.max(v);
             }
         }
-        if lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) {
-            lo = if lo.is_finite() { lo - 1.0 } else { 0.0 };
-            hi = lo + 2.0;
-        }
-        let pad = 0.05 * (hi - lo);
-        let (lo, hi) = (lo - pad, hi + pad);
-        let sx = |t: f64| x0 + (t - t0) / (t1 - t0) * (x1 - x0);
-        let sy = |v: f64| y1 - (v - lo) / (hi - lo) * (y1 - y0);
+    }
+    if lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) {
+        lo = if lo.is_finite() { lo - 1.0 } else { 0.0 };
+        hi = lo + 2.0;
+    }
+    let pad = 0.05 * (hi - lo);
+    (lo - pad, hi + pad)
+}
+
+/// A panel's frame, grid, tick labels, axis labels and title.
+fn axes(s: &mut String, f: &Frame, x_label: &str, p: &Panel) {
+    let (x0, x1, y0, y1) = (f.x0, f.x1, f.y0, f.y1);
+    s.push_str(&format!(
+        "<rect x=\"{x0}\" y=\"{y0}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#444\"/>\n",
+        x1 - x0,
+        y1 - y0
+    ));
+    for v in nice_ticks(f.v.0, f.v.1, 6) {
+        let y = f.sy(v);
         s.push_str(&format!(
-            "<rect x=\"{x0}\" y=\"{y0}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#444\"/>\n",
-            x1 - x0,
-            y1 - y0
+            "<line x1=\"{x0}\" x2=\"{x1}\" y1=\"{y:.1}\" y2=\"{y:.1}\" stroke=\"#ddd\"/>\
+             <text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>\n",
+            x0 - 5.0,
+            y + 4.0,
+            trim(v)
         ));
-        for v in nice_ticks(lo, hi, 6) {
-            let y = sy(v);
-            s.push_str(&format!(
-                "<line x1=\"{x0}\" x2=\"{x1}\" y1=\"{y:.1}\" y2=\"{y:.1}\" stroke=\"#ddd\"/>\
-                 <text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>\n",
-                x0 - 5.0,
-                y + 4.0,
-                trim(v)
-            ));
-        }
-        for v in nice_ticks(t0, t1, 8) {
-            let x = sx(v);
-            s.push_str(&format!(
-                "<line x1=\"{x:.1}\" x2=\"{x:.1}\" y1=\"{y0}\" y2=\"{y1}\" stroke=\"#eee\"/>\
-                 <text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n",
-                y1 + 15.0,
-                trim(v)
-            ));
-        }
+    }
+    for v in nice_ticks(f.t.0, f.t.1, 8) {
+        let x = f.sx(v);
         s.push_str(&format!(
-            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n\
-             <text transform=\"translate({},{}) rotate(-90)\" text-anchor=\"middle\">{}</text>\n\
-             <text x=\"{}\" y=\"{}\" font-weight=\"bold\">{}</text>\n",
-            (x0 + x1) / 2.0,
-            y1 + 32.0,
-            esc(x_label),
-            x0 - 50.0,
-            (y0 + y1) / 2.0,
-            esc(p.y_label),
-            x0 + 5.0,
-            y0 + 15.0,
-            esc(p.title)
+            "<line x1=\"{x:.1}\" x2=\"{x:.1}\" y1=\"{y0}\" y2=\"{y1}\" stroke=\"#eee\"/>\
+             <text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n",
+            y1 + 15.0,
+            trim(v)
         ));
-        for (j, se) in p.series.iter().enumerate() {
-            let mut d = String::new();
-            let mut pen_down = false;
-            // At most ~2000 points per line: enough for the eye, small files.
-            let stride = (se.points.len() / 2000).max(1);
-            for &(t, v) in se.points.iter().step_by(stride) {
-                if finite(t) && finite(v) {
-                    d.push_str(&format!(
-                        "{}{:.1},{:.1} ",
-                        if pen_down { "L" } else { "M" },
-                        sx(t),
-                        sy(v)
-                    ));
-                    pen_down = true;
-                } else {
-                    pen_down = false;
-                }
-            }
-            let dash = if se.dashed {
-                " stroke-dasharray=\"6,3\""
-            } else {
-                ""
-            };
-            s.push_str(&format!(
-                "<path d=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.3\"{dash}/>\n",
-                d.trim_end(),
-                se.colour
+    }
+    s.push_str(&format!(
+        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n\
+         <text transform=\"translate({},{}) rotate(-90)\" text-anchor=\"middle\">{}</text>\n\
+         <text x=\"{}\" y=\"{}\" font-weight=\"bold\">{}</text>\n",
+        (x0 + x1) / 2.0,
+        y1 + 32.0,
+        esc(x_label),
+        x0 - 50.0,
+        (y0 + y1) / 2.0,
+        esc(p.y_label),
+        x0 + 5.0,
+        y0 + 15.0,
+        esc(p.title)
+    ));
+}
+
+/// Series `j` of a panel: its line and its legend entry.
+fn line(s: &mut String, f: &Frame, j: usize, se: &Series) {
+    let mut d = String::new();
+    let mut pen_down = false;
+    // At most ~2000 points per line: enough for the eye, small files.
+    let stride = (se.points.len() / 2000).max(1);
+    for &(t, v) in se.points.iter().step_by(stride) {
+        if t.is_finite() && v.is_finite() {
+            d.push_str(&format!(
+                "{}{:.1},{:.1} ",
+                if pen_down { "L" } else { "M" },
+                f.sx(t),
+                f.sy(v)
             ));
-            let ly = y0 + 15.0 + 18.0 * j as f64;
-            s.push_str(&format!(
-                "<line x1=\"{}\" x2=\"{}\" y1=\"{ly}\" y2=\"{ly}\" stroke=\"{}\" stroke-width=\"2\"{dash}/>\
-                 <text x=\"{}\" y=\"{}\">{}</text>\n",
-                x1 + 10.0,
-                x1 + 35.0,
-                se.colour,
-                x1 + 40.0,
-                ly + 4.0,
-                esc(se.label)
-            ));
+            pen_down = true;
+        } else {
+            pen_down = false;
         }
     }
-    s.push_str("</svg>\n");
-    s
+    let dash = if se.dashed {
+        " stroke-dasharray=\"6,3\""
+    } else {
+        ""
+    };
+    s.push_str(&format!(
+        "<path d=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.3\"{dash}/>\n",
+        d.trim_end(),
+        se.colour
+    ));
+    let ly = f.y0 + 15.0 + 18.0 * j as f64;
+    s.push_str(&format!(
+        "<line x1=\"{}\" x2=\"{}\" y1=\"{ly}\" y2=\"{ly}\" stroke=\"{}\" stroke-width=\"2\"{dash}/>\
+         <text x=\"{}\" y=\"{}\">{}</text>\n",
+        f.x1 + 10.0,
+        f.x1 + 35.0,
+        se.colour,
+        f.x1 + 40.0,
+        ly + 4.0,
+        esc(se.label)
+    ));
 }
 
 fn trim(v: f64) -> String {

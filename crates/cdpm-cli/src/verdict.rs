@@ -13,11 +13,11 @@ use std::path::Path;
 
 use cdpm_analysis::DynRobot;
 
-use crate::commands::fuse::EstimatorReport;
 use crate::error::CliError;
 use crate::joint_names::JointPatterns;
 use crate::log_input::InputCounts;
 use crate::pipeline::FIT_PROBABILITY;
+use crate::report::EstimatorReport;
 
 /// Share of the solved samples that must fail the χ² test for [`mismatch`] to say so.
 pub const MISFIT_SHARE: f64 = 0.5;

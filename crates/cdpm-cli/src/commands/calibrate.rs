@@ -13,9 +13,9 @@ use cdpm_analysis::calibration::{
 };
 use clap::{Args, ValueEnum};
 
-use crate::cli::JointPatternArgs;
 use crate::error::{CliError, print_stdout};
 use crate::input::Partial;
+use crate::joint_names::JointPatternArgs;
 use crate::log_input::{InputCounts, OpenedLog, open_log};
 use crate::mcap_io::McapEvent;
 use crate::robot;
@@ -290,13 +290,7 @@ pub fn options(args: &CalibrateArgs, robot: &DynRobot) -> Result<CalibrationOpti
 fn calibration_error(e: CalibrationError) -> CliError {
     match e {
         CalibrationError::Robot(e) => CliError::Robot(e),
-        CalibrationError::InvalidOption { .. } | CalibrationError::NothingToEstimate(_) => {
-            CliError::Usage(e.to_string())
-        }
-        CalibrationError::Unobservable(_)
-        | CalibrationError::TooFewReadings { .. }
-        | CalibrationError::Shape(_)
-        | CalibrationError::Numerical(_) => CliError::Data(e.to_string()),
+        e => CliError::Calibration(e),
     }
 }
 
@@ -309,15 +303,10 @@ pub fn calibrate(
     let data = read_samples(args, robot)?;
     let s = data.samples();
     if s == 0 {
-        return Err(CliError::Data(format!(
-            "{}: no cable measurement found{} (see `cdpm info`)",
-            args.input.display(),
-            if data.samples_read > 0 {
-                " in the window"
-            } else {
-                ""
-            }
-        )));
+        return Err(CliError::NoSamples {
+            input: args.input.clone(),
+            in_window: data.samples_read > 0,
+        });
     }
     let planar = robot.model().is_planar();
     let log = LogData {

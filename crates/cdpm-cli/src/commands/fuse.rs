@@ -7,22 +7,22 @@ use std::time::Instant;
 
 use cdpm_analysis::DynRobot;
 use cdpm_core::{Method, SolverOptions};
+use clap::builder::TypedValueParser;
 use clap::{Args, ValueEnum};
-use serde::Serialize;
 
-use crate::cli::JointPatternArgs;
+use crate::channels::MessageChannels as _;
 use crate::copy_through::CopyThrough;
-use crate::error::{CliError, print_stdout};
+use crate::error::{CliError, Stage, print_stdout};
 use crate::input::Partial;
+use crate::joint_names::JointPatternArgs;
 use crate::log_input::{LogInput, OpenedLog, open_log};
 use crate::mcap_io::{
     ChunkCompression, ChunkOptions, CopyIds, Finished, McapEvent, McapFile, McapFileWriter,
     ReadError, WriterStopped, summary_max_ids, with_chunk_writer,
 };
-use crate::metrics::EstimatorErrors;
 use crate::pipeline::{
-    self, Batch, CableFlags, EstimatorState, FIT_PROBABILITY, OUTLIER_THRESHOLD, OutputStage,
-    Segment, SolveStage, Submit,
+    self, Batch, EstimatorState, FIT_PROBABILITY, OUTLIER_THRESHOLD, OutputStage, Segment,
+    SolveStage, Submit,
 };
 use crate::ros2::PoseWithCovarianceStamped;
 use crate::{outputs, robot, verdict};
@@ -74,39 +74,29 @@ the exception: that part is processed and written, and where reading stopped is 
 file or the report, a directory, or in a folder that is missing or not writable), found \
 before any work";
 
-/// The three estimators.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, ValueEnum, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Estimator {
-    Lengths,
-    Angles,
-    Fusion,
+/// The paper's results for an estimator (Table I rms, max; Table II rms, max) \[cm\].
+pub trait PaperResults {
+    fn paper(self) -> [f64; 4];
 }
 
-impl Estimator {
-    pub const ALL: [Estimator; 3] = [Estimator::Lengths, Estimator::Angles, Estimator::Fusion];
-    pub fn name(self) -> &'static str {
+impl PaperResults for Method {
+    fn paper(self) -> [f64; 4] {
         match self {
-            Estimator::Lengths => "lengths",
-            Estimator::Angles => "angles",
-            Estimator::Fusion => "fusion",
+            Method::Lengths => [3.92, 5.01, 1.52, 6.32],
+            Method::Angles => [4.18, 10.52, 3.90, 12.3],
+            Method::Fusion => [3.19, 4.16, 1.25, 3.48],
         }
     }
-    pub fn method(self) -> Method {
-        match self {
-            Estimator::Lengths => Method::Lengths,
-            Estimator::Angles => Method::Angles,
-            Estimator::Fusion => Method::Fusion,
-        }
-    }
-    /// The paper's numbers (Table I rms, max; Table II rms, max) \[cm\].
-    pub fn paper(self) -> [f64; 4] {
-        match self {
-            Estimator::Lengths => [3.92, 5.01, 1.52, 6.32],
-            Estimator::Angles => [4.18, 10.52, 3.90, 12.3],
-            Estimator::Fusion => [3.19, 4.16, 1.25, 3.48],
-        }
-    }
+}
+
+/// Parses an estimator name (`lengths`, `angles`, `fusion`) for clap.
+fn method_parser() -> impl TypedValueParser<Value = Method> {
+    clap::builder::PossibleValuesParser::new(Method::ALL.map(Method::name)).map(|s| {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .expect("clap accepts only these names")
+    })
 }
 
 /// Output chunk compression.
@@ -131,11 +121,11 @@ pub struct FuseArgs {
     /// Estimators to run, comma-separated.
     #[arg(
         long,
-        value_enum,
+        value_parser = method_parser(),
         value_delimiter = ',',
         default_value = "lengths,angles,fusion"
     )]
-    pub estimators: Vec<Estimator>,
+    pub estimators: Vec<Method>,
     /// Measurement topic(s) (JointState or JSON); overrides the robot file's `[log] joint_states`.
     #[arg(long, value_name = "TOPIC")]
     pub topic: Vec<String>,
@@ -230,73 +220,11 @@ impl FuseArgs {
     }
 }
 
-pub use crate::log_input::InputCounts;
-
-/// Results of one estimator.
-#[derive(Debug, Clone, Serialize)]
-pub struct EstimatorReport {
-    pub estimator: Estimator,
-    pub converged: u64,
-    pub not_converged: u64,
-    pub failed: u64,
-    pub mean_iterations: f64,
-    /// Estimates whose cost is / is not what the robot's σ explain (χ² test at
-    /// `fit_probability`).
-    pub fitting: u64,
-    pub not_fitting: u64,
-    /// Per cable, the samples whose worst-fitting measurement was this cable's length, θ or
-    /// φ with a normalised residual above `outlier_threshold` (empty when none was).
-    pub flags: Vec<CableFlags>,
-    /// Why samples failed, most frequent first.
-    pub failures: Vec<FailureCount>,
-    /// Against ground truth, when there is some.
-    pub errors: Option<EstimatorErrors>,
-}
-
-/// A reason samples failed, and how many.
-#[derive(Debug, Clone, Serialize)]
-pub struct FailureCount {
-    pub reason: String,
-    pub samples: u64,
-}
-
-/// How the input went into the output: its chunks as they were stored where their channels
-/// kept their IDs, else message by message.
-#[derive(Debug, Clone, Serialize)]
-pub struct CopyCounts {
-    pub chunks_copied_whole: u64,
-    pub messages_copied_one_by_one: u64,
-    /// Attachment and metadata records, copied as stored.
-    pub attachments_and_metadata: u64,
-}
-
-/// Everything `fuse` reports (`--report` writes this).
-#[derive(Debug, Clone, Serialize)]
-pub struct FuseReport {
-    pub input: String,
-    pub output: String,
-    pub robot: String,
-    pub input_counts: InputCounts,
-    pub ground_truth_topic: String,
-    pub ground_truth_matched: u64,
-    /// How the input was copied into the output (none with `--no-copy`).
-    pub copied: Option<CopyCounts>,
-    pub align_samples: usize,
-    /// The probability of each estimate's χ² test.
-    pub fit_probability: f64,
-    /// The normalised residual above which a measurement is flagged.
-    pub outlier_threshold: f64,
-    pub estimators: Vec<EstimatorReport>,
-    /// Why the robot file probably does not match the log (empty when nothing says so).
-    pub mismatch: Vec<String>,
-    pub seconds: f64,
-    /// Where reading stopped, if the input is damaged.
-    pub read_error: Option<String>,
-}
+pub use crate::report::{CopyCounts, EstimatorReport, FailureCount, FuseReport, InputCounts};
 
 /// What the arguments ask of the stages, checked.
 struct Plan {
-    estimators: Vec<Estimator>,
+    estimators: Vec<Method>,
     x_init: Vec<f64>,
     chunk_options: ChunkOptions,
     pose_compression: ChunkCompression,
@@ -306,7 +234,8 @@ impl Plan {
     fn new(args: &FuseArgs, robot: &DynRobot) -> Result<Self, CliError> {
         let n = robot.dof();
         let mut estimators = args.estimators.clone();
-        estimators.sort();
+        // The paper's order, each once.
+        estimators.sort_by_key(|m| Method::ALL.iter().position(|a| a == m));
         estimators.dedup();
         if estimators.is_empty() {
             return Err(CliError::Usage("no estimator selected".into()));
@@ -438,8 +367,7 @@ fn run_stages(
     progress.finish_and_clear();
     // A write error stops the stages: the writer's error is the one to report.
     let finished = written?;
-    let (output, read, looped) =
-        staged.map_err(|_| CliError::Data("the output writer stopped".into()))?;
+    let (output, read, looped) = staged.map_err(|_| CliError::Stopped(Stage::Writer))?;
     looped?;
     Ok(Ran {
         finished,
@@ -751,9 +679,9 @@ pub fn error_table(report: &FuseReport, with_paper: bool) -> String {
         let Some(err) = &e.errors else { continue };
         let mut row = vec![
             match e.estimator {
-                Estimator::Lengths => "lengths only".to_string(),
-                Estimator::Angles => "angles only".to_string(),
-                Estimator::Fusion => "fusion".to_string(),
+                Method::Lengths => "lengths only".to_string(),
+                Method::Angles => "angles only".to_string(),
+                Method::Fusion => "fusion".to_string(),
             },
             f(err.raw.rms_cm),
             f(err.raw.max_cm),
@@ -938,10 +866,11 @@ pub fn run(args: &FuseArgs) -> Result<(), CliError> {
 /// was processed and written.
 pub fn finish_status(report: &FuseReport) -> Result<(), CliError> {
     if let Some(e) = &report.read_error {
-        return Err(CliError::Data(format!(
-            "{}: {e}; the output holds the {} messages read before that",
-            report.input, report.input_counts.messages
-        )));
+        return Err(CliError::PartlyRead {
+            input: PathBuf::from(&report.input),
+            reason: e.clone(),
+            messages: report.input_counts.messages,
+        });
     }
     Ok(())
 }
@@ -968,7 +897,7 @@ mod tests {
         assert_eq!(a.input, PathBuf::from("in.mcap"));
         assert_eq!(a.robot, PathBuf::from("builtin:cogiro"));
         assert_eq!(a.output, PathBuf::from("out.mcap"));
-        assert_eq!(a.estimators, Estimator::ALL.to_vec());
+        assert_eq!(a.estimators, Method::ALL.to_vec());
         assert!(a.topic.is_empty() && a.ground_truth.is_none() && a.initial.is_none());
         assert!(a.pairing_tolerance_ms.is_none() && a.report.is_none());
         assert_eq!(a.joints.length_joint, "cable<i>_length");
@@ -1082,7 +1011,7 @@ mod tests {
                     if pose.len() == 6 {
                         pose[3..].copy_from_slice(rot);
                     }
-                    predicted_rms(&robot, &pose, e.estimator.method())
+                    predicted_rms(&robot, &pose, e.estimator)
                 })
                 .collect();
             let lo = predicted.iter().copied().fold(f64::INFINITY, f64::min);

@@ -5,9 +5,10 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 
-use crate::cli::JointPatternArgs;
 use crate::error::{CliError, print_stdout};
 use crate::format;
+use crate::input::read_joint_state;
+use crate::joint_names::JointPatternArgs;
 use crate::joint_names::JointPatterns;
 use crate::mcap_io::{ChannelStats, FileStats, McapFile, scan};
 use crate::ros2::{self, JointState, PoseStamped};
@@ -233,9 +234,18 @@ impl InfoReport {
     /// The human-readable form.
     pub fn to_text(&self) -> String {
         let mut s = String::new();
+        self.header_text(&mut s);
+        self.channels_text(&mut s);
+        self.joint_states_text(&mut s);
+        self.ground_truth_text(&mut s);
+        s
+    }
+
+    /// File, profile, library, message count and time range, damage.
+    fn header_text(&self, s: &mut String) {
         let line = |s: &mut String, k: &str, v: &str| s.push_str(&format!("{k:<10}{v}\n"));
         line(
-            &mut s,
+            s,
             "file:",
             &format!("{} ({})", self.file, format::bytes(self.size_bytes)),
         );
@@ -244,8 +254,8 @@ impl InfoReport {
             Some("") => "(empty)".to_string(),
             Some(v) => v.to_string(),
         };
-        line(&mut s, "profile:", &or_none(&self.profile));
-        line(&mut s, "library:", &or_none(&self.library));
+        line(s, "profile:", &or_none(&self.profile));
+        line(s, "library:", &or_none(&self.library));
         let range = match (self.start_ns, self.end_ns) {
             (Some(a), Some(b)) => format!(
                 ", {} to {} ({})",
@@ -256,7 +266,7 @@ impl InfoReport {
             _ => String::new(),
         };
         line(
-            &mut s,
+            s,
             "messages:",
             &format!(
                 "{} in {} channels{range}",
@@ -273,9 +283,12 @@ impl InfoReport {
                 "corrupt: what follows is what comes before"
             };
             let v = format!("at byte {offset}, {what} (the error is on stderr)");
-            line(&mut s, "damaged:", &v);
+            line(s, "damaged:", &v);
         }
+    }
 
+    /// The channel table.
+    fn channels_text(&self, s: &mut String) {
         s.push_str("\nchannels:\n");
         if self.channels.is_empty() {
             s.push_str("  (none)\n");
@@ -322,7 +335,10 @@ impl InfoReport {
                 ));
             }
         }
+    }
 
+    /// The JointState channels and the cables they measure.
+    fn joint_states_text(&self, s: &mut String) {
         s.push_str("\nwhat cdpm can use:\n");
         s.push_str("  cable measurements (sensor_msgs/msg/JointState):\n");
         if self.usable.joint_states.is_empty() {
@@ -363,6 +379,10 @@ impl InfoReport {
                 s.push_str(&format!("      problem: {p}\n"));
             }
         }
+    }
+
+    /// The ground-truth channels.
+    fn ground_truth_text(&self, s: &mut String) {
         s.push_str("  ground truth (geometry_msgs/msg/PoseStamped):\n");
         for g in &self.usable.ground_truth {
             let frame = g
@@ -388,7 +408,6 @@ impl InfoReport {
                 self.usable.ground_truth_topic
             ));
         }
-        s
     }
 }
 
@@ -401,16 +420,15 @@ fn joint_state_use(c: &ChannelStats, patterns: &JointPatterns) -> JointStateUse 
             c.message_encoding
         ));
     } else if let Some(data) = &c.first_message {
-        match ros2::decode::<JointState>(data) {
-            Ok(msg) => {
-                if msg.position.len() != msg.name.len() {
+        match read_joint_state(data).and_then(|v| Ok((v.names()?, v.positions.len()))) {
+            Ok((names, positions)) => {
+                if positions != names.len() {
                     problems.push(format!(
-                        "the first message has {} names but {} positions",
-                        msg.name.len(),
-                        msg.position.len()
+                        "the first message has {} names but {positions} positions",
+                        names.len(),
                     ));
                 }
-                joints = msg.name;
+                joints = names;
             }
             Err(e) => problems.push(format!("the first message does not decode: {e}")),
         }

@@ -11,11 +11,12 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use crate::commands::demo;
-use crate::commands::fuse::{self, Estimator, FuseArgs, FuseReport};
+use crate::commands::fuse::{self, FuseArgs, FuseReport, PaperResults as _};
 use crate::commands::regions::{self, RegionsArgs, RegionsReport};
 use crate::commands::simulate::{self, ErrorModel, SimulateArgs};
 use crate::error::{CliError, print_stdout};
 use crate::robot;
+use cdpm_core::Method as Estimator;
 
 /// Help text after the options.
 pub const AFTER_HELP: &str = "\

@@ -12,6 +12,7 @@ use cdpm_core::PoseModel;
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 
+use crate::channels::{MessageChannels as _, WriteMessages as _};
 use crate::error::{CliError, print_stdout};
 use crate::input::{JSON_SAMPLE_SCHEMA_NAME, JsonSample, json_sample_schema};
 use crate::mcap_io::AtomicMcapWriter;

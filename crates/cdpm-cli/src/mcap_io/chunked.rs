@@ -31,8 +31,6 @@ use super::reader::{ChunkSpan, OuterRecord};
 use super::streaming::StreamingFile;
 use super::summary::{self, ChunkEntry, Indexes, Listing};
 use super::writer::{Finished, WriteError, flushed, temp_file_for};
-use crate::foxglove;
-use crate::ros2::{self, Ros2Message};
 
 /// The writer has stopped (on an error, which [`with_chunk_writer`] returns).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -710,37 +708,6 @@ impl<'a> Chunker<'a> {
         self.state(id).defined = true;
         self.records(records)?;
         Ok(id)
-    }
-
-    /// Adds a ROS 2 channel (`ros2msg` schema of `T`, `cdr` messages).
-    pub fn add_ros2_channel<T: Ros2Message>(&mut self, topic: &str) -> Result<u16, WriterStopped> {
-        let text = ros2::schema_text::<T>();
-        let schema = self.add_schema(T::TYPE_NAME, ros2::SCHEMA_ENCODING, text.as_bytes())?;
-        self.add_channel(schema, topic, ros2::MESSAGE_ENCODING, &BTreeMap::new())
-    }
-
-    /// Adds a JSON channel with a JSON Schema (`jsonschema` schema, `json` messages).
-    pub fn add_json_channel(
-        &mut self,
-        topic: &str,
-        schema_name: &str,
-        json_schema: &str,
-    ) -> Result<u16, WriterStopped> {
-        let schema = self.add_schema(
-            schema_name,
-            foxglove::SCHEMA_ENCODING,
-            json_schema.as_bytes(),
-        )?;
-        self.add_channel(schema, topic, foxglove::MESSAGE_ENCODING, &BTreeMap::new())
-    }
-
-    /// Adds a `foxglove.PoseInFrame` JSON channel.
-    pub fn add_pose_in_frame_channel(&mut self, topic: &str) -> Result<u16, WriterStopped> {
-        self.add_json_channel(
-            topic,
-            foxglove::POSE_IN_FRAME,
-            &foxglove::pose_in_frame_schema(),
-        )
     }
 
     /// Adds (once) the output copy of an input channel and its schema, with new IDs; returns

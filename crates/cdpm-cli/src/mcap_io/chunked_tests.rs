@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use mcap::records::{Record, op};
 
 use super::*;
+use crate::channels::MessageChannels as _;
 use crate::ros2::{JointState, PoseWithCovarianceStamped};
 
 const T0: u64 = 1_700_000_000_000_000_000;

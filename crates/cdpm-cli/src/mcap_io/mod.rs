@@ -4,7 +4,6 @@
 mod chunk;
 pub(crate) mod chunked;
 mod error;
-pub mod fault;
 mod reader;
 mod stats;
 mod streaming;

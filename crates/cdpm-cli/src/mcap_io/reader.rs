@@ -40,7 +40,7 @@ impl McapFile {
             in_summary: false,
         };
         let file = File::open(&path).map_err(io_err)?;
-        super::fault::watch(&path);
+        crate::fault::watch(&path);
         let len = file.metadata().map_err(io_err)?.len();
         let map = if len == 0 {
             None
@@ -500,7 +500,7 @@ impl<'a> Iterator for McapWalker<'a> {
             }
             let buf = self.buf;
             let at = self.pos;
-            super::fault::at(at as u64);
+            crate::fault::at(at as u64);
             if at == buf.len() {
                 let records = self.records;
                 return self.fail(at, ReadErrorKind::NoFooter { records });

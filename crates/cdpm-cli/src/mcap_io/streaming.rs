@@ -13,7 +13,7 @@
 
 use std::io::{self, Seek, SeekFrom, Write};
 
-use crate::outputs::TempOutput;
+use crate::temp_output::TempOutput;
 
 /// Bytes between two write-backs.
 const WINDOW: u64 = 64 << 20;

@@ -5,6 +5,7 @@ use mcap::records::MessageHeader;
 use mcap::{Compression, WriteOptions};
 
 use super::*;
+use crate::channels::{MessageChannels as _, WriteMessages as _};
 use crate::foxglove;
 use crate::ros2::{
     self, Header, JointState, PoseStamped, PoseWithCovarianceStamped, Ros2Message, Time,

@@ -14,10 +14,7 @@ use mcap::{Channel, McapError, Message, WriteOptions, Writer};
 
 use super::streaming::StreamingFile;
 
-use crate::outputs::TempOutput;
-
-use crate::foxglove;
-use crate::ros2::{self, Ros2Message};
+use crate::temp_output::TempOutput;
 
 /// Why writing failed.
 #[derive(Debug, thiserror::Error)]
@@ -47,10 +44,9 @@ pub enum WriteError {
     Stopped,
     #[error("{0} ID {1} is already used by another definition")]
     IdTaken(&'static str, u16),
+    /// A message could not be encoded (the source names its type).
     #[error(transparent)]
-    Cdr(#[from] ros2::CdrError),
-    #[error(transparent)]
-    Json(#[from] foxglove::JsonError),
+    Encode(Box<dyn std::error::Error + Send + Sync>),
 }
 
 /// Writes an MCAP file atomically; see the module documentation.
@@ -128,45 +124,6 @@ impl AtomicMcapWriter {
             .map_err(|e| self.mcap_err(e))
     }
 
-    /// Adds a ROS 2 channel (`ros2msg` schema of `T`, `cdr` messages).
-    pub fn add_ros2_channel<T: Ros2Message>(&mut self, topic: &str) -> Result<u16, WriteError> {
-        let text = ros2::schema_text::<T>();
-        self.add_channel(
-            topic,
-            Some((T::TYPE_NAME, ros2::SCHEMA_ENCODING, text.as_bytes())),
-            ros2::MESSAGE_ENCODING,
-            &BTreeMap::new(),
-        )
-    }
-
-    /// Adds a JSON channel with a JSON Schema (`jsonschema` schema, `json` messages).
-    pub fn add_json_channel(
-        &mut self,
-        topic: &str,
-        schema_name: &str,
-        json_schema: &str,
-    ) -> Result<u16, WriteError> {
-        self.add_channel(
-            topic,
-            Some((
-                schema_name,
-                foxglove::SCHEMA_ENCODING,
-                json_schema.as_bytes(),
-            )),
-            foxglove::MESSAGE_ENCODING,
-            &BTreeMap::new(),
-        )
-    }
-
-    /// Adds a `foxglove.PoseInFrame` JSON channel.
-    pub fn add_pose_in_frame_channel(&mut self, topic: &str) -> Result<u16, WriteError> {
-        self.add_json_channel(
-            topic,
-            foxglove::POSE_IN_FRAME,
-            &foxglove::pose_in_frame_schema(),
-        )
-    }
-
     /// Adds (once) the output copy of an input channel and its schema; returns its output ID.
     pub fn copy_channel(&mut self, input: &Channel<'_>) -> Result<u16, WriteError> {
         if let Some(&id) = self.copied.get(&input.id) {
@@ -222,28 +179,6 @@ impl AtomicMcapWriter {
                 McapError::UnknownChannel(_, id) => WriteError::UnknownChannel(id),
                 e => self.mcap_err(e),
             })
-    }
-
-    /// Encodes and writes a ROS 2 message (publish time = log time).
-    pub fn write_ros2<T: Ros2Message>(
-        &mut self,
-        channel_id: u16,
-        log_time: u64,
-        msg: &T,
-    ) -> Result<(), WriteError> {
-        let data = ros2::encode(msg)?;
-        self.write_raw(channel_id, log_time, log_time, &data)
-    }
-
-    /// Encodes and writes a `foxglove.PoseInFrame` JSON message (publish time = log time).
-    pub fn write_pose_in_frame(
-        &mut self,
-        channel_id: u16,
-        log_time: u64,
-        msg: &foxglove::PoseInFrame,
-    ) -> Result<(), WriteError> {
-        let data = foxglove::to_json_bytes(msg)?;
-        self.write_raw(channel_id, log_time, log_time, &data)
     }
 
     /// Finishes the file (summary, footer), syncs it and moves it onto the output path.

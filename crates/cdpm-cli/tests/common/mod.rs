@@ -100,6 +100,7 @@ impl Drop for Mount {
 /// Copies the log `input` to `output` with `jump` added to the length of cable `cable`
 /// (from 0) in every JointState message from the `from`-th on: an encoder that jumped.
 pub fn jump_cable(input: &Path, output: &Path, cable: usize, jump: f64, from: usize) {
+    use cdpm_cli::channels::WriteMessages as _;
     use cdpm_cli::mcap_io::{AtomicMcapWriter, McapEvent, McapFile};
     use cdpm_cli::ros2::{self, JointState};
     let file = McapFile::open(input).unwrap();

@@ -1,6 +1,6 @@
 //! Read faults of the memory-mapped input.
 //!
-//! The reader maps its input into memory ([`super::McapFile`]); a page that cannot be read —
+//! The reader maps its input into memory ([`crate::mcap_io::McapFile`]); a page that cannot be read —
 //! a disk's I/O error, or a file that another process truncated while it was being read —
 //! is not an error value but a SIGBUS. Unhandled, it kills the process without a word and
 //! leaves the output's temporary behind. [`watch`] installs a handler that says which input
