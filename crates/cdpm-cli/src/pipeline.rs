@@ -519,7 +519,10 @@ fn encode_estimate<'o>(
 /// The ROS 6×6 covariance of a pose's `N × N` one (unknown: `-1` in `[0]`).
 fn ros_covariance(enc: &Encoding<'_>, c: &[f64]) -> [f64; 36] {
     let n = enc.n;
-    let axes = robot::covariance_axes(enc.model);
+    // The twist components the model owns, in the ROS covariance's order (x, y, z, rot X,
+    // rot Y, rot Z).
+    let twist = enc.model.twist_indices();
+    let axes = &twist[..enc.model.dof()];
     let mut cov = [0.0; 36];
     for (a, &ia) in axes.iter().enumerate() {
         for (bb, &ib) in axes.iter().enumerate() {

@@ -3,8 +3,8 @@
 use std::path::Path;
 
 use cdpm_analysis::{DynRobot, RobotDescription};
-use cdpm_core::PoseModel;
-use nalgebra::{UnitQuaternion, Vector3};
+use cdpm_core::{Pose, PoseModel};
+use nalgebra::SVector;
 
 use crate::error::CliError;
 
@@ -39,32 +39,27 @@ pub fn load(spec: &Path) -> Result<DynRobot, CliError> {
     DynRobot::new(desc).map_err(CliError::Robot)
 }
 
-/// A pose's position and orientation (x, y, z, w) from its coordinates.
+/// A pose's position and orientation (x, y, z, w) from its coordinates, by the core's
+/// [`Pose::from_coordinates`]; NaN throughout when they are not a pose (wrong count or not
+/// finite).
 pub fn to_position_quaternion(model: PoseModel, x: &[f64]) -> ([f64; 3], [f64; 4]) {
-    let g = |i: usize| x.get(i).copied().unwrap_or(f64::NAN);
-    let (p, q) = match model {
-        PoseModel::PlanarPoint => ([g(0), g(1), 0.0], UnitQuaternion::identity()),
-        PoseModel::PlanarRigid => (
-            [g(0), g(1), 0.0],
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), g(2)),
-        ),
-        PoseModel::SpatialPoint => ([g(0), g(1), g(2)], UnitQuaternion::identity()),
-        PoseModel::SpatialRigid => (
-            [g(0), g(1), g(2)],
-            UnitQuaternion::from_scaled_axis(Vector3::new(g(3), g(4), g(5))),
-        ),
+    fn pose<const N: usize>(model: PoseModel, x: &[f64]) -> Option<Pose<f64>> {
+        (x.len() == N)
+            .then(|| Pose::from_coordinates(model, &SVector::<f64, N>::from_column_slice(x)))?
+            .ok()
+    }
+    let pose = match model.dof() {
+        2 => pose::<2>(model, x),
+        3 => pose::<3>(model, x),
+        6 => pose::<6>(model, x),
+        _ => None,
     };
-    let c = q.coords;
-    (p, [c.x, c.y, c.z, c.w])
-}
-
-/// Index in the ROS 6×6 covariance (x, y, z, rot X, rot Y, rot Z) of each pose coordinate.
-pub fn covariance_axes(model: PoseModel) -> &'static [usize] {
-    match model {
-        PoseModel::PlanarPoint => &[0, 1],
-        PoseModel::PlanarRigid => &[0, 1, 5],
-        PoseModel::SpatialPoint => &[0, 1, 2],
-        PoseModel::SpatialRigid => &[0, 1, 2, 3, 4, 5],
+    match pose {
+        Some(p) => {
+            let (v, q) = (p.position, p.orientation.coords);
+            ([v.x, v.y, v.z], [q.x, q.y, q.z, q.w])
+        }
+        None => ([f64::NAN; 3], [f64::NAN; 4]),
     }
 }
 
