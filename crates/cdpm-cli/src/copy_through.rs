@@ -133,7 +133,7 @@ mod tests {
 
     use crate::commands::fuse::{FuseArgs, fuse};
     use crate::commands::simulate::{SimulateArgs, Trajectory, simulate};
-    use crate::mcap_io::chunked::tests::{Seen, check_structure, seen};
+    use crate::mcap_io::write::tests::{Seen, check_structure, seen};
     use crate::robot;
 
     /// The input's messages in `output`, and the structure of `output` checked.

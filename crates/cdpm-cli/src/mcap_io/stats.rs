@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use mcap::records::Header;
 
 use super::error::ReadError;
-use super::reader::{McapEvent, McapWalker};
+use super::read::{McapEvent, McapWalker};
 
 /// What one channel holds.
 #[derive(Debug, Clone, PartialEq)]

@@ -12,10 +12,10 @@ use std::io::{BufWriter, Read, Seek, SeekFrom, Write};
 
 use mcap::records::op;
 
-use super::chunked::{
+use super::read::{OuterKind, OuterRecord};
+use super::records::{
     SchemaDef, channel_record, close_record, open_record, put_str, schema_record,
 };
-use super::reader::{OuterKind, OuterRecord};
 
 /// The index records gathered while writing the data section.
 pub(super) struct Indexes {
@@ -117,7 +117,7 @@ impl Indexes {
 /// What the summary lists besides the indexes.
 pub(super) struct Listing<'s> {
     pub schemas: &'s std::collections::BTreeMap<u16, SchemaDef>,
-    pub channels: &'s std::collections::BTreeMap<u16, super::chunked::ChannelDef>,
+    pub channels: &'s std::collections::BTreeMap<u16, super::records::ChannelDef>,
     pub message_count: u64,
     pub bounds: (u64, u64),
     pub channel_message_counts: &'s std::collections::BTreeMap<u16, u64>,

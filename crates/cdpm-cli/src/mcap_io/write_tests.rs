@@ -170,7 +170,7 @@ pub(crate) fn check_structure(bytes: &[u8], messages: &[Seen]) {
         else {
             panic!("no chunk at {start}")
         };
-        let records = crate::mcap_io::chunk::decompress(&header, &data).unwrap();
+        let records = crate::mcap_io::decompress::decompress(&header, &data).unwrap();
         for (channel, entries) in summary.read_message_indexes(bytes, ci).unwrap() {
             for e in entries {
                 let at = e.offset as usize;

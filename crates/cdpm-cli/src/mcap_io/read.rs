@@ -19,7 +19,7 @@ use std::sync::Arc;
 use mcap::records::{self, Record, op};
 use mcap::{Channel, MAGIC, Message, Schema, parse_record};
 
-use super::chunk::{decompress, split_record};
+use super::decompress::{decompress, split_record};
 use super::error::{ReadError, ReadErrorKind, chain, opcode_name};
 
 /// An MCAP file mapped into memory (pages are read on demand by the OS).
