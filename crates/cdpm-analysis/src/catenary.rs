@@ -900,6 +900,8 @@ pub fn straight_cable_errors(
     })
 }
 
+pub mod scan;
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,6 +12,7 @@ pub mod dynamic;
 pub mod regions;
 pub mod robot_file;
 pub mod statics;
+pub mod workspace;
 
 pub use dynamic::{
     AnyError, BatchInput, BatchOutput, Corrected, DynRobot, Geometry, Rows, ShapeError,

@@ -351,3 +351,26 @@ pub fn wrench_components(model: PoseModel) -> Vec<&'static str> {
     let idx = model.twist_indices();
     (0..model.dof()).map(|k| NAMES[idx[k]]).collect()
 }
+
+/// Closed-form straight-cable tensions \[N\] of a planar point platform of weight `weight`
+/// \[N\] (gravity along −Y) held at `p` by two cables from `anchors` (the paper's robot):
+/// the 2 × 2 system `W t + w = 0` solved directly. `None` where a cable would have to push
+/// or the two cables are parallel (on the anchor line, or at an anchor).
+pub fn two_cable_tensions(anchors: [[f64; 2]; 2], p: [f64; 2], weight: f64) -> Option<(f64, f64)> {
+    let mut e = [[0.0; 2]; 2];
+    for (ei, a) in e.iter_mut().zip(anchors) {
+        let d = [a[0] - p[0], a[1] - p[1]];
+        let n = d[0].hypot(d[1]);
+        if n <= 0.0 {
+            return None;
+        }
+        *ei = [d[0] / n, d[1] / n];
+    }
+    let det = e[0][0] * e[1][1] - e[1][0] * e[0][1];
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let t1 = -e[1][0] * weight / det;
+    let t2 = e[0][0] * weight / det;
+    (t1 > 0.0 && t2 > 0.0).then_some((t1, t2))
+}

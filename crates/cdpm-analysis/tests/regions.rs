@@ -594,10 +594,15 @@ fn workspace_map_fig5() {
         assert!(hf[0] <= hl[0] + 1e-12 && hf[1] <= hl[1] + 1e-12);
     }
     let line = &auto[20];
-    assert_eq!(line.lengths, RegionSummary::Unbounded);
+    assert!(
+        matches!(&line.lengths, RegionSummary::Unbounded(r) if r.contains("rank 1")),
+        "{:?}",
+        line.lengths
+    );
     // On the anchor line both cable lines coincide: angles only fix y, lengths only fix x,
     // so each single region is unbounded but the fused one is bounded (no finite gain).
-    assert_eq!(line.angles, RegionSummary::Unbounded);
+    assert!(matches!(line.angles, RegionSummary::Unbounded(_)));
+    assert_eq!(line.angles.status(), "unbounded");
     assert!(matches!(line.fusion, RegionSummary::Bounded { .. }));
     assert_eq!(line.fusion_gain, None);
     assert!(matches!(auto[21].fusion, RegionSummary::Undefined(_)));

@@ -9,6 +9,7 @@ mod copy_through;
 pub mod error;
 mod fast_encode;
 mod fault;
+mod figures;
 mod format;
 pub mod foxglove;
 mod input;

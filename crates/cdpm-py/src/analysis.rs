@@ -243,6 +243,7 @@ pub fn workspace_map<'py>(
                     bbox,
                     half_widths,
                     measure,
+                    ..
                 } => {
                     bx.extend(bbox.iter().flatten());
                     hw.extend(half_widths);

@@ -5,8 +5,9 @@
 use std::path::{Path, PathBuf};
 
 use cdpm_analysis::DynRobot;
-use cdpm_analysis::regions::{self, RegionError, RowSet};
-use cdpm_core::{Measurement, Method, PoseModel};
+use cdpm_analysis::regions::{self, ErrorBounds, GainSummary, MapOptions, RegionSummary};
+use cdpm_analysis::workspace::{self, AnchorBox};
+use cdpm_core::PoseModel;
 use clap::Args;
 use serde::Serialize;
 
@@ -99,22 +100,27 @@ pub struct Region {
 }
 
 impl Region {
-    fn failed(status: &str, reason: String) -> Self {
-        Region {
-            status: status.into(),
-            bbox: None,
-            polygon: None,
-            measure: None,
-            reason: Some(reason),
-        }
-    }
-    fn from_error(e: RegionError) -> Self {
-        match e {
-            RegionError::Unbounded { .. } => Region::failed("unbounded", e.to_string()),
-            RegionError::Infeasible | RegionError::EmptyBounds { .. } => {
-                Region::failed("empty", e.to_string())
-            }
-            e => Region::failed("undefined", e.to_string()),
+    fn of(r: &RegionSummary) -> Self {
+        match r {
+            RegionSummary::Bounded {
+                bbox,
+                measure,
+                polygon,
+                ..
+            } => Region {
+                status: r.status().into(),
+                bbox: Some(bbox.clone()),
+                polygon: polygon.clone(),
+                measure: Some(*measure),
+                reason: None,
+            },
+            _ => Region {
+                status: r.status().into(),
+                bbox: None,
+                polygon: None,
+                measure: None,
+                reason: r.reason().map(str::to_string),
+            },
         }
     }
     /// Half-widths of the box, when bounded.
@@ -132,15 +138,6 @@ pub struct PoseRegions {
     pub fusion: Region,
     /// Fused measure / smaller bounded single-sensor measure.
     pub fusion_gain: Option<f64>,
-}
-
-/// Median, min and max of the fusion gains.
-#[derive(Debug, Clone, Copy, Serialize)]
-pub struct GainSummary {
-    pub poses: usize,
-    pub median: f64,
-    pub min: f64,
-    pub max: f64,
 }
 
 /// Everything `cdpm regions` computes (also `regions.json`).
@@ -169,133 +166,34 @@ fn coordinate_names(model: PoseModel) -> Vec<&'static str> {
     }
 }
 
-fn row_set(
+/// The three regions at every pose of `poses` with bounds `±length` \[m\], `±angle` \[rad\]
+/// ([`cdpm_analysis::regions::workspace_map`]; the fused region is the intersection of the
+/// two single-sensor regions, eq. 21).
+pub fn regions_at(
     robot: &DynRobot,
-    pose: &[f64],
-    method: Method,
+    poses: &[Vec<f64>],
     length: f64,
     angle: f64,
-) -> Result<RowSet, String> {
-    let rows = robot.jacobian(pose, method).map_err(|e| e.to_string())?;
-    if rows.a.nrows() == 0 {
-        return Err("no sensor of this kind on the robot".into());
-    }
-    let b: Vec<f64> = rows
-        .labels
+) -> Result<Vec<PoseRegions>, CliError> {
+    let flat: Vec<f64> = poses.concat();
+    let map = robot
+        .workspace_map(
+            &flat,
+            &ErrorBounds::symmetric(length, angle),
+            &MapOptions::default(),
+        )
+        .map_err(|e| CliError::Usage(format!("error regions: {e}")))?;
+    Ok(map
         .iter()
-        .map(|(_, m)| {
-            if *m == Measurement::Length {
-                length
-            } else {
-                angle
-            }
+        .zip(poses)
+        .map(|(e, p)| PoseRegions {
+            pose: p.clone(),
+            lengths: Region::of(&e.lengths),
+            angles: Region::of(&e.angles),
+            fusion: Region::of(&e.fusion),
+            fusion_gain: e.fusion_gain,
         })
-        .collect();
-    let lo = b.iter().map(|v| -v).collect();
-    RowSet::new(rows.a, lo, b).map_err(|e| e.to_string())
-}
-
-fn region_of(rs: Result<RowSet, String>) -> Region {
-    let rs = match rs {
-        Ok(r) => r,
-        Err(e) => return Region::failed("undefined", e),
-    };
-    if rs.dof() == 2 {
-        match rs.error_polygon() {
-            Ok(p) => Region {
-                status: "bounded".into(),
-                bbox: Some(regions::vertices_box(&p)),
-                measure: Some(regions::polygon_area(&p)),
-                polygon: Some(p),
-                reason: None,
-            },
-            Err(e) => Region::from_error(e),
-        }
-    } else {
-        match rs.error_box() {
-            Ok(b) => Region {
-                status: "bounded".into(),
-                measure: Some(regions::box_volume(&b)),
-                bbox: Some(b),
-                polygon: None,
-                reason: None,
-            },
-            Err(e) => Region::from_error(e),
-        }
-    }
-}
-
-/// The three regions at `pose` with bounds `±length` \[m\], `±angle` \[rad\]. The fused region
-/// is the intersection of the two single-sensor row sets (eq. 21).
-pub fn regions_at(robot: &DynRobot, pose: &[f64], length: f64, angle: f64) -> PoseRegions {
-    let l = row_set(robot, pose, Method::Lengths, length, angle);
-    let a = row_set(robot, pose, Method::Angles, length, angle);
-    let f = match (&l, &a) {
-        (Ok(l), Ok(a)) => l.intersect(a).map_err(|e| e.to_string()),
-        (Ok(_), Err(e)) | (Err(e), Ok(_)) => Err(format!("one sensor kind missing: {e}")),
-        (Err(e), Err(_)) => Err(e.clone()),
-    };
-    let lengths = region_of(l);
-    let angles = region_of(a);
-    let fusion = region_of(f);
-    let best = [lengths.measure, angles.measure]
-        .into_iter()
-        .flatten()
-        .reduce(f64::min);
-    let fusion_gain = match (fusion.measure, best) {
-        (Some(f), Some(s)) if s > 0.0 => Some(f / s),
-        _ => None,
-    };
-    PoseRegions {
-        pose: pose.to_vec(),
-        lengths,
-        angles,
-        fusion,
-        fusion_gain,
-    }
-}
-
-/// Median, min, max of the gains (None if there are none).
-pub fn gain_summary(grid: &[PoseRegions]) -> Option<GainSummary> {
-    let mut g: Vec<f64> = grid
-        .iter()
-        .filter_map(|p| p.fusion_gain)
-        .filter(|v| v.is_finite())
-        .collect();
-    if g.is_empty() {
-        return None;
-    }
-    g.sort_by(f64::total_cmp);
-    let n = g.len();
-    let median = if n % 2 == 1 {
-        g[n / 2]
-    } else {
-        0.5 * (g[n / 2 - 1] + g[n / 2])
-    };
-    Some(GainSummary {
-        poses: n,
-        median,
-        min: g[0],
-        max: g[n - 1],
-    })
-}
-
-fn anchor_span(robot: &DynRobot) -> ([f64; 3], [f64; 3]) {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for c in &robot.description().cables {
-        for (k, v) in c.anchor.iter().enumerate().take(3) {
-            lo[k] = lo[k].min(*v);
-            hi[k] = hi[k].max(*v);
-        }
-    }
-    for k in 0..3 {
-        if !lo[k].is_finite() {
-            lo[k] = 0.0;
-            hi[k] = 0.0;
-        }
-    }
-    (lo, hi)
+        .collect())
 }
 
 fn range(v: &Option<Vec<f64>>, default: [f64; 2], name: &str) -> Result<[f64; 2], CliError> {
@@ -315,36 +213,10 @@ pub fn grid_poses(args: &RegionsArgs, robot: &DynRobot) -> Result<Vec<Vec<f64>>,
             "--nx and --ny must be ≥ 1 with at most 10000 grid poses".into(),
         ));
     }
-    let (lo, hi) = anchor_span(robot);
-    let sx = (hi[0] - lo[0]).max(0.5);
-    let planar = robot.model().is_planar();
-    let dx = [lo[0] + 0.1 * sx, hi[0] - 0.1 * sx];
-    let dy = if planar {
-        [lo[1] - 0.9 * sx, lo[1] - 0.1 * sx]
-    } else {
-        let sy = (hi[1] - lo[1]).max(0.5);
-        [lo[1] + 0.1 * sy, hi[1] - 0.1 * sy]
-    };
+    let (dx, dy) = workspace::default_grid_ranges(robot);
     let xr = range(&args.x, dx, "x")?;
     let yr = range(&args.y, dy, "y")?;
-    let centre = robot::workspace_centre(robot);
-    let lin = |r: [f64; 2], n: usize, i: usize| {
-        if n <= 1 {
-            0.5 * (r[0] + r[1])
-        } else {
-            r[0] + (r[1] - r[0]) * i as f64 / (n - 1) as f64
-        }
-    };
-    let mut out = Vec::with_capacity(args.nx * args.ny);
-    for j in 0..args.ny {
-        for i in 0..args.nx {
-            let mut p = centre.clone();
-            p[0] = lin(xr, args.nx, i);
-            p[1] = lin(yr, args.ny, j);
-            out.push(p);
-        }
-    }
-    Ok(out)
+    Ok(workspace::grid_poses(robot, xr, yr, args.nx, args.ny))
 }
 
 /// Computes the report and writes the figures and regions.json into `args.out`.
@@ -373,11 +245,8 @@ pub fn compute(args: &RegionsArgs) -> Result<RegionsReport, CliError> {
     let model = robot.model();
     let (lb, ab) = (args.length_bound, args.angle_bound.to_radians());
     let poses = grid_poses(args, &robot)?;
-    let grid: Vec<PoseRegions> = poses
-        .iter()
-        .map(|p| regions_at(&robot, p, lb, ab))
-        .collect();
-    let gain = gain_summary(&grid);
+    let grid = regions_at(&robot, &poses, lb, ab)?;
+    let gain = regions::gain_summary(grid.iter().map(|p| p.fusion_gain));
     std::fs::create_dir_all(&args.out).map_err(|source| CliError::WriteFile {
         path: args.out.clone(),
         source,
@@ -390,7 +259,7 @@ pub fn compute(args: &RegionsArgs) -> Result<RegionsReport, CliError> {
         figure_scale = Some(scale);
         let svg = fig5_svg(&robot, args, &grid, scale);
         files.push(write(&args.out, "fig5_regions.svg", &svg)?);
-        let c = regions_at(&robot, &args.closeup, lb, ab);
+        let c = regions_at(&robot, std::slice::from_ref(&args.closeup), lb, ab)?.remove(0);
         let svg = fig6_svg(args, &c);
         files.push(write(&args.out, "fig6_closeup.svg", &svg)?);
         closeup = Some(c);
@@ -627,40 +496,44 @@ fn draw_regions(s: &mut String, p: &PoseRegions, map: &dyn Fn(f64, f64) -> (f64,
     }
 }
 
-/// Fig. 5: the workspace with anchors and the three regions (magnified) at every grid pose.
-fn fig5_svg(robot: &DynRobot, args: &RegionsArgs, grid: &[PoseRegions], scale: f64) -> String {
-    let (alo, ahi) = anchor_span(robot);
-    let cell = cell_size(args, grid);
-    let (mut lo, mut hi) = ([alo[0], alo[1]], [ahi[0], ahi[1]]);
-    for p in grid {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p.pose[k]);
-            hi[k] = hi[k].max(p.pose[k]);
-        }
+/// The plot area of Fig. 5: the world window `[wx0, wx1] × [wy0, wy1]` \[m\] drawn at `k`
+/// pixels per metre into the `px × py` box at (`ml`, `mt`).
+#[derive(Debug, Clone, Copy)]
+struct Frame {
+    wx0: f64,
+    wx1: f64,
+    wy0: f64,
+    wy1: f64,
+    ml: f64,
+    mt: f64,
+    px: f64,
+    py: f64,
+    k: f64,
+}
+
+impl Frame {
+    fn sx(&self, x: f64) -> f64 {
+        self.ml + (x - self.wx0) * self.k
     }
-    let pad = 0.6 * cell;
-    let (wx0, wx1, wy0, wy1) = (lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad);
-    let (ml, mt, mr, mb) = (60.0, 50.0, 200.0, 50.0);
-    let px = 700.0;
-    let k = px / (wx1 - wx0);
-    let py = (wy1 - wy0) * k;
-    let (w, h) = (ml + px + mr, mt + py + mb);
-    let sx = move |x: f64| ml + (x - wx0) * k;
-    let sy = move |y: f64| mt + (wy1 - y) * k;
-    let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w:.0}\" height=\"{h:.0}\" \
-         viewBox=\"0 0 {w:.0} {h:.0}\" font-family=\"sans-serif\" font-size=\"12\">\n\
-         <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
-         <text x=\"{:.1}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">Error regions \
-         (eq. 21): ±{} m on lengths, ±{}° on angles — regions magnified ×{scale}</text>\n\
-         <defs><clipPath id=\"plot\"><rect x=\"{ml}\" y=\"{mt}\" width=\"{px:.1}\" \
-         height=\"{py:.1}\"/></clipPath></defs>\n\
-         <rect x=\"{ml}\" y=\"{mt}\" width=\"{px:.1}\" height=\"{py:.1}\" fill=\"none\" \
-         stroke=\"#444\"/>\n",
-        (ml + px / 2.0),
-        args.length_bound,
-        args.angle_bound
-    );
+    fn sy(&self, y: f64) -> f64 {
+        self.mt + (self.wy1 - y) * self.k
+    }
+}
+
+/// The grid lines, tick labels and axis names of Fig. 5.
+fn fig5_axes(s: &mut String, f: &Frame) {
+    let Frame {
+        wx0,
+        wx1,
+        wy0,
+        wy1,
+        ml,
+        mt,
+        px,
+        py,
+        ..
+    } = *f;
+    let (sx, sy) = (|x| f.sx(x), |y| f.sy(y));
     // ticks every 0.1 m (or a nice step)
     let step = nice((wx1 - wx0) / 8.0);
     let mut t = (wx0 / step).ceil() * step;
@@ -696,6 +569,56 @@ fn fig5_svg(robot: &DynRobot, args: &RegionsArgs, grid: &[PoseRegions], scale: f
         ml - 40.0,
         mt + py / 2.0
     ));
+}
+
+/// Fig. 5: the workspace with anchors and the three regions (magnified) at every grid pose.
+fn fig5_svg(robot: &DynRobot, args: &RegionsArgs, grid: &[PoseRegions], scale: f64) -> String {
+    let AnchorBox {
+        lo: alo, hi: ahi, ..
+    } = AnchorBox::of(robot);
+    let cell = cell_size(args, grid);
+    let (mut lo, mut hi) = ([alo[0], alo[1]], [ahi[0], ahi[1]]);
+    for p in grid {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p.pose[k]);
+            hi[k] = hi[k].max(p.pose[k]);
+        }
+    }
+    let pad = 0.6 * cell;
+    let (wx0, wx1, wy0, wy1) = (lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad);
+    let (ml, mt, mr, mb) = (60.0, 50.0, 200.0, 50.0);
+    let px = 700.0;
+    let k = px / (wx1 - wx0);
+    let py = (wy1 - wy0) * k;
+    let frame = Frame {
+        wx0,
+        wx1,
+        wy0,
+        wy1,
+        ml,
+        mt,
+        px,
+        py,
+        k,
+    };
+    let (w, h) = (ml + px + mr, mt + py + mb);
+    let sx = move |x: f64| frame.sx(x);
+    let sy = move |y: f64| frame.sy(y);
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w:.0}\" height=\"{h:.0}\" \
+         viewBox=\"0 0 {w:.0} {h:.0}\" font-family=\"sans-serif\" font-size=\"12\">\n\
+         <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
+         <text x=\"{:.1}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">Error regions \
+         (eq. 21): ±{} m on lengths, ±{}° on angles — regions magnified ×{scale}</text>\n\
+         <defs><clipPath id=\"plot\"><rect x=\"{ml}\" y=\"{mt}\" width=\"{px:.1}\" \
+         height=\"{py:.1}\"/></clipPath></defs>\n\
+         <rect x=\"{ml}\" y=\"{mt}\" width=\"{px:.1}\" height=\"{py:.1}\" fill=\"none\" \
+         stroke=\"#444\"/>\n",
+        (ml + px / 2.0),
+        args.length_bound,
+        args.angle_bound
+    );
+    fig5_axes(&mut s, &frame);
     s.push_str("<g clip-path=\"url(#plot)\">\n");
     for g in &robot.geometry().anchors {
         s.push_str(&format!(

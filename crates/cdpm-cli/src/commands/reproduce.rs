@@ -5,12 +5,13 @@
 
 use std::path::{Path, PathBuf};
 
+use cdpm_analysis::catenary::scan::{self, PlanarScan};
 use cdpm_analysis::catenary::{self, CableProperties, Span};
+use cdpm_analysis::statics;
 use clap::Args;
 use nalgebra::Vector3;
 use serde::Serialize;
 
-use crate::commands::demo;
 use crate::commands::fuse::{self, FuseArgs, FuseReport, PaperResults as _};
 use crate::commands::regions::{self, RegionsArgs, RegionsReport};
 use crate::commands::simulate::{self, ErrorModel, SimulateArgs};
@@ -246,7 +247,7 @@ fn experiment(args: &ReproduceArgs) -> Result<Experiment, CliError> {
             "the simulated experiment has no ground-truth errors".into(),
         ));
     }
-    let svg = demo::figure(&fused)?;
+    let svg = crate::figures::trajectory_svg(&fused)?;
     write(&args.out, "fig7_8_trajectory.svg", &svg)?;
     let mut sums = vec![[0.0f64; 4]; 3];
     let (mut beats_raw, mut beats_aligned) = (0, 0);
@@ -301,26 +302,13 @@ fn experiment(args: &ReproduceArgs) -> Result<Experiment, CliError> {
     })
 }
 
-/// Straight-cable tensions of the paper's two cables holding `mass` at `p` (anchors [0, 0]
-/// and [1, 0]); `None` if a cable would have to push.
-pub fn two_cable_tensions(p: [f64; 2], mass: f64) -> Option<(f64, f64)> {
-    let mut e = [[0.0; 2]; 2];
-    for (ei, a) in e.iter_mut().zip([[0.0, 0.0], [1.0, 0.0]]) {
-        let d = [a[0] - p[0], a[1] - p[1]];
-        let n = d[0].hypot(d[1]);
-        if n <= 0.0 {
-            return None;
-        }
-        *ei = [d[0] / n, d[1] / n];
-    }
-    let det = e[0][0] * e[1][1] - e[1][0] * e[0][1];
-    if det.abs() < 1e-12 {
-        return None;
-    }
-    let by = mass * G;
-    let t1 = -e[1][0] * by / det;
-    let t2 = e[0][0] * by / det;
-    (t1 > 0.0 && t2 > 0.0).then_some((t1, t2))
+/// The paper's anchors \[m\].
+const PAPER_ANCHORS: [[f64; 2]; 2] = [[0.0, 0.0], [1.0, 0.0]];
+
+/// Straight-cable tensions of the paper's two cables holding `mass` at `p`; `None` if a
+/// cable would have to push.
+fn two_cable_tensions(p: [f64; 2], mass: f64) -> Option<(f64, f64)> {
+    statics::two_cable_tensions(PAPER_ANCHORS, p, mass * G)
 }
 
 fn cat_err(e: catenary::CatenaryError) -> CliError {
@@ -335,40 +323,23 @@ fn paper_cable() -> Result<CableProperties, CliError> {
 /// Worst |angle error| over the workspace x ∈ [0.05, 0.95], y ∈ [−0.95, −0.05] among poses
 /// whose two straight-cable tensions are ≥ `t_min`.
 pub fn paper_scan(t_min: f64, step: f64) -> Result<CatenaryRow, CliError> {
-    let props = paper_cable()?;
-    let n = (0.9 / step).round() as usize;
-    let mut worst = CatenaryRow {
+    let scan = PlanarScan {
+        origin: [0.05, -0.95],
+        extent: 0.9,
+        step,
+    };
+    let worst =
+        scan::worst_angle_error(PAPER_ANCHORS, paper_cable()?, EFFECTOR_KG * G, scan, t_min)
+            .map_err(cat_err)?;
+    Ok(CatenaryRow {
         case: format!("worst over the workspace, both tensions ≥ {t_min} N"),
         tension_n: t_min,
-        angle_error_deg: 0.0,
-        length_error_mm: 0.0,
-        elongation_mm: 0.0,
+        angle_error_deg: worst.map_or(0.0, |w| w.errors.angle.abs().to_degrees()),
+        length_error_mm: worst.map_or(0.0, |w| w.errors.length * 1e3),
+        elongation_mm: worst.map_or(0.0, |w| w.errors.elongation * 1e3),
         sag_mm: None,
-        pose: None,
-    };
-    for i in 0..=n {
-        for j in 0..=n {
-            let p = [0.05 + step * i as f64, -0.95 + step * j as f64];
-            let Some((t1, t2)) = two_cable_tensions(p, EFFECTOR_KG) else {
-                continue;
-            };
-            if t1.min(t2) < t_min {
-                continue;
-            }
-            for (a, t) in [([0.0, 0.0], t1), ([1.0, 0.0], t2)] {
-                let span = Span::planar(a, p).map_err(cat_err)?;
-                let e = catenary::straight_cable_errors(span, props, t).map_err(cat_err)?;
-                let deg = e.angle.abs().to_degrees();
-                if deg > worst.angle_error_deg {
-                    worst.angle_error_deg = deg;
-                    worst.pose = Some(p);
-                    worst.length_error_mm = e.length * 1e3;
-                    worst.elongation_mm = e.elongation * 1e3;
-                }
-            }
-        }
-    }
-    Ok(worst)
+        pose: worst.map(|w| w.pose),
+    })
 }
 
 fn catenary_check(step: f64) -> Result<CatenaryCheck, CliError> {
@@ -513,9 +484,22 @@ fn md_catenary(rows: &[CatenaryRow]) -> String {
 
 /// README.md of the output folder.
 pub fn readme(r: &Results, args: &ReproduceArgs) -> String {
-    let g = &r.regions;
-    let e = &r.experiment;
-    let c = &r.catenary;
+    let mut s = readme_intro(args);
+    readme_regions(&mut s, &r.regions);
+    readme_experiment(&mut s, &r.experiment);
+    readme_catenary(&mut s, &r.catenary);
+    s.push_str(
+        "\n## Files\n\n\
+         - [fig5_regions.svg](fig5_regions.svg), [fig6_closeup.svg](fig6_closeup.svg), \
+         [regions.json](regions.json): Figs. 5–6\n\
+         - [fig7_8_trajectory.svg](fig7_8_trajectory.svg): Figs. 7–8\n\
+         - [results.json](results.json): every number above\n",
+    );
+    s
+}
+
+/// The title, the command that regenerates the folder, and what is simulated.
+fn readme_intro(args: &ReproduceArgs) -> String {
     let mut s = String::from(
         "# Reproducing the paper\n\n\
          Fortin-Côté, Cardou, Campeau-Lecours, *Improving cable driven parallel robot accuracy \
@@ -544,7 +528,11 @@ pub fn readme(r: &Results, args: &ReproduceArgs) -> String {
          *simulation* of the same architecture (anchors 1 m apart) with the paper's error \
          sources, so its numbers are comparable in size, not equal.\n\n",
     );
-    // Figs. 5-6
+    s
+}
+
+/// Figs. 5–6: the error regions, the fusion gain and the per-pose table.
+fn readme_regions(s: &mut String, g: &RegionsReport) {
     s.push_str(&format!(
         "## Figs. 5 and 6: error regions (eq. 21)\n\n\
          Bounds ±{} m on lengths, ±{}° on angles; {} poses on a grid over x ∈ [0.1, 0.9] m, \
@@ -607,7 +595,10 @@ pub fn readme(r: &Results, args: &ReproduceArgs) -> String {
         ));
         s.push_str(&row);
     }
-    // Experiment
+}
+
+/// Tables I–II and Figs. 7–8: the simulated experiment.
+fn readme_experiment(s: &mut String, e: &Experiment) {
     let em = &e.error_model;
     s.push_str(&format!(
         "\n## Tables I and II, Figs. 7 and 8: the experiment (simulated)\n\n\
@@ -654,7 +645,10 @@ pub fn readme(r: &Results, args: &ReproduceArgs) -> String {
          seed), so they vary from seed to seed; that is why the spread over seeds is shown.\n\n\
          ![Figs. 7 and 8](fig7_8_trajectory.svg)\n\n",
     );
-    // Catenary
+}
+
+/// The cable-model check.
+fn readme_catenary(s: &mut String, c: &CatenaryCheck) {
     s.push_str(&format!(
         "## Cable model check (Sec. VI): elastic catenary vs straight cable\n\n\
          Irvine's elastic catenary against the straight, massless, inextensible cable of the \
@@ -672,14 +666,6 @@ pub fn readme(r: &Results, args: &ReproduceArgs) -> String {
         c.cogiro_cable
     ));
     s.push_str(&md_catenary(&c.cogiro_rows));
-    s.push_str(
-        "\n## Files\n\n\
-         - [fig5_regions.svg](fig5_regions.svg), [fig6_closeup.svg](fig6_closeup.svg), \
-         [regions.json](regions.json): Figs. 5–6\n\
-         - [fig7_8_trajectory.svg](fig7_8_trajectory.svg): Figs. 7–8\n\
-         - [results.json](results.json): every number above\n",
-    );
-    s
 }
 
 /// The text printed on stdout.
