@@ -12,9 +12,9 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use cdpm_analysis::{DynRobot, RobotDescription};
-use cdpm_cli::input::{JSON_SAMPLE_SCHEMA_NAME, JointMap, read_joint_state};
-use cdpm_cli::joint_names::JointPatterns;
-use cdpm_cli::log_input::LogInput;
+use cdpm_cli::fuzzing::{
+    JSON_SAMPLE_SCHEMA_NAME, JointMap, JointPatterns, LogInput, read_joint_state,
+};
 use cdpm_cli::mcap_io::{McapEvent, McapWalker, scan, summary_channels, summary_max_ids};
 use cdpm_cli::robot::COGIRO_TOML;
 use cdpm_cli::ros2::{self, JointState, PoseStamped, Ros2Message};

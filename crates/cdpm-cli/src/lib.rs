@@ -11,6 +11,8 @@ mod fast_encode;
 mod fault;
 mod figures;
 mod format;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod foxglove;
 mod input;
 mod joint_names;
