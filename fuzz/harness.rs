@@ -20,8 +20,11 @@ use cdpm_cli::robot::COGIRO_TOML;
 use cdpm_cli::ros2::{self, JointState, PoseStamped, Ros2Message};
 use mcap::{Channel, Message, Schema};
 
+/// What a target does with one input.
+pub type Target = fn(&[u8]);
+
 /// The targets, by name (the corpus and regression folders are named the same).
-pub const TARGETS: &[(&str, fn(&[u8]))] = &[
+pub const TARGETS: &[(&str, Target)] = &[
     ("mcap_file", mcap_file),
     ("mcap_chunk", mcap_chunk),
     ("joint_state", joint_state),
