@@ -11,9 +11,9 @@ mod fast_encode;
 mod fault;
 mod figures;
 mod format;
+pub mod foxglove;
 #[doc(hidden)]
 pub mod fuzzing;
-pub mod foxglove;
 mod input;
 mod joint_names;
 mod log_input;
