@@ -63,3 +63,44 @@ pub const COGIRO_HOME: [f64; 3] = [0.0109, -0.0101, 1.3176];
 pub fn cogiro<T: RealField + Copy>() -> Result<Robot<T, 8, 6>> {
     Robot::spatial_rigid(cast(&COGIRO_ANCHORS), cast(&COGIRO_ATTACHMENTS))
 }
+
+/// Anchors of [`four_cable_pulleys`]: the corners of a 2.1 × 2.3 m rectangle, 1.8 m high.
+pub const FOUR_CABLE_ANCHORS: [[f64; 3]; 4] = [
+    [-1.05, -1.15, 1.8],
+    [1.05, -1.15, 1.8],
+    [1.05, 1.15, 1.8],
+    [-1.05, 1.15, 1.8],
+];
+
+/// Attachments of [`four_cable_pulleys`]: ±7.5 cm on the platform's top face.
+pub const FOUR_CABLE_ATTACHMENTS: [[f64; 3]; 4] = [
+    [-0.075, -0.075, 0.0],
+    [0.075, -0.075, 0.0],
+    [0.075, 0.075, 0.0],
+    [-0.075, 0.075, 0.0],
+];
+
+/// Swivel-pulley radius of [`four_cable_pulleys`], metres.
+pub const FOUR_CABLE_PULLEY_RADIUS: f64 = 0.03;
+
+/// A small 4-cable, 6-DOF suspended robot as labs build them (docs/conventions.md §Swivel
+/// pulleys, §Attitude and tilt): 3 cm swivel pulleys at the anchors (default anchor
+/// frames: the cable arrives horizontally toward the centre), a length sensor (σ 1 mm) and
+/// the pulley's swivel encoder θ (σ 0.1°) per cable, and a platform AHRS (σ 0.5° per axis,
+/// mounted without rotation). With fewer cables than degrees of freedom, lengths alone do
+/// not fix the pose.
+pub fn four_cable_pulleys<T: RealField + Copy>() -> Result<Robot<T, 4, 6>> {
+    let deg = core::f64::consts::PI / 180.0;
+    let sensors = crate::sensors::CableSensors {
+        length: Some(nalgebra::convert(0.001)),
+        theta: Some(nalgebra::convert(0.1 * deg)),
+        phi: None,
+    };
+    Robot::spatial_rigid(cast(&FOUR_CABLE_ANCHORS), cast(&FOUR_CABLE_ATTACHMENTS))?
+        .with_sensors([sensors; 4])?
+        .with_pulleys([nalgebra::convert(FOUR_CABLE_PULLEY_RADIUS); 4])?
+        .with_attitude(Some(crate::platform::AttitudeSensor {
+            sigma: [nalgebra::convert(0.5 * deg); 3],
+            mount: nalgebra::UnitQuaternion::identity(),
+        }))
+}

@@ -30,6 +30,25 @@ impl fmt::Display for Measurement {
     }
 }
 
+/// A sensor on the platform rather than on a cable (conventions: Attitude and tilt).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PlatformSensor {
+    /// An attitude sensor (AHRS/IMU orientation), 3 rows.
+    Attitude,
+    /// A two-axis inclinometer (roll, pitch), 2 rows.
+    Tilt,
+}
+
+impl PlatformSensor {
+    /// Lower-case name, as used in file formats and messages.
+    pub const fn name(self) -> &'static str {
+        match self {
+            PlatformSensor::Attitude => "attitude",
+            PlatformSensor::Tilt => "tilt",
+        }
+    }
+}
+
 /// What is degenerate about a robot geometry or pose.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Degeneracy {
@@ -48,6 +67,11 @@ pub enum Degeneracy {
     /// A planar robot has a point outside the plane z = 0, or a point robot has a
     /// non-zero attachment.
     OutOfModel,
+    /// A swivel-pulley cable whose attachment lies on the swivel axis (the pulley's plane
+    /// is undefined) or on or inside the pulley's circle (no tangent point).
+    PulleyUndefined,
+    /// A pulley radius is negative or not finite.
+    InvalidPulleyRadius,
 }
 
 /// Every way a core call can fail. Non-convergence is *not* an error: it is reported by
@@ -84,6 +108,13 @@ pub enum CoreError {
     NoClosedFormSolution,
     /// A cable index is out of range.
     CableIndex { cable: usize, cables: usize },
+    /// A platform sensor's σ is not finite and > 0, its mounting rotation is not finite,
+    /// or the pose model is not the spatial rigid body (the only one with an attitude).
+    InvalidPlatformSensor { sensor: PlatformSensor },
+    /// A platform sensor's reading in use is NaN or infinite (clear its mask bit if it
+    /// is missing), or the inclinometer's roll is undefined at the pose (its x axis
+    /// vertical).
+    PlatformMeasurement { sensor: PlatformSensor },
 }
 
 impl fmt::Display for CoreError {
@@ -118,6 +149,8 @@ impl fmt::Display for CoreError {
                     Degeneracy::NotARotation => "anchor frame is not a rotation matrix",
                     Degeneracy::NonFiniteGeometry => "non-finite coordinate in the robot description",
                     Degeneracy::OutOfModel => "point not allowed by the pose model (planar: z = 0; point: r = 0)",
+                    Degeneracy::PulleyUndefined => "swivel pulley undefined (attachment on the swivel axis or inside the pulley)",
+                    Degeneracy::InvalidPulleyRadius => "pulley radius must be finite and >= 0",
                 };
                 if cable == usize::MAX {
                     write!(f, "degenerate geometry: {what}")
@@ -135,6 +168,16 @@ impl fmt::Display for CoreError {
             CoreError::CableIndex { cable, cables } => {
                 write!(f, "cable index {cable} out of range (robot has {cables} cables)")
             }
+            CoreError::InvalidPlatformSensor { sensor } => write!(
+                f,
+                "{} sensor: sigma must be finite and > 0, the mounting rotation finite, and the pose model spatial_rigid",
+                sensor.name()
+            ),
+            CoreError::PlatformMeasurement { sensor } => write!(
+                f,
+                "{} reading is not finite (mark it missing) or undefined at the pose",
+                sensor.name()
+            ),
         }
     }
 }

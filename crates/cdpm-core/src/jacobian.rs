@@ -4,7 +4,7 @@
 use nalgebra::{Matrix2x6, RealField, RowSVector, SMatrix, Vector3, Vector6};
 
 use crate::error::{CoreError, Degeneracy, Measurement, Result};
-use crate::kinematics::CableGeometry;
+use crate::kinematics::{CableGeometry, pulley_undefined};
 use crate::model::{Pose, PoseModel};
 use crate::robot::Robot;
 use crate::sensors::{Mask, Method};
@@ -51,6 +51,9 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         m: Measurement,
         tiny: T,
     ) -> Result<(T, Vector6<T>)> {
+        if g.radius > T::zero() {
+            return self.pulley_row(i, g, m, tiny);
+        }
         let v = g.v;
         match m {
             Measurement::Length => {
@@ -89,14 +92,50 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         }
     }
 
+    /// Value and twist row of measurement `m` of a swivel-pulley cable (conventions:
+    /// Swivel pulleys): gradients in the anchor frame from [`PulleyWrap`], rotated into F.
+    fn pulley_row(
+        &self,
+        i: usize,
+        g: &CableGeometry<T>,
+        m: Measurement,
+        tiny: T,
+    ) -> Result<(T, Vector6<T>)> {
+        let w = g.pulley.ok_or_else(|| pulley_undefined(i))?;
+        let (h, ga) = match m {
+            Measurement::Length => (g.rho, w.length_gradient()),
+            Measurement::Theta => (atan2(g.v.y, g.v.z), w.theta_gradient()),
+            Measurement::Phi => {
+                let (phi, den) = w.phi();
+                if den * g.rho * g.rho <= tiny {
+                    return Err(CoreError::DegenerateGeometry {
+                        cable: i,
+                        kind: Degeneracy::AngleUndefined,
+                    });
+                }
+                (phi, w.phi_gradient())
+            }
+        };
+        let d = self.anchor_frames()[i] * ga;
+        Ok((h, twist_row(&g.s, &d)))
+    }
+
     /// `J1` (eqs. 4–5, rows `c_iᵀ = [u_iᵀ, ((Q r_i) × u_i)ᵀ]`) and the diagonal of `K`
-    /// (the lengths), in full twist coordinates.
+    /// (the lengths), in full twist coordinates. A pulley cable's row is `ρ_i` times its
+    /// length row, `u_i` replaced by `ρ_i d_i` (`d_i` the direction of the straight part),
+    /// so that `K⁻¹ J1` stays `dρ/dt`; it is NaN where the pulley is undefined.
     pub fn length_jacobian(&self, pose: &Pose<T>) -> (SMatrix<T, M, 6>, [T; M]) {
         let mut j1 = SMatrix::<T, M, 6>::zeros();
         let mut k = [T::zero(); M];
         for (i, ki) in k.iter_mut().enumerate() {
             let g = self.cable(i, pose);
-            let c = twist_row(&g.s, &g.u);
+            let u = if g.radius > T::zero() {
+                g.direction(&self.anchor_frames()[i])
+                    .map_or(Vector3::repeat(T::zero() / T::zero()), |d| d * g.rho)
+            } else {
+                g.u
+            };
+            let c = twist_row(&g.s, &u);
             j1.set_row(i, &c.transpose());
             *ki = g.rho;
         }

@@ -4,6 +4,7 @@ use nalgebra::{RealField, Vector3};
 
 use crate::error::{CoreError, Degeneracy, Measurement, Result};
 use crate::model::Pose;
+use crate::pulley::PulleyWrap;
 use crate::robot::Robot;
 use crate::sensors::{Mask, Measurements};
 use crate::trig::atan2;
@@ -34,8 +35,13 @@ pub struct CableGeometry<T: RealField + Copy> {
     pub u: Vector3<T>,
     /// `u_i` in the anchor frame: `Q_Aiᵀ u_i`.
     pub v: Vector3<T>,
-    /// `ρ_i = ‖u_i‖` (1).
+    /// The measured length without its offset: `ρ_i = ‖u_i‖` (1) for a point anchor,
+    /// `r β + |B − E|` for a swivel pulley (NaN where the pulley is undefined).
     pub rho: T,
+    /// The pulley radius `r` (0: a point anchor, today's eq. 1 and 6).
+    pub radius: T,
+    /// The pulley's wrap (`None` for a point anchor, or where the pulley is undefined).
+    pub pulley: Option<PulleyWrap<T>>,
 }
 
 impl<T: RealField + Copy> CableGeometry<T> {
@@ -44,10 +50,33 @@ impl<T: RealField + Copy> CableGeometry<T> {
     pub fn theta(&self, tiny: T) -> Option<T> {
         (self.v.y * self.v.y + self.v.z * self.v.z > tiny).then(|| atan2(self.v.y, self.v.z))
     }
-    /// φ = atan2(u_x, u_z) (6), or `None` where it is undefined.
+    /// φ = atan2(d_x, d_z) (6) of the direction `d` of the cable's straight part (`u_i`
+    /// for a point anchor), or `None` where it is undefined.
     #[inline]
     pub fn phi(&self, tiny: T) -> Option<T> {
+        if self.radius > T::zero() {
+            let (phi, den) = self.pulley?.phi();
+            return (den * self.rho * self.rho > tiny).then_some(phi);
+        }
         (self.v.x * self.v.x + self.v.z * self.v.z > tiny).then(|| atan2(self.v.x, self.v.z))
+    }
+
+    /// True where the measurements are defined as far as the pulley is concerned (always
+    /// for a point anchor).
+    #[inline]
+    pub fn pulley_defined(&self) -> bool {
+        self.radius == T::zero() || self.pulley.is_some()
+    }
+
+    /// Unit direction of the cable's straight part, from the anchor (or the pulley's
+    /// tangent point) toward the attachment, in F: the direction of its tension. `None`
+    /// for a zero-length cable or an undefined pulley.
+    pub fn direction(&self, frame: &nalgebra::Matrix3<T>) -> Option<Vector3<T>> {
+        match self.pulley {
+            Some(w) => Some(frame * w.direction()),
+            None if self.radius == T::zero() && self.rho > T::zero() => Some(self.u / self.rho),
+            None => None,
+        }
     }
 }
 
@@ -63,15 +92,30 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         };
         let u = pose.position + s - self.anchors()[i];
         let v = self.anchor_frames()[i].tr_mul(&u);
+        let radius = self.pulley_radii()[i];
+        if radius == T::zero() {
+            return CableGeometry {
+                s,
+                u,
+                v,
+                rho: u.norm(),
+                radius,
+                pulley: None,
+            };
+        }
+        let pulley = PulleyWrap::new(&v, radius, self.tiny_sq());
         CableGeometry {
             s,
             u,
             v,
-            rho: u.norm(),
+            rho: pulley.map_or(T::zero() / T::zero(), |w| w.length(radius)),
+            radius,
+            pulley,
         }
     }
 
-    /// Cable lengths ρ (eq. 1).
+    /// Cable lengths ρ (eq. 1; conventions: Swivel pulleys), NaN for a pulley cable whose
+    /// pulley is undefined at `pose`.
     pub fn lengths(&self, pose: &Pose<T>) -> [T; M] {
         let mut out = [T::zero(); M];
         for (i, o) in out.iter_mut().enumerate() {
@@ -91,6 +135,9 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 cable: i,
                 kind: Degeneracy::AngleUndefined,
             };
+            if !g.pulley_defined() {
+                return Err(pulley_undefined(i));
+            }
             // θ of a planar robot is identically 0 (the cable stays in the plane): report it as such.
             o[0] = if self.model().is_planar() {
                 T::zero()
@@ -102,8 +149,8 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         Ok(out)
     }
 
-    /// `h(x)`: every measurement the robot's sensors would read at `pose`, with the mask
-    /// set to the sensors the robot has.
+    /// `h(x)`: every measurement the robot's sensors would read at `pose`, the platform's
+    /// attitude and tilt included, with the mask set to the sensors the robot has.
     pub fn measure(&self, pose: &Pose<T>) -> Result<Measurements<T, M>> {
         if !pose.is_finite() {
             return Err(CoreError::NonFinitePose);
@@ -114,6 +161,9 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         for i in 0..M {
             let g = self.cable(i, pose);
             let sensors = self.sensors()[i];
+            if !g.pulley_defined() {
+                return Err(pulley_undefined(i));
+            }
             let undefined = CoreError::DegenerateGeometry {
                 cable: i,
                 kind: Degeneracy::AngleUndefined,
@@ -128,6 +178,27 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 z.set(i, Measurement::Phi, g.phi(tiny).ok_or(undefined)?);
             }
         }
+        if let Some(a) = self.attitude_sensor() {
+            let r = a.reading(&pose.orientation);
+            z.set_attitude([r.x, r.y, r.z]);
+        }
+        if let Some(t) = self.tilt_sensor() {
+            let tiny = T::default_epsilon() * T::default_epsilon();
+            let (tilt, _) =
+                t.reading(&pose.orientation, tiny)
+                    .ok_or(CoreError::PlatformMeasurement {
+                        sensor: crate::error::PlatformSensor::Tilt,
+                    })?;
+            z.set_tilt(tilt);
+        }
         Ok(z)
+    }
+}
+
+/// The error of a pulley cable whose pulley is undefined at the pose.
+pub(crate) fn pulley_undefined(cable: usize) -> CoreError {
+    CoreError::DegenerateGeometry {
+        cable,
+        kind: Degeneracy::PulleyUndefined,
     }
 }

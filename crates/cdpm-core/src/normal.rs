@@ -15,6 +15,7 @@ use nalgebra::{Matrix3, RealField, SMatrix, SVector, Vector3, convert};
 use crate::error::{CoreError, Degeneracy, Measurement, Result};
 use crate::kinematics::wrap_angle;
 use crate::model::{Pose, PoseModel};
+use crate::platform::PlatformSample;
 use crate::robot::Robot;
 use crate::sensors::{Measurements, Method};
 use crate::trig::atan2;
@@ -28,14 +29,16 @@ const PHI: u8 = 4;
 pub(crate) struct Sample<T: RealField + Copy, const M: usize> {
     /// Per cable, the rows in use: the robot has the sensor, the method uses it, the
     /// sample carries it (bits `LENGTH | THETA | PHI`).
-    rows: [u8; M],
+    pub rows: [u8; M],
     /// Weight `1/(ασ)` of each row (length, θ, φ), 0 where the row is not in use.
-    w: [[T; M]; 3],
+    pub w: [[T; M]; 3],
     /// Measured values of the rows in use (0 elsewhere); angles wrapped to (−π, π], so
     /// that a residual needs at most one 2π correction.
-    z: [[T; M]; 3],
+    pub z: [[T; M]; 3],
     /// Union of `rows`: the kinds of measurement in use at all.
     kinds: u8,
+    /// The platform sensors' readings in use.
+    pub platform: PlatformSample<T>,
     /// Number of measurements in use.
     pub used: usize,
     /// The cost that residuals of a few ulps of each measurement would give: below it,
@@ -173,6 +176,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             z: [[T::zero(); M]; 3],
             used: 0,
             floor: T::zero(),
+            platform: self.platform_sample(z)?,
         };
         let four_eps = T::default_epsilon() * convert::<f64, T>(4.0);
         for i in 0..M {
@@ -197,6 +201,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 out.floor += ulps * ulps;
             }
         }
+        out.used += out.platform.rows();
         if out.used < N {
             return Err(CoreError::TooFewMeasurements {
                 available: out.used,
@@ -232,6 +237,43 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         out: &mut Normal<T, N>,
         hn: &mut SMatrix<T, N, N>,
     ) -> Result<()> {
+        self.normal_cables::<SO>(sample, pose, out, hn)?;
+        if sample.platform.rows() > 0 {
+            // No second derivatives of the platform rows: they enter the Newton matrix as
+            // Gauss–Newton terms (and the solver takes no Newton steps with them).
+            let mut unused = T::zero();
+            let mut g = out.g;
+            self.add_platform(
+                &sample.platform,
+                pose,
+                &mut out.h,
+                &mut out.g,
+                &mut out.cost,
+            )?;
+            if SO {
+                self.add_platform(&sample.platform, pose, hn, &mut g, &mut unused)?;
+            }
+        }
+        Ok(())
+    }
+
+    #[inline(always)]
+    fn normal_cables<const SO: bool>(
+        &self,
+        sample: &Sample<T, M>,
+        pose: &Pose<T>,
+        out: &mut Normal<T, N>,
+        hn: &mut SMatrix<T, N, N>,
+    ) -> Result<()> {
+        if self.has_pulleys() {
+            // No second derivatives of pulley cables: the Newton matrix is Gauss–Newton's
+            // (and the solver takes no Newton steps on pulley robots).
+            self.normal_pulley(sample, pose, out)?;
+            if SO {
+                *hn = out.h;
+            }
+            return Ok(());
+        }
         // One specialisation per combination of kinds in use: a lengths-only solve or a
         // planar robot (no θ) does none of the work of the measurements it lacks.
         match sample.kinds {
@@ -416,10 +458,29 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 });
             }
         }
+        self.fold_cables::<SO>(out, hn, &s, &sum, &sumn, &c, &cost);
+        Ok(())
+    }
+
+    /// Fold the cables' 3-D sums into the normal equations (and the Newton matrix with
+    /// `SO`), writing every entry of `out` (and of `hn`).
+    #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+    #[inline(always)]
+    pub(crate) fn fold_cables<const SO: bool>(
+        &self,
+        out: &mut Normal<T, N>,
+        hn: &mut SMatrix<T, N, N>,
+        s: &[[T; M]; 3],
+        sum: &[[T; M]; 6],
+        sumn: &[[T; M]; 6],
+        c: &[[T; M]; 3],
+        cost: &[T; M],
+    ) {
+        let model = self.model();
         if N == 6 {
             // Writes every entry of `out` (and of `hn`).
-            fold_rigid::<T, M, N, SO>(out, hn, &s, &sum, &sumn, &c, &cost);
-            return Ok(());
+            fold_rigid::<T, M, N, SO>(out, hn, s, sum, sumn, c, cost);
+            return;
         }
         // The folds below accumulate.
         *out = Normal::zeros();
@@ -451,7 +512,6 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 }
             }
         }
-        Ok(())
     }
 }
 
@@ -585,7 +645,7 @@ fn total<T: RealField + Copy, const M: usize>(a: &[T; M]) -> T {
 
 /// `r` wrapped to (−π, π] when it lies in (−2π, 2π] — a difference of two wrapped angles.
 #[inline(always)]
-fn wrap_once<T: RealField + Copy>(r: T, pi: T, two_pi: T) -> T {
+pub(crate) fn wrap_once<T: RealField + Copy>(r: T, pi: T, two_pi: T) -> T {
     let r = if r > pi { r - two_pi } else { r };
     if r <= -pi { r + two_pi } else { r }
 }

@@ -17,6 +17,11 @@ pub struct Residuals<T, const M: usize> {
     pub length: [T; M],
     pub theta: [T; M],
     pub phi: [T; M],
+    /// The attitude sensor's, about the platform's x, y, z axes (conventions: Attitude and
+    /// tilt).
+    pub attitude: [T; 3],
+    /// The inclinometer's roll and pitch.
+    pub tilt: [T; 2],
     /// Which residuals are in use; the others are zero.
     pub mask: Mask<M>,
 }
@@ -34,8 +39,8 @@ impl<T: RealField + Copy, const M: usize> Residuals<T, M> {
         })
     }
 
-    /// The measurement in use with the largest |normalised residual|: the cable and
-    /// sensor that fits worst, and its signed residual.
+    /// The cable measurement in use with the largest |normalised residual|: the cable and
+    /// sensor that fits worst, and its signed residual (platform sensors not included).
     pub fn worst(&self) -> Option<(usize, Measurement, T)> {
         let mut best: Option<(usize, Measurement, T)> = None;
         for i in 0..M {
@@ -60,6 +65,12 @@ impl<T: RealField + Copy, const M: usize> Residuals<T, M> {
                 }
             }
         }
+        if self.mask.attitude {
+            c += self.attitude.iter().fold(T::zero(), |a, &r| a + r * r);
+        }
+        if self.mask.tilt {
+            c += self.tilt.iter().fold(T::zero(), |a, &r| a + r * r);
+        }
         c
     }
 }
@@ -79,6 +90,8 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             length: [T::zero(); M],
             theta: [T::zero(); M],
             phi: [T::zero(); M],
+            attitude: [T::zero(); 3],
+            tilt: [T::zero(); 2],
             mask: Mask::NONE,
         };
         for i in 0..M {
@@ -108,6 +121,18 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 *slot = w * r;
                 out.mask.set(i, m, true);
             }
+        }
+        let ps = self.platform_sample(z)?;
+        let rows = self.platform_rows_at(&ps, &pose.orientation)?;
+        let mut k = 0;
+        if ps.attitude.is_some() {
+            out.attitude = [rows.r[0], rows.r[1], rows.r[2]];
+            out.mask.attitude = true;
+            k = 3;
+        }
+        if ps.tilt.is_some() {
+            out.tilt = [rows.r[k], rows.r[k + 1]];
+            out.mask.tilt = true;
         }
         Ok(out)
     }

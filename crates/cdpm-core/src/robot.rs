@@ -3,8 +3,9 @@
 
 use nalgebra::{Matrix3, RealField, Vector3, convert};
 
-use crate::error::{CoreError, Degeneracy, Measurement, Result};
+use crate::error::{CoreError, Degeneracy, Measurement, PlatformSensor, Result};
 use crate::model::PoseModel;
+use crate::platform::{AttitudeSensor, TiltSensor};
 use crate::sensors::CableSensors;
 
 /// A cable robot with `M` cables whose pose has `N` degrees of freedom.
@@ -28,6 +29,14 @@ pub struct Robot<T: RealField + Copy, const M: usize, const N: usize> {
     tiny_sq: T,
     /// The geometry again, one array per coordinate, for the solver's vectorised loops.
     lanes: Lanes<T, M>,
+    /// Swivel-pulley radius of every cable, 0 for a point anchor (conventions: Swivel
+    /// pulleys).
+    pulleys: [T; M],
+    /// Whether any radius is non-zero: the solver's point-anchor path otherwise.
+    any_pulley: bool,
+    /// The platform's attitude sensor and inclinometer, if it has them.
+    attitude: Option<AttitudeSensor<T>>,
+    tilt: Option<TiltSensor<T>>,
 }
 
 /// Anchors, attachments and anchor frames as structure-of-arrays: `a[k][i]` is coordinate
@@ -186,6 +195,10 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             alpha_length: T::one(),
             alpha_angle: T::one(),
             weights: [[T::zero(); 3]; M],
+            pulleys: [T::zero(); M],
+            any_pulley: false,
+            attitude: None,
+            tilt: None,
             // Any ρ² below (1e-6 · eps · size²) cannot carry a direction in floating point.
             tiny_sq: scale * scale * T::default_epsilon() * convert::<f64, T>(1e-6),
         };
@@ -243,6 +256,73 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     #[inline]
     pub(crate) fn lanes(&self) -> &Lanes<T, M> {
         &self.lanes
+    }
+
+    /// Give cables swivel pulleys: `radii[i]` is the pulley radius of cable `i` in metres,
+    /// 0 for a point anchor (conventions: Swivel pulleys). The pulley swivels about the
+    /// anchor frame's x axis through the anchor, and the cable arrives travelling along
+    /// `+x_A`: the anchor frames must be set up that way.
+    pub fn with_pulleys(mut self, radii: [T; M]) -> Result<Self> {
+        for (i, r) in radii.iter().enumerate() {
+            if !(r.is_finite() && *r >= T::zero()) {
+                return Err(CoreError::DegenerateGeometry {
+                    cable: i,
+                    kind: Degeneracy::InvalidPulleyRadius,
+                });
+            }
+        }
+        self.pulleys = radii;
+        self.any_pulley = radii.iter().any(|r| *r > T::zero());
+        Ok(self)
+    }
+
+    /// Give the platform an attitude sensor (AHRS/IMU orientation; conventions: Attitude
+    /// and tilt), or remove it with `None`. Spatial rigid bodies only.
+    pub fn with_attitude(mut self, sensor: Option<AttitudeSensor<T>>) -> Result<Self> {
+        if let Some(a) = sensor
+            && !platform_ok(self.model, &a.sigma, &a.mount)
+        {
+            return Err(CoreError::InvalidPlatformSensor {
+                sensor: PlatformSensor::Attitude,
+            });
+        }
+        self.attitude = sensor;
+        Ok(self)
+    }
+
+    /// Give the platform a two-axis inclinometer (roll and pitch; conventions: Attitude
+    /// and tilt), or remove it with `None`. Spatial rigid bodies only.
+    pub fn with_tilt(mut self, sensor: Option<TiltSensor<T>>) -> Result<Self> {
+        if let Some(t) = sensor
+            && !platform_ok(self.model, &t.sigma, &t.mount)
+        {
+            return Err(CoreError::InvalidPlatformSensor {
+                sensor: PlatformSensor::Tilt,
+            });
+        }
+        self.tilt = sensor;
+        Ok(self)
+    }
+
+    /// The platform's attitude sensor, if it has one.
+    pub fn attitude_sensor(&self) -> Option<&AttitudeSensor<T>> {
+        self.attitude.as_ref()
+    }
+
+    /// The platform's inclinometer, if it has one.
+    pub fn tilt_sensor(&self) -> Option<&TiltSensor<T>> {
+        self.tilt.as_ref()
+    }
+
+    /// The swivel-pulley radius of every cable (0: a point anchor).
+    pub fn pulley_radii(&self) -> &[T; M] {
+        &self.pulleys
+    }
+
+    /// True when some cable has a swivel pulley.
+    #[inline]
+    pub fn has_pulleys(&self) -> bool {
+        self.any_pulley
     }
 
     /// Set the same σ on every length and every angle sensor the robot has.
@@ -310,6 +390,17 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         };
         self.sensors[i].sigma(m).map(|s| T::one() / (alpha * s))
     }
+}
+
+/// A platform sensor is valid: σ finite and > 0, a finite mount, a spatial rigid body.
+fn platform_ok<T: RealField + Copy>(
+    model: PoseModel,
+    sigma: &[T],
+    mount: &nalgebra::UnitQuaternion<T>,
+) -> bool {
+    model == PoseModel::SpatialRigid
+        && sigma.iter().all(|s| s.is_finite() && *s > T::zero())
+        && mount.coords.iter().all(|v| v.is_finite())
 }
 
 /// Orthonormal with det +1, to a tolerance fit for user-typed matrices.

@@ -68,6 +68,10 @@ pub struct Mask<const M: usize> {
     pub length: [bool; M],
     pub theta: [bool; M],
     pub phi: [bool; M],
+    /// The platform's attitude reading (conventions: Attitude and tilt).
+    pub attitude: bool,
+    /// The platform's inclinometer reading.
+    pub tilt: bool,
 }
 
 impl<const M: usize> Mask<M> {
@@ -76,12 +80,16 @@ impl<const M: usize> Mask<M> {
         length: [true; M],
         theta: [true; M],
         phi: [true; M],
+        attitude: true,
+        tilt: true,
     };
     /// Nothing present.
     pub const NONE: Self = Mask {
         length: [false; M],
         theta: [false; M],
         phi: [false; M],
+        attitude: false,
+        tilt: false,
     };
 
     /// Whether measurement `m` of cable `i` is present.
@@ -113,6 +121,11 @@ pub struct Measurements<T, const M: usize> {
     pub theta: [T; M],
     /// Angles φ_i, radians.
     pub phi: [T; M],
+    /// The attitude sensor's reading: the rotation vector of its orientation in F, radians
+    /// (conventions: Attitude and tilt).
+    pub attitude: [T; 3],
+    /// The inclinometer's reading: roll and pitch, radians.
+    pub tilt: [T; 2],
     /// Which values are present.
     pub mask: Mask<M>,
 }
@@ -124,6 +137,8 @@ impl<T: RealField + Copy, const M: usize> Measurements<T, M> {
             length: [T::zero(); M],
             theta: [T::zero(); M],
             phi: [T::zero(); M],
+            attitude: [T::zero(); 3],
+            tilt: [T::zero(); 2],
             mask: Mask::NONE,
         }
     }
@@ -157,6 +172,24 @@ impl<T: RealField + Copy, const M: usize> Measurements<T, M> {
                 }
             }
         }
+        if self.attitude.iter().any(|v| !v.is_finite()) {
+            self.mask.attitude = false;
+        }
+        if self.tilt.iter().any(|v| !v.is_finite()) {
+            self.mask.tilt = false;
+        }
+    }
+
+    /// Set the attitude reading (a rotation vector) and mark it present.
+    pub fn set_attitude(&mut self, reading: [T; 3]) {
+        self.attitude = reading;
+        self.mask.attitude = true;
+    }
+
+    /// Set the inclinometer reading (roll, pitch) and mark it present.
+    pub fn set_tilt(&mut self, reading: [T; 2]) {
+        self.tilt = reading;
+        self.mask.tilt = true;
     }
 }
 

@@ -364,7 +364,13 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             // the residuals left are noise: the step removes little of the cost (were the
             // cost mostly the pose's error, Gauss–Newton would converge fast on its own)
             // and what remains is at the noise level.
-            if options.newton && last_step.is_some_and(|prev| step > newton_theta * prev) {
+            // Pulley cables and platform sensors have no second derivatives here:
+            // Gauss–Newton throughout.
+            if options.newton
+                && !self.has_pulleys()
+                && sample.platform.rows() == 0
+                && last_step.is_some_and(|prev| step > newton_theta * prev)
+            {
                 newton_mode = true;
             }
             let drop = delta.dot(&cur.g);

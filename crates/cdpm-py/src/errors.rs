@@ -170,7 +170,9 @@ impl Error {
             | CoreError::InvalidAlpha { .. }
             | CoreError::NonFinitePose
             | CoreError::InvalidOptions
-            | CoreError::CableIndex { .. } => Kind::Value,
+            | CoreError::CableIndex { .. }
+            | CoreError::InvalidPlatformSensor { .. }
+            | CoreError::PlatformMeasurement { .. } => Kind::Value,
         };
         Self::new(kind, format!("{context}: {e}"))
     }

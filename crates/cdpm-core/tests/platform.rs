@@ -1,0 +1,202 @@
+//! Platform sensors (conventions: Attitude and tilt): their rows against finite
+//! differences, the inclinometer against nalgebra's Euler angles, and the sensor
+//! combinations of a 4-cable, 6-DOF suspended robot with swivel pulleys.
+
+mod common;
+
+use cdpm_core::nalgebra::{Rotation3, UnitQuaternion, Vector3};
+use cdpm_core::{
+    AttitudeSensor, CoreError, Measurements, Method, PlatformSensor, Pose, PoseModel, Robot,
+    SolverOptions, TiltSensor, wrap_angle,
+};
+use proptest::prelude::*;
+
+/// Anchors at the corners of a 2.1 × 2.3 m rectangle 1.8 m high, attachments ±7.5 cm,
+/// 3 cm swivel pulleys.
+fn four_cable() -> Robot<f64, 4, 6> {
+    let (x, y, h, a) = (1.05, 1.15, 1.8, 0.075);
+    Robot::spatial_rigid(
+        [[-x, -y, h], [x, -y, h], [x, y, h], [-x, y, h]],
+        [[-a, -a, 0.0], [a, -a, 0.0], [a, a, 0.0], [-a, a, 0.0]],
+    )
+    .unwrap()
+    .with_pulleys([0.03; 4])
+    .unwrap()
+}
+
+fn attitude(mount: UnitQuaternion<f64>) -> Option<AttitudeSensor<f64>> {
+    Some(AttitudeSensor {
+        sigma: [0.01, 0.01, 0.02],
+        mount,
+    })
+}
+
+fn tilt(mount: UnitQuaternion<f64>) -> Option<TiltSensor<f64>> {
+    Some(TiltSensor {
+        sigma: [0.005, 0.005],
+        mount,
+    })
+}
+
+fn quat() -> impl Strategy<Value = UnitQuaternion<f64>> {
+    common::vec3().prop_map(|v| UnitQuaternion::from_scaled_axis(v * 0.5))
+}
+
+/// Weighted residuals `w (z − h)` of the platform rows at `pose`.
+fn residuals(robot: &Robot<f64, 4, 6>, z: &Measurements<f64, 4>, pose: &Pose<f64>) -> Vec<f64> {
+    let rows = robot.platform_rows(z, pose).unwrap();
+    (0..rows.rows).map(|k| rows.r[k]).collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    /// `w ∂h/∂δω` of every platform row is minus the derivative of its weighted residual,
+    /// by central differences on the manifold.
+    #[test]
+    fn platform_rows_match_finite_differences(
+        q in quat(), reading in quat(), m1 in quat(), m2 in quat(), roll in -1.0..1.0f64,
+    ) {
+        let robot = four_cable().with_attitude(attitude(m1)).unwrap().with_tilt(tilt(m2)).unwrap();
+        let pose = Pose { position: Vector3::new(0.1, -0.2, 0.8), orientation: q };
+        let mut z = robot.measure(&Pose { orientation: reading, ..pose }).unwrap();
+        z.tilt[0] = wrap_angle(z.tilt[0] + roll);
+        let rows = robot.platform_rows(&z, &pose).unwrap();
+        prop_assert_eq!(rows.rows, 5);
+        // Away from the log's cut at π, where the residual jumps.
+        let e: f64 = (0..3).map(|k| (rows.r[k] * [0.01, 0.01, 0.02][k]).powi(2)).sum::<f64>().sqrt();
+        prop_assume!(e < 3.0);
+        let h = 1e-6;
+        for axis in 0..3 {
+            let mut dw = Vector3::zeros();
+            dw[axis] = h;
+            let plus = residuals(&robot, &z, &pose.retract(&Vector3::zeros(), &dw));
+            let minus = residuals(&robot, &z, &pose.retract(&Vector3::zeros(), &-dw));
+            for k in 0..5 {
+                let fd = -(wrap_angle((plus[k] - minus[k]) * [0.01, 0.01, 0.02, 0.005, 0.005][k])
+                    / [0.01, 0.01, 0.02, 0.005, 0.005][k]) / (2.0 * h);
+                let a = rows.a[(k, axis)];
+                prop_assert!((a - fd).abs() < 1e-5 * (1.0 + a.abs()), "row {k} axis {axis}: {a} vs {fd}");
+            }
+        }
+    }
+
+    /// The inclinometer reads the roll and pitch of nalgebra's z–y–x Euler angles of its
+    /// own frame; the attitude sensor reads the rotation vector of its own frame.
+    #[test]
+    fn readings_are_those_of_the_sensor_frame(q in quat(), m in quat()) {
+        let robot = four_cable().with_attitude(attitude(m)).unwrap().with_tilt(tilt(m)).unwrap();
+        let pose = Pose { position: Vector3::new(0.0, 0.0, 0.8), orientation: q };
+        let z = robot.measure(&pose).unwrap();
+        let sensor: Rotation3<f64> = (q * m).to_rotation_matrix();
+        let (roll, pitch, _) = sensor.euler_angles();
+        prop_assert!((z.tilt[0] - roll).abs() < 1e-12 && (z.tilt[1] - pitch).abs() < 1e-12);
+        let back = UnitQuaternion::from_scaled_axis(Vector3::from(z.attitude));
+        prop_assert!(back.angle_to(&(q * m)) < 1e-12);
+        prop_assert!(z.mask.attitude && z.mask.tilt);
+        let res = robot.residuals(&z, Method::Fusion, &pose).unwrap();
+        prop_assert!(res.cost() < 1e-20);
+    }
+
+    /// From noise-free readings, every observable sensor combination of the 4-cable robot
+    /// returns the pose that made them.
+    #[test]
+    fn four_cable_combinations_recover_the_pose(
+        p in (-0.5..0.5f64, -0.5..0.5f64, 0.4..1.2f64), w in common::vec3(), m in quat(),
+    ) {
+        let pose = Pose {
+            position: Vector3::new(p.0, p.1, p.2),
+            orientation: UnitQuaternion::from_scaled_axis(w * 0.05),
+        };
+        let start = pose.retract(&Vector3::new(0.01, -0.01, 0.02), &Vector3::new(0.02, -0.01, 0.01));
+        let with_att = four_cable().with_attitude(attitude(m)).unwrap();
+        let with_tilt = four_cable().with_tilt(tilt(m)).unwrap();
+        let cases: [(&Robot<f64, 4, 6>, Method); 5] = [
+            (&four_cable(), Method::Fusion),
+            (&with_att, Method::Fusion),
+            (&with_att, Method::Lengths),
+            (&with_att, Method::Angles),
+            (&with_tilt, Method::Fusion),
+        ];
+        for (robot, method) in cases {
+            let z = robot.measure(&pose).unwrap();
+            let (got, report) = robot.solve(&z, method, &start, &SolverOptions::default()).unwrap();
+            prop_assert!(report.converged(), "{method:?}: {report:?}");
+            prop_assert!((got.position - pose.position).norm() < 1e-7, "{method:?}: {report:?}");
+            prop_assert!(got.orientation.angle_to(&pose.orientation) < 1e-7);
+        }
+    }
+}
+
+#[test]
+fn lengths_only_on_four_cables_is_refused() {
+    let robot = four_cable();
+    let pose = Pose::from_position(Vector3::new(0.0, 0.0, 0.8));
+    let z = robot.measure(&pose).unwrap();
+    let err = robot
+        .solve(&z, Method::Lengths, &pose, &SolverOptions::default())
+        .unwrap_err();
+    assert_eq!(
+        err,
+        CoreError::TooFewMeasurements {
+            available: 4,
+            required: 6
+        }
+    );
+    assert!(err.to_string().contains("4 measurements in use"));
+}
+
+#[test]
+fn missing_and_bad_platform_readings() {
+    let robot = four_cable()
+        .with_attitude(attitude(UnitQuaternion::identity()))
+        .unwrap();
+    let pose = Pose::from_position(Vector3::new(0.1, 0.0, 0.8));
+    let mut z = robot.measure(&pose).unwrap();
+    z.attitude[1] = f64::NAN;
+    assert_eq!(
+        robot
+            .solve(&z, Method::Fusion, &pose, &SolverOptions::default())
+            .unwrap_err(),
+        CoreError::PlatformMeasurement {
+            sensor: PlatformSensor::Attitude
+        }
+    );
+    // NaN = missing: the fused solve runs on the cables' 12 rows alone.
+    z.mask_non_finite();
+    assert!(!z.mask.attitude);
+    let (_, report) = robot
+        .solve(&z, Method::Fusion, &pose, &SolverOptions::default())
+        .unwrap();
+    assert_eq!(report.measurements, 12);
+    // Invalid sensors.
+    let bad = AttitudeSensor {
+        sigma: [0.01, 0.0, 0.01],
+        mount: UnitQuaternion::identity(),
+    };
+    assert_eq!(
+        four_cable().with_attitude(Some(bad)).unwrap_err(),
+        CoreError::InvalidPlatformSensor {
+            sensor: PlatformSensor::Attitude
+        }
+    );
+    let planar = Robot::<f64, 3, 3>::new(
+        PoseModel::PlanarRigid,
+        [
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(0.5, 1.0, 0.0),
+        ],
+        [Vector3::new(0.1, 0.0, 0.0); 3],
+        None,
+    )
+    .unwrap();
+    assert_eq!(
+        planar
+            .with_tilt(tilt(UnitQuaternion::identity()))
+            .unwrap_err(),
+        CoreError::InvalidPlatformSensor {
+            sensor: PlatformSensor::Tilt
+        }
+    );
+}
