@@ -1,6 +1,6 @@
 //! Latency of one fusion step and of one warm-started solve, for the paper's
-//! planar robot (2 cables, 2 DOF) and an 8-cable 6-DOF robot; lengths, angles, fusion;
-//! f64 and f32. Each warm-started solve starts from the previous sample's estimate along a
+//! planar robot (2 cables, 2 DOF), an 8-cable 6-DOF robot and a 4-cable 6-DOF robot with
+//! swivel pulleys and an attitude sensor; lengths, angles, fusion; f64 and f32. Each warm-started solve starts from the previous sample's estimate along a
 //! periodic 1 kHz trajectory with sensor noise at the paper's σ.
 //!
 //! `planar_2cable_f64/warm_solve_hand_specialised/fusion` is not cdpm's solver: it is the
@@ -43,6 +43,11 @@ fn trajectory<T: RealField + Copy, const M: usize, const N: usize>(
                 z.length[i] += convert::<f64, T>(0.005 * noise.next());
                 z.theta[i] += convert::<f64, T>(0.01 * noise.next());
                 z.phi[i] += convert::<f64, T>(0.01 * noise.next());
+            }
+            if z.mask.attitude {
+                for a in z.attitude.iter_mut() {
+                    *a += convert::<f64, T>(0.01 * noise.next());
+                }
             }
             z
         })
@@ -233,12 +238,32 @@ fn spatial<T: RealField + Copy>(c: &mut Criterion, name: &str) {
     });
 }
 
+/// The 4-cable suspended robot with 3 cm swivel pulleys, swivel encoders and an AHRS
+/// (`catalog::four_cable_pulleys`): lengths only uses the lengths and the attitude.
+fn four_cable<T: RealField + Copy>(c: &mut Criterion, name: &str) {
+    let robot = catalog::four_cable_pulleys::<T>().expect("valid robot");
+    bench_robot(c, name, robot, |t| Pose {
+        position: Vector3::new(
+            convert(0.5 * t.sin()),
+            convert(0.4 * t.cos()),
+            convert(0.8 + 0.2 * t.sin()),
+        ),
+        orientation: UnitQuaternion::from_euler_angles(
+            convert(0.03 * t.sin()),
+            convert(0.03 * t.cos()),
+            convert(0.1 * t.sin()),
+        ),
+    });
+}
+
 fn benches(c: &mut Criterion) {
     planar::<f64>(c, "planar_2cable_f64");
     planar_hand_specialised(c);
     planar::<f32>(c, "planar_2cable_f32");
     spatial::<f64>(c, "cogiro_8cable_6dof_f64");
     spatial::<f32>(c, "cogiro_8cable_6dof_f32");
+    four_cable::<f64>(c, "four_cable_pulley_attitude_f64");
+    four_cable::<f32>(c, "four_cable_pulley_attitude_f32");
 }
 
 criterion_group!(solve, benches);

@@ -140,7 +140,8 @@ pub struct Rows {
     pub predicted: Vec<f64>,
 }
 
-/// The geometry at a pose that statics needs: unit cable directions (anchor → attachment)
+/// The geometry at a pose that statics needs: unit cable directions (of the straight part:
+/// anchor or pulley tangent point → attachment)
 /// and the attachment points in F relative to the platform origin.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Structure {
@@ -337,13 +338,20 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
         let mut lever_arms = Vec::with_capacity(M);
         for i in 0..M {
             let g = self.cable(i, &p);
+            if !g.pulley_defined() {
+                return Err(CoreError::DegenerateGeometry {
+                    cable: i,
+                    kind: cdpm_core::Degeneracy::PulleyUndefined,
+                });
+            }
             if g.rho <= f64::EPSILON {
                 return Err(CoreError::DegenerateGeometry {
                     cable: i,
                     kind: cdpm_core::Degeneracy::ZeroLengthCable,
                 });
             }
-            directions.push(g.u / g.rho);
+            // The straight part's direction (docs/conventions.md §Swivel pulleys).
+            directions.push(g.direction(&self.anchor_frames()[i]).unwrap_or(g.u / g.rho));
             lever_arms.push(g.s);
         }
         Ok(Structure {
@@ -442,10 +450,29 @@ fn build<const M: usize, const N: usize>(
         };
         sensors[i] = desc.cable_sensors(i);
     }
+    let mut radii = [0.0; M];
+    for (r, c) in radii.iter_mut().zip(&desc.cables) {
+        *r = c.pulley_radius.unwrap_or(0.0);
+    }
+    let attitude = desc.attitude.as_ref().map(|a| cdpm_core::AttitudeSensor {
+        sigma: a
+            .sigmas::<3>(crate::robot_file::DEFAULT_SIGMA_ATTITUDE)
+            .unwrap_or([f64::NAN; 3]),
+        mount: a.mount_rotation(),
+    });
+    let tilt = desc.tilt.as_ref().map(|t| cdpm_core::TiltSensor {
+        sigma: t
+            .sigmas::<2>(crate::robot_file::DEFAULT_SIGMA_TILT)
+            .unwrap_or([f64::NAN; 2]),
+        mount: t.mount_rotation(),
+    });
     let robot =
         Robot::<f64, M, N>::new(model, anchors, attachments, custom_frames.then_some(frames))?
             .with_sensors(sensors)?
-            .with_alpha(desc.alpha_length, desc.alpha_angle)?;
+            .with_alpha(desc.alpha_length, desc.alpha_angle)?
+            .with_pulleys(radii)?
+            .with_attitude(attitude)?
+            .with_tilt(tilt)?;
     Ok(Box::new(robot))
 }
 

@@ -9,6 +9,8 @@
 //! alpha_length = 1.0            # α_ρ of eq. (20)
 //! alpha_angle = 1.0             # α_ψ of eq. (20)
 //! # length_scale = 1.0          # common scale of the length sensors (see length_offset)
+//! # attitude = { sigma = 0.0087, mount = [0.0, 0.0, 0.0] }  # platform AHRS (spatial_rigid): σ [rad], one or per axis x, y, z (default 0.5°); mount: sensor-to-platform rotation vector [rad] (default identity)
+//! # tilt = { sigma = [0.0017, 0.0017] }  # platform inclinometer (spatial_rigid): σ of roll, pitch [rad] (default 0.1°), mount as above
 //!
 //! [[cable]]
 //! anchor = [0.0, 0.0]           # a_i: 2 coordinates for planar models, 3 for spatial ones
@@ -20,6 +22,7 @@
 //! # length_offset = 0.0         # sensor model (e.g. from `calibration`): raw ρ = length_scale·ρ + length_offset
 //! # theta_offset = 0.0          # raw θ = θ + theta_offset [rad]
 //! # phi_offset = 0.0            # raw φ = φ + phi_offset [rad]
+//! # pulley_radius = 0.03        # swivel pulley at the anchor [m] (docs/conventions.md §Swivel pulleys); default 0: a point anchor
 //!
 //! [[cable]]
 //! anchor = [1.0, 0.0]
@@ -124,6 +127,69 @@ pub struct CableDescription {
     /// Zero offset of the φ encoder \[rad\]: `raw φ = φ + phi_offset`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub phi_offset: Option<f64>,
+    /// Radius \[m\] of the cable's swivel pulley (docs/conventions.md §Swivel pulleys);
+    /// absent or 0: a point anchor.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pulley_radius: Option<f64>,
+}
+
+/// One σ for every axis, or one per axis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Sigmas {
+    One(f64),
+    PerAxis(Vec<f64>),
+}
+
+/// The optional `[attitude]` and `[tilt]` sections: a sensor on the platform
+/// (docs/conventions.md §Attitude and tilt).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct PlatformSensorDescription {
+    /// σ \[rad\]: one value, or one per axis (attitude: about the platform's x, y, z;
+    /// tilt: roll, pitch). Default [`DEFAULT_SIGMA_ATTITUDE`] / [`DEFAULT_SIGMA_TILT`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma: Option<Sigmas>,
+    /// Mounting rotation (sensor to platform) as a rotation vector \[rad\]; default the
+    /// identity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mount: Option<[f64; 3]>,
+}
+
+/// Default σ of an attitude sensor's axes: 0.5°, in radians.
+pub const DEFAULT_SIGMA_ATTITUDE: f64 = 0.5 * std::f64::consts::PI / 180.0;
+/// Default σ of an inclinometer's roll and pitch: 0.1°, in radians.
+pub const DEFAULT_SIGMA_TILT: f64 = 0.1 * std::f64::consts::PI / 180.0;
+
+impl PlatformSensorDescription {
+    /// The `K` σ of the sensor (`default` where none is given); `None` when the list has
+    /// the wrong length.
+    pub fn sigmas<const K: usize>(&self, default: f64) -> Option<[f64; K]> {
+        match &self.sigma {
+            None => Some([default; K]),
+            Some(Sigmas::One(v)) => Some([*v; K]),
+            Some(Sigmas::PerAxis(v)) => v.as_slice().try_into().ok(),
+        }
+    }
+
+    /// The mounting rotation.
+    pub fn mount_rotation(&self) -> cdpm_core::nalgebra::UnitQuaternion<f64> {
+        let v = self.mount.unwrap_or([0.0; 3]);
+        cdpm_core::nalgebra::UnitQuaternion::from_scaled_axis(cdpm_core::nalgebra::Vector3::from(v))
+    }
+
+    fn check<const K: usize>(&self, default: f64) -> Result<(), String> {
+        let Some(s) = self.sigmas::<K>(default) else {
+            return Err(format!("sigma: give one value or {K}"));
+        };
+        if let Some(v) = s.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+            return Err(format!("sigma: must be finite and > 0, got {v}"));
+        }
+        if self.mount.is_some_and(|m| m.iter().any(|v| !v.is_finite())) {
+            return Err("mount: must be finite".into());
+        }
+        Ok(())
+    }
 }
 
 /// Where the CLI finds a robot's data in a log.
@@ -200,6 +266,12 @@ pub struct RobotDescription {
     pub length_scale: Option<f64>,
     #[serde(rename = "cable")]
     pub cables: Vec<CableDescription>,
+    /// The platform's attitude sensor (spatial rigid bodies).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attitude: Option<PlatformSensorDescription>,
+    /// The platform's inclinometer (spatial rigid bodies).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tilt: Option<PlatformSensorDescription>,
     #[serde(default)]
     pub log: LogMapping,
 }
@@ -337,6 +409,8 @@ impl RobotDescription {
             alpha_angle: 1.0,
             length_scale: None,
             cables,
+            attitude: None,
+            tilt: None,
             log: LogMapping::default(),
         };
         desc.validate("robot", None)?;
@@ -433,6 +507,28 @@ impl RobotDescription {
                 ));
             }
         }
+        for (name, sensor, default, k) in [
+            ("attitude", &self.attitude, DEFAULT_SIGMA_ATTITUDE, 3),
+            ("tilt", &self.tilt, DEFAULT_SIGMA_TILT, 2),
+        ] {
+            let Some(sensor) = sensor else { continue };
+            if model != PoseModel::SpatialRigid {
+                return Err(err(
+                    None,
+                    name.into(),
+                    format!(
+                        "platform sensors need the spatial_rigid model, not {}",
+                        model.name()
+                    ),
+                ));
+            }
+            let checked = if k == 3 {
+                sensor.check::<3>(default)
+            } else {
+                sensor.check::<2>(default)
+            };
+            checked.map_err(|m| err(None, name.into(), m))?;
+        }
         let dim = if model.is_planar() { 2 } else { 3 };
         for (i, c) in self.cables.iter().enumerate() {
             let field = |f: &str| format!("cable[{i}].{f}");
@@ -486,6 +582,15 @@ impl RobotDescription {
                     Some(i),
                     field("sensors"),
                     "planar robots measure one angle per cable: use \"phi\", not \"theta\"".into(),
+                ));
+            }
+            if let Some(r) = c.pulley_radius
+                && !(r.is_finite() && r >= 0.0)
+            {
+                return Err(err(
+                    Some(i),
+                    field("pulley_radius"),
+                    format!("must be finite and >= 0, got {r}"),
                 ));
             }
             for (f, v) in [

@@ -154,6 +154,13 @@ pub fn structure_matrix<const M: usize, const N: usize>(
     let mut w = DMatrix::zeros(N, M);
     for i in 0..M {
         let g = robot.cable(i, pose);
+        if !g.pulley_defined() {
+            return Err(CoreError::DegenerateGeometry {
+                cable: i,
+                kind: Degeneracy::PulleyUndefined,
+            }
+            .into());
+        }
         if g.rho.is_nan() || g.rho <= 1e-12 * scale {
             return Err(CoreError::DegenerateGeometry {
                 cable: i,
@@ -161,7 +168,16 @@ pub fn structure_matrix<const M: usize, const N: usize>(
             }
             .into());
         }
-        let f = -g.u / g.rho;
+        // The tension pulls along the straight part (toward the pulley's tangent point
+        // for a swivel pulley: docs/conventions.md §Swivel pulleys).
+        let Some(d) = g.direction(&robot.anchor_frames()[i]) else {
+            return Err(CoreError::DegenerateGeometry {
+                cable: i,
+                kind: Degeneracy::ZeroLengthCable,
+            }
+            .into());
+        };
+        let f = -d;
         let m = g.s.cross(&f);
         let full = [f.x, f.y, f.z, m.x, m.y, m.z];
         for k in 0..N {

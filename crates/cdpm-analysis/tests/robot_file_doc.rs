@@ -78,3 +78,58 @@ fn every_optional_key_shown_is_a_key_of_the_format() {
         }
     }
 }
+
+/// A 4-cable robot file with swivel pulleys and an AHRS builds the core robot it
+/// describes, and bad platform sections are refused with the field named.
+#[test]
+fn pulleys_and_platform_sensors_in_a_robot_file() {
+    let cable = |a: [f64; 3], r: [f64; 3]| {
+        format!(
+            "[[cable]]\nanchor = {a:?}\nattachment = {r:?}\nsensors = [\"length\", \"theta\"]\npulley_radius = 0.03\n"
+        )
+    };
+    let (x, y, h, a) = (1.05, 1.15, 1.8, 0.075);
+    let mut text = String::from(
+        "model = \"spatial_rigid\"\nattitude = { sigma = [0.01, 0.01, 0.02], mount = [0.0, 0.0, 1.5707963267948966] }\n",
+    );
+    for (an, at) in [
+        ([-x, -y, h], [-a, -a, 0.0]),
+        ([x, -y, h], [a, -a, 0.0]),
+        ([x, y, h], [a, a, 0.0]),
+        ([-x, y, h], [-a, a, 0.0]),
+    ] {
+        text.push_str(&cable(an, at));
+    }
+    let d = RobotDescription::from_toml_str(&text, "four.toml").unwrap();
+    assert_eq!(d.cables[2].pulley_radius, Some(0.03));
+    let robot = cdpm_analysis::DynRobot::new(d.clone()).unwrap();
+    // The pulley changes the lengths: the robot file's radius reached the core.
+    let no_pulleys = {
+        let mut d = d.clone();
+        for c in &mut d.cables {
+            c.pulley_radius = None;
+        }
+        cdpm_analysis::DynRobot::new(d).unwrap()
+    };
+    let pose = [0.1, 0.2, 0.8, 0.0, 0.0, 0.0];
+    let (z, z0) = (robot.measure(&pose).unwrap(), no_pulleys.measure(&pose).unwrap());
+    assert!((z[0] - z0[0]).abs() > 1e-3, "{} vs {}", z[0], z0[0]);
+    // Round trip through TOML keeps the sensors.
+    let back = RobotDescription::from_toml_str(&d.to_toml_string(), "again").unwrap();
+    assert_eq!(back, d);
+    for (bad, field) in [
+        ("attitude = { sigma = [0.01, 0.01] }\n", "attitude"),
+        ("tilt = { sigma = -1.0 }\n", "tilt"),
+        ("attitude = { mount = [0.0, nan, 0.0] }\n", "attitude"),
+    ] {
+        let t = format!("model = \"spatial_rigid\"\n{bad}{}", &text[text.find("[[cable]]").unwrap()..]);
+        let e = RobotDescription::from_toml_str(&t, "bad.toml").unwrap_err().to_string();
+        assert!(e.contains(field), "{e}");
+    }
+    let t = text.replace("pulley_radius = 0.03", "pulley_radius = -0.03");
+    let e = RobotDescription::from_toml_str(&t, "bad.toml").unwrap_err().to_string();
+    assert!(e.contains("pulley_radius"), "{e}");
+    let planar = "model = \"planar_point\"\ntilt = { sigma = 0.01 }\n[[cable]]\nanchor = [0.0, 0.0]\n[[cable]]\nanchor = [1.0, 0.0]\n";
+    let e = RobotDescription::from_toml_str(planar, "planar.toml").unwrap_err().to_string();
+    assert!(e.contains("tilt") && e.contains("spatial_rigid"), "{e}");
+}
