@@ -1,6 +1,6 @@
 //! The workspace a robot's anchors span: their bounding box, a central pose below them, the
 //! size of trajectories that stay inside, and the default grid of a region map. These are
-//! the defaults the `cdpm` commands and [`crate::simulation`] start from when the caller
+//! the defaults that the `cdpm` commands and the region maps start from when the caller
 //! gives none.
 
 use crate::DynRobot;
