@@ -33,7 +33,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 /// Parses the arguments, runs the command, and turns its outcome into the exit code
-/// (see [`cli::EXIT_CODES_HELP`]).
+/// (listed in `cdpm --help` and the CLI README).
 pub fn main() -> ExitCode {
     let cli = cli::Cli::parse();
     temp_output::install_signal_cleanup();
