@@ -19,7 +19,8 @@ import json, sys
 path, kind, name = sys.argv[1:]
 found = [m["executable"] for m in map(json.loads, open(path))
          if m.get("reason") == "compiler-artifact" and m.get("executable")
-         and m["target"]["name"] == name and kind in m["target"]["kind"]]
+         and m["target"]["name"] == name and kind in m["target"]["kind"]
+         and not m["profile"]["test"]]
 if not found:
     sys.exit(f"cargo test --no-run built no {kind} named {name}")
 print(found[-1])
