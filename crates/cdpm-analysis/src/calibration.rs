@@ -1167,7 +1167,8 @@ fn calibrate_n<const N: usize>(
                         let dx = SVector::<f64, N>::from_fn(|n, _| {
                             ux[s][n] - (0..p).map(|j| y[n * p + j] * dp[j]).sum::<f64>()
                         });
-                        pose.retract_model(model, &dx)
+                        // N is the model's: calibrate_n is dispatched on model.dof().
+                        pose.retract_model(model, &dx).expect("N = model.dof()")
                     })
                     .collect();
                 let new_cost = prob.cost(&new_par, &new_poses, &thr);
@@ -1266,7 +1267,11 @@ fn calibrate_n<const N: usize>(
     let mut out_poses = vec![f64::NAN; samples * N];
     for (s, pose) in poses.iter().enumerate() {
         let k = prob.sample_of[s];
-        out_poses[k * N..(k + 1) * N].copy_from_slice(pose.coordinates::<N>(model).as_slice());
+        out_poses[k * N..(k + 1) * N].copy_from_slice(
+            pose.coordinates::<N>(model)
+                .expect("N = model.dof()")
+                .as_slice(),
+        );
     }
     let report = CalibrationReport {
         converged,
@@ -1424,8 +1429,8 @@ mod tests {
                 for n in 0..N {
                     let mut d = SVector::<f64, N>::zeros();
                     d[n] = h;
-                    let fp = f(&par, &pose.retract_model(model, &d));
-                    let fm = f(&par, &pose.retract_model(model, &(-d)));
+                    let fp = f(&par, &pose.retract_model(model, &d).unwrap());
+                    let fm = f(&par, &pose.retract_model(model, &(-d)).unwrap());
                     let fd = (fp - fm) / (2.0 * h);
                     assert!(
                         (fd - jx[n]).abs() < 1e-6 * (1.0 + fd.abs()),

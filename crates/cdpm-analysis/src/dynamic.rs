@@ -4,9 +4,11 @@
 
 use nalgebra::{DMatrix, Matrix3, SVector, Vector3};
 
+#[cfg(doc)]
+use cdpm_core::SolveReport;
 use cdpm_core::{
-    CoreError, Measurement, Measurements, Method, Pose, PoseModel, Robot, SolveReport,
-    SolverOptions, Termination,
+    CoreError, FIT_PROBABILITY, Measurement, Measurements, Method, Pose, PoseModel, Robot,
+    SolverOptions, Termination, cost_fits,
 };
 
 use crate::regions::{self, ErrorBounds, MapEntry, MapOptions, RegionError, RowSet};
@@ -57,9 +59,24 @@ pub struct BatchOutput {
 }
 
 impl BatchOutput {
-    /// Whether sample `k` converged.
+    /// Whether sample `k` converged (false for a `k` out of range).
     pub fn converged(&self, k: usize) -> bool {
-        self.termination[k].is_some_and(|t| t.converged())
+        self.termination
+            .get(k)
+            .is_some_and(|t| t.is_some_and(|t| t.converged()))
+    }
+
+    /// [`SolveReport::fits`] of sample `k`, for a pose of `dof` degrees of freedom; false
+    /// for a failed sample or a `k` out of range.
+    pub fn fits(&self, k: usize, dof: usize, p: f64) -> bool {
+        match (
+            self.termination.get(k),
+            self.cost.get(k),
+            self.measurements.get(k),
+        ) {
+            (Some(Some(_)), Some(&c), Some(&m)) => cost_fits(c, m as usize, dof, p),
+            _ => false,
+        }
     }
 
     /// The measurement of sample `k` with the largest |normalised residual|: cable, sensor
@@ -96,7 +113,6 @@ trait RobotOps: Send + Sync {
     fn measure(&self, pose: &[f64], out: &mut [f64]) -> Result<(), CoreError>;
     fn jacobian_rows(&self, pose: &[f64], method: Method) -> Result<Rows, CoreError>;
     fn estimate(&self, input: &BatchInput, out: &mut BatchOutput);
-    fn fits(&self, out: &BatchOutput, k: usize, p: f64) -> bool;
     fn closed_form(
         &self,
         lengths: Option<[f64; 2]>,
@@ -169,7 +185,8 @@ fn sample<const M: usize, const N: usize>(
     ] {
         if let Some(a) = arr {
             for i in 0..M {
-                z.set(i, m, a[k * M + i]);
+                // Cannot fail: i < M.
+                let _ = z.set(i, m, a[k * M + i]);
             }
         }
     }
@@ -250,7 +267,7 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
                 Ok((pose, report)) => {
                     push_residuals(self, &z, input.method, &pose, &mut out.residuals);
                     out.measurements.push(report.measurements as u32);
-                    out.poses.extend(pose.coordinates::<N>(model).iter());
+                    out.poses.extend(self.coordinates(&pose).iter());
                     out.termination.push(Some(report.termination));
                     out.iterations.push(report.iterations as u32);
                     out.cost.push(report.cost);
@@ -275,22 +292,6 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
                 }
             }
         }
-    }
-
-    fn fits(&self, out: &BatchOutput, k: usize, p: f64) -> bool {
-        let Some(termination) = out.termination.get(k).copied().flatten() else {
-            return false;
-        };
-        // The sample's report, as far as the χ² test reads it.
-        let report = SolveReport::<f64, N> {
-            termination,
-            iterations: out.iterations[k] as usize,
-            cost: out.cost[k],
-            measurements: out.measurements[k] as usize,
-            restarts: 0,
-            covariance: None,
-        };
-        report.fits(p)
     }
 
     fn closed_form(
@@ -337,7 +338,7 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
         let mut directions = Vec::with_capacity(M);
         let mut lever_arms = Vec::with_capacity(M);
         for i in 0..M {
-            let g = self.cable(i, &p);
+            let g = self.cable(i, &p)?;
             if !g.pulley_defined() {
                 return Err(CoreError::DegenerateGeometry {
                     cable: i,
@@ -734,7 +735,13 @@ impl DynRobot {
     /// that noise at the robot's σ explains: [`SolveReport::fits`] at probability `p`.
     /// False for a failed sample.
     pub fn fits(&self, out: &BatchOutput, k: usize, p: f64) -> bool {
-        k < out.cost.len() && k < out.measurements.len() && self.ops.fits(out, k, p)
+        out.fits(k, self.dof(), p)
+    }
+
+    /// Whether sample `k` of `out` converged to a cost that noise at the robot's σ
+    /// explains: [`SolveReport::consistent`].
+    pub fn consistent(&self, out: &BatchOutput, k: usize) -> bool {
+        out.converged(k) && self.fits(out, k, FIT_PROBABILITY)
     }
 
     /// Remove the description's sensor model (`length_offset`, `theta_offset`, `phi_offset`,

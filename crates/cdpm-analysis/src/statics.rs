@@ -153,7 +153,7 @@ pub fn structure_matrix<const M: usize, const N: usize>(
         .fold(1.0, f64::max);
     let mut w = DMatrix::zeros(N, M);
     for i in 0..M {
-        let g = robot.cable(i, pose);
+        let g = robot.cable(i, pose)?;
         if !g.pulley_defined() {
             return Err(CoreError::DegenerateGeometry {
                 cable: i,

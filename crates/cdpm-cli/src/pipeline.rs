@@ -79,9 +79,9 @@ pub struct Segment<'a> {
     pub last: bool,
 }
 
-/// The probability of the χ² test of each estimate (`fits` in the diagnostics): a true
-/// minimum with σ that are the real noise fails it once in a thousand samples.
-pub const FIT_PROBABILITY: f64 = 0.999;
+/// The probability of the χ² test of each estimate (`fits` in the diagnostics): the
+/// core's, so that the CLI, Python and `SolveReport::consistent` agree.
+pub use cdpm_core::FIT_PROBABILITY;
 
 /// A sample's measurement is flagged (`outlier` in the diagnostics) when its normalised
 /// residual `w (z − h(x))` exceeds this in magnitude: with σ the real noise, a 5σ residual

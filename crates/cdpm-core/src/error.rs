@@ -83,12 +83,15 @@ pub enum CoreError {
         cable: usize,
         measurement: Measurement,
     },
-    /// A σ or α weight is not finite and strictly positive.
+    /// A σ is not finite or outside [`SIGMA_RANGE`](crate::SIGMA_RANGE) (1e-9 to 1e6, in
+    /// metres or radians): below, the weights `1/σ²` reach the limits of floating point;
+    /// above, the sensor carries no information.
     InvalidSigma {
         cable: usize,
         measurement: Measurement,
     },
-    /// An α unit weight of eq. (20) is not finite and strictly positive.
+    /// An α unit weight of eq. (20) is not finite or outside
+    /// [`SIGMA_RANGE`](crate::SIGMA_RANGE).
     InvalidAlpha { measurement: Measurement },
     /// Fewer measurements in use than the pose has degrees of freedom.
     TooFewMeasurements { available: usize, required: usize },
@@ -115,6 +118,19 @@ pub enum CoreError {
     /// is missing), or the inclinometer's roll is undefined at the pose (its x axis
     /// vertical).
     PlatformMeasurement { sensor: PlatformSensor },
+    /// The pose model has `dof` degrees of freedom but the robot or coordinate vector
+    /// has `n` (e.g. a spatial rigid body, 6, asked for in `Robot<_, _, 5>`).
+    ModelMismatch { dof: usize, n: usize },
+    /// A measurement in use is finite but impossible: a negative length, or a length
+    /// beyond the robot's reach (a million times the size of its anchor layout), where
+    /// its squared residual would overflow.
+    MeasurementOutOfRange {
+        cable: usize,
+        measurement: Measurement,
+    },
+    /// The pose is beyond the robot's reach (a million times the size of its anchor
+    /// layout): its cable lengths are not representable or meaningless.
+    PoseOutOfRange,
 }
 
 impl fmt::Display for CoreError {
@@ -126,10 +142,10 @@ impl fmt::Display for CoreError {
             ),
             CoreError::InvalidSigma { cable, measurement } => write!(
                 f,
-                "sigma of the {measurement} of cable {cable} must be finite and > 0"
+                "sigma of the {measurement} of cable {cable} must be finite and in [1e-9, 1e6]"
             ),
             CoreError::InvalidAlpha { measurement } => {
-                write!(f, "alpha of the {measurement} measurements must be finite and > 0")
+                write!(f, "alpha of the {measurement} measurements must be finite and in [1e-9, 1e6]")
             }
             CoreError::TooFewMeasurements {
                 available,
@@ -178,6 +194,17 @@ impl fmt::Display for CoreError {
                 "{} reading is not finite (mark it missing) or undefined at the pose",
                 sensor.name()
             ),
+            CoreError::ModelMismatch { dof, n } => write!(
+                f,
+                "the pose model has {dof} degrees of freedom but the robot or coordinates have {n}"
+            ),
+            CoreError::MeasurementOutOfRange { cable, measurement } => write!(
+                f,
+                "{measurement} of cable {cable} is impossible for this robot (negative, or beyond its reach)"
+            ),
+            CoreError::PoseOutOfRange => {
+                f.write_str("pose is beyond the robot's reach (cable lengths overflow)")
+            }
         }
     }
 }

@@ -21,8 +21,8 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         for k in 0..N {
             let mut e = SVector::<T, N>::zeros();
             e[k] = step;
-            let plus = pose.retract_model(self.model(), &e);
-            let minus = pose.retract_model(self.model(), &(-e));
+            let plus = pose.retract_model_unchecked(self.model(), &e);
+            let minus = pose.retract_model_unchecked(self.model(), &(-e));
             let (lp, lm) = (self.lengths(&plus), self.lengths(&minus));
             let (ap, am) = (self.angles(&plus)?, self.angles(&minus)?);
             for i in 0..M {

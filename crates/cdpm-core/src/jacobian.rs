@@ -128,7 +128,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         let mut j1 = SMatrix::<T, M, 6>::zeros();
         let mut k = [T::zero(); M];
         for (i, ki) in k.iter_mut().enumerate() {
-            let g = self.cable(i, pose);
+            let g = self.geometry(i, pose);
             let u = if g.radius > T::zero() {
                 g.direction(&self.anchor_frames()[i])
                     .map_or(Vector3::repeat(T::zero() / T::zero()), |d| d * g.rho)
@@ -147,7 +147,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         let tiny = self.tiny_sq();
         let mut out = [Matrix2x6::zeros(); M];
         for (i, d) in out.iter_mut().enumerate() {
-            let g = self.cable(i, pose);
+            let g = self.geometry(i, pose);
             let (_, rt) = self.value_and_row(i, &g, Measurement::Theta, tiny)?;
             let (_, rp) = self.value_and_row(i, &g, Measurement::Phi, tiny)?;
             d.set_row(0, &rt.transpose());
@@ -166,7 +166,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             angle: [SMatrix::zeros(); M],
         };
         for i in 0..M {
-            let g = self.cable(i, pose);
+            let g = self.geometry(i, pose);
             let (_, r) = self.value_and_row(i, &g, Measurement::Length, tiny)?;
             jac.length.set_row(i, &project(model, &r));
             if !model.is_planar() {
@@ -196,7 +196,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         let tiny = self.tiny_sq();
         let mut rows = 0;
         for i in 0..M {
-            let g = self.cable(i, pose);
+            let g = self.geometry(i, pose);
             for (k, m) in Measurement::ALL.into_iter().enumerate() {
                 let w = self.weight_fast(i, k);
                 if w == T::zero() || !method.uses(m) || !mask.get(i, m) {

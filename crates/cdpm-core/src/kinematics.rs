@@ -81,9 +81,20 @@ impl<T: RealField + Copy> CableGeometry<T> {
 }
 
 impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
-    /// The geometry of cable `i` at `pose`.
+    /// The geometry of cable `i` at `pose`; an error for a cable `i ≥ M`.
+    pub fn cable(&self, i: usize, pose: &Pose<T>) -> Result<CableGeometry<T>> {
+        if i >= M {
+            return Err(CoreError::CableIndex {
+                cable: i,
+                cables: M,
+            });
+        }
+        Ok(self.geometry(i, pose))
+    }
+
+    /// [`Robot::cable`] for an index known to be in range.
     #[inline]
-    pub fn cable(&self, i: usize, pose: &Pose<T>) -> CableGeometry<T> {
+    pub(crate) fn geometry(&self, i: usize, pose: &Pose<T>) -> CableGeometry<T> {
         // Point models have r_i = 0 and Q = 1: skip the rotation on the hot path.
         let s = if self.model().is_point() {
             Vector3::zeros()
@@ -119,7 +130,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     pub fn lengths(&self, pose: &Pose<T>) -> [T; M] {
         let mut out = [T::zero(); M];
         for (i, o) in out.iter_mut().enumerate() {
-            *o = self.cable(i, pose).rho;
+            *o = self.geometry(i, pose).rho;
         }
         out
     }
@@ -130,7 +141,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         let tiny = self.tiny_sq();
         let mut out = [[T::zero(); 2]; M];
         for (i, o) in out.iter_mut().enumerate() {
-            let g = self.cable(i, pose);
+            let g = self.geometry(i, pose);
             let undefined = CoreError::DegenerateGeometry {
                 cable: i,
                 kind: Degeneracy::AngleUndefined,
@@ -150,16 +161,21 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     }
 
     /// `h(x)`: every measurement the robot's sensors would read at `pose`, the platform's
-    /// attitude and tilt included, with the mask set to the sensors the robot has.
+    /// attitude and tilt included, with the mask set to the sensors the robot has. A pose
+    /// beyond the robot's reach ([`REACH`](crate::REACH)) is an error: its lengths would
+    /// overflow or mean nothing.
     pub fn measure(&self, pose: &Pose<T>) -> Result<Measurements<T, M>> {
         if !pose.is_finite() {
             return Err(CoreError::NonFinitePose);
+        }
+        if pose.position.norm() > self.reach() {
+            return Err(CoreError::PoseOutOfRange);
         }
         let tiny = self.tiny_sq();
         let mut z = Measurements::empty();
         z.mask = Mask::NONE;
         for i in 0..M {
-            let g = self.cable(i, pose);
+            let g = self.geometry(i, pose);
             let sensors = self.sensors()[i];
             if !g.pulley_defined() {
                 return Err(pulley_undefined(i));
@@ -169,13 +185,13 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 kind: Degeneracy::AngleUndefined,
             };
             if sensors.length.is_some() {
-                z.set(i, Measurement::Length, g.rho);
+                z.set_unchecked(i, Measurement::Length, g.rho);
             }
             if sensors.theta.is_some() {
-                z.set(i, Measurement::Theta, g.theta(tiny).ok_or(undefined)?);
+                z.set_unchecked(i, Measurement::Theta, g.theta(tiny).ok_or(undefined)?);
             }
             if sensors.phi.is_some() {
-                z.set(i, Measurement::Phi, g.phi(tiny).ok_or(undefined)?);
+                z.set_unchecked(i, Measurement::Phi, g.phi(tiny).ok_or(undefined)?);
             }
         }
         if let Some(a) = self.attitude_sensor() {

@@ -62,9 +62,11 @@ pub use model::{Pose, PoseModel};
 pub use platform::{AttitudeSensor, PlatformRows, TiltSensor};
 pub use pulley::PulleyWrap;
 pub use residuals::Residuals;
-pub use robot::{DEFAULT_SIGMA_ANGLE, DEFAULT_SIGMA_LENGTH, Robot, default_anchor_frames};
+pub use robot::{
+    DEFAULT_SIGMA_ANGLE, DEFAULT_SIGMA_LENGTH, REACH, Robot, SIGMA_RANGE, default_anchor_frames,
+};
 pub use sensors::{CableSensors, Mask, Measurements, Method};
-pub use solver::{SolveReport, SolverOptions, Termination, Tracker};
+pub use solver::{FIT_PROBABILITY, SolveReport, SolverOptions, Termination, Tracker, cost_fits};
 pub use trig::atan2;
 
 pub use nalgebra;

@@ -75,6 +75,29 @@ pub struct Pose<T: RealField + Copy> {
 }
 
 impl<T: RealField + Copy> Pose<T> {
+    /// A pose from its position and orientation (platform → F).
+    pub fn new(position: Vector3<T>, orientation: UnitQuaternion<T>) -> Self {
+        Pose {
+            position,
+            orientation,
+        }
+    }
+
+    /// The same pose in another scalar type (e.g. `f32` for a microcontroller).
+    pub fn cast<U: RealField + Copy>(&self) -> Pose<U> {
+        let q = self.orientation;
+        let c = cast_scalar::<T, U>;
+        Pose {
+            position: self.position.map(c),
+            orientation: UnitQuaternion::new_normalize(nalgebra::Quaternion::new(
+                c(q.w),
+                c(q.i),
+                c(q.j),
+                c(q.k),
+            )),
+        }
+    }
+
     /// A pose with identity orientation.
     pub fn from_position(position: Vector3<T>) -> Self {
         Pose {
@@ -87,7 +110,10 @@ impl<T: RealField + Copy> Pose<T> {
     /// yaw for the planar rigid body, the rotation vector for the spatial one).
     pub fn from_coordinates<const N: usize>(model: PoseModel, x: &SVector<T, N>) -> Result<Self> {
         if N != model.dof() {
-            return Err(CoreError::InvalidOptions);
+            return Err(CoreError::ModelMismatch {
+                dof: model.dof(),
+                n: N,
+            });
         }
         if x.iter().any(|v| !v.is_finite()) {
             return Err(CoreError::NonFinitePose);
@@ -108,8 +134,21 @@ impl<T: RealField + Copy> Pose<T> {
     }
 
     /// The model's `N` coordinates of this pose. Yaw is wrapped to (−π, π]; the rotation
-    /// vector has angle in [0, π].
-    pub fn coordinates<const N: usize>(&self, model: PoseModel) -> SVector<T, N> {
+    /// vector has angle in [0, π]. `N` must be the model's degrees of freedom
+    /// ([`CoreError::ModelMismatch`] otherwise); [`Robot::coordinates`](crate::Robot::coordinates)
+    /// has `N` right by construction.
+    pub fn coordinates<const N: usize>(&self, model: PoseModel) -> Result<SVector<T, N>> {
+        if N != model.dof() {
+            return Err(CoreError::ModelMismatch {
+                dof: model.dof(),
+                n: N,
+            });
+        }
+        Ok(self.coordinates_unchecked(model))
+    }
+
+    /// [`Pose::coordinates`] for an `N` known to be the model's.
+    pub(crate) fn coordinates_unchecked<const N: usize>(&self, model: PoseModel) -> SVector<T, N> {
         let mut out = SVector::<T, N>::zeros();
         let p = self.position;
         match model {
@@ -151,8 +190,29 @@ impl<T: RealField + Copy> Pose<T> {
         }
     }
 
-    /// Apply an increment in the model's `N` coordinates of the twist.
-    pub fn retract_model<const N: usize>(&self, model: PoseModel, delta: &SVector<T, N>) -> Self {
+    /// Apply an increment in the model's `N` coordinates of the twist. `N` must be the
+    /// model's degrees of freedom ([`CoreError::ModelMismatch`] otherwise);
+    /// [`Robot::retract`](crate::Robot::retract) has `N` right by construction.
+    pub fn retract_model<const N: usize>(
+        &self,
+        model: PoseModel,
+        delta: &SVector<T, N>,
+    ) -> Result<Self> {
+        if N != model.dof() {
+            return Err(CoreError::ModelMismatch {
+                dof: model.dof(),
+                n: N,
+            });
+        }
+        Ok(self.retract_model_unchecked(model, delta))
+    }
+
+    /// [`Pose::retract_model`] for an `N` known to be the model's.
+    pub(crate) fn retract_model_unchecked<const N: usize>(
+        &self,
+        model: PoseModel,
+        delta: &SVector<T, N>,
+    ) -> Self {
         if model.is_point() {
             // No orientation to update: skip the exponential map on the hot path.
             let mut p = self.position;
@@ -199,4 +259,10 @@ fn exp_rotation<T: RealField + Copy>(dw: &Vector3<T>) -> UnitQuaternion<T> {
             - a2 * (convert::<f64, T>(1.0 / 6.0)
                 - a2 * (convert::<f64, T>(1.0 / 120.0) - a2 * convert::<f64, T>(1.0 / 5040.0))));
     UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(c, dw.x * s, dw.y * s, dw.z * s))
+}
+
+/// One scalar in another scalar type, through f64 (every `RealField` converts to and from
+/// it); NaN if it does not.
+pub(crate) fn cast_scalar<T: RealField + Copy, U: RealField + Copy>(x: T) -> U {
+    convert::<f64, U>(nalgebra::try_convert::<T, f64>(x).unwrap_or(f64::NAN))
 }

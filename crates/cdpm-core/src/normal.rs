@@ -185,9 +185,17 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 if w == T::zero() || !method.uses(m) || !z.mask.get(i, m) {
                     continue;
                 }
-                let v = z.value(i, m);
+                let v = z.value_unchecked(i, m);
                 if !v.is_finite() {
                     return Err(CoreError::NonFiniteMeasurement {
+                        cable: i,
+                        measurement: m,
+                    });
+                }
+                // A negative length, or one whose squared residual would overflow, is no
+                // reading of this robot.
+                if k == 0 && (v < T::zero() || v > self.reach()) {
+                    return Err(CoreError::MeasurementOutOfRange {
                         cable: i,
                         measurement: m,
                     });

@@ -30,7 +30,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         let mut c = [[zero; M]; 3];
         let mut cost = [zero; M];
         for i in 0..M {
-            let g = self.cable(i, pose);
+            let g = self.geometry(i, pose);
             for k in 0..3 {
                 s[k][i] = g.s[k];
             }

@@ -100,14 +100,14 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 if !method.uses(m) || !z.mask.get(i, m) {
                     continue;
                 }
-                let v = z.value(i, m);
+                let v = z.value_unchecked(i, m);
                 if !v.is_finite() {
                     return Err(CoreError::NonFiniteMeasurement {
                         cable: i,
                         measurement: m,
                     });
                 }
-                let r = v - h.value(i, m);
+                let r = v - h.value_unchecked(i, m);
                 let r = if m == Measurement::Length {
                     r
                 } else {
@@ -119,7 +119,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                     Measurement::Phi => &mut out.phi[i],
                 };
                 *slot = w * r;
-                out.mask.set(i, m, true);
+                out.mask.set_unchecked(i, m, true);
             }
         }
         let ps = self.platform_sample(z)?;

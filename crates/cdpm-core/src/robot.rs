@@ -1,10 +1,10 @@
 //! The robot description: anchors `a_i`, anchor frames `Q_Ai`, attachments `r_i`, the
 //! pose model, and the sensors of every cable (conventions: Symbols and frames).
 
-use nalgebra::{Matrix3, RealField, Vector3, convert};
+use nalgebra::{Matrix3, RealField, SVector, Vector3, convert};
 
 use crate::error::{CoreError, Degeneracy, Measurement, PlatformSensor, Result};
-use crate::model::PoseModel;
+use crate::model::{Pose, PoseModel};
 use crate::platform::{AttitudeSensor, TiltSensor};
 use crate::sensors::CableSensors;
 
@@ -27,6 +27,9 @@ pub struct Robot<T: RealField + Copy, const M: usize, const N: usize> {
     weights: [[T; 3]; M],
     /// Squared length below which a cable direction is undefined, from the robot's size.
     tiny_sq: T,
+    /// Distance from the origin beyond which a pose or length is out of the robot's reach:
+    /// `REACH` times the size of the anchor layout.
+    reach: T,
     /// The geometry again, one array per coordinate, for the solver's vectorised loops.
     lanes: Lanes<T, M>,
     /// Swivel-pulley radius of every cable, 0 for a point anchor (conventions: Swivel
@@ -73,6 +76,20 @@ impl<T: RealField + Copy, const M: usize> Lanes<T, M> {
         }
         l
     }
+}
+
+/// The range a σ (metres or radians) and an α weight must lie in. Below 1e-9 the weights
+/// `1/σ²` of eq. (20) leave the range in which f32 costs stay finite for any measurement
+/// the robot can produce; above 1e6 a sensor carries no information.
+pub const SIGMA_RANGE: (f64, f64) = (1e-9, 1e6);
+
+/// Poses and lengths farther than this many times the size of the anchor layout (its
+/// largest coordinate, at least 1 m) are beyond the robot's reach: a solve that ends there
+/// has diverged, a length that long is impossible.
+pub const REACH: f64 = 1e6;
+
+fn in_sigma_range<T: RealField + Copy>(s: T) -> bool {
+    s.is_finite() && s >= convert::<f64, T>(SIGMA_RANGE.0) && s <= convert::<f64, T>(SIGMA_RANGE.1)
 }
 
 /// Default σ of a length: the paper's ±2 cm bound (Sec. V).
@@ -124,14 +141,20 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     /// A robot of any pose model from 3-D points. `frames = None` takes the default anchor
     /// frames. Sensors default to what the model can measure: length and φ for planar
     /// robots, length, θ and φ for spatial ones, with the paper's σ.
+    ///
+    /// A robot without cables (`M = 0`) does not compile.
     pub fn new(
         model: PoseModel,
         anchors: [Vector3<T>; M],
         attachments: [Vector3<T>; M],
         frames: Option<[Matrix3<T>; M]>,
     ) -> Result<Self> {
+        const { assert!(M > 0, "a robot needs at least one cable") };
         if model.dof() != N {
-            return Err(CoreError::InvalidOptions);
+            return Err(CoreError::ModelMismatch {
+                dof: model.dof(),
+                n: N,
+            });
         }
         for i in 0..M {
             if !finite3(&anchors[i]) || !finite3(&attachments[i]) {
@@ -201,18 +224,19 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             tilt: None,
             // Any ρ² below (1e-6 · eps · size²) cannot carry a direction in floating point.
             tiny_sq: scale * scale * T::default_epsilon() * convert::<f64, T>(1e-6),
+            reach: scale * convert::<f64, T>(REACH),
         };
         robot.update_weights();
         Ok(robot)
     }
 
-    /// Replace the sensors of every cable. σ must be finite and > 0; planar robots cannot
-    /// have θ (it is identically zero in the plane).
+    /// Replace the sensors of every cable. σ must be finite and in [`SIGMA_RANGE`]; planar
+    /// robots cannot have θ (it is identically zero in the plane).
     pub fn with_sensors(mut self, sensors: [CableSensors<T>; M]) -> Result<Self> {
         for (i, s) in sensors.iter().enumerate() {
             for m in Measurement::ALL {
                 if let Some(sigma) = s.sigma(m) {
-                    if !(sigma.is_finite() && sigma > T::zero()) {
+                    if !in_sigma_range(sigma) {
                         return Err(CoreError::InvalidSigma {
                             cable: i,
                             measurement: m,
@@ -244,6 +268,37 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     #[inline]
     pub(crate) fn weight_fast(&self, i: usize, k: usize) -> T {
         self.weights[i][k]
+    }
+
+    /// Replace the sensors of one cable (see [`Robot::with_sensors`]); the others keep theirs.
+    pub fn with_cable_sensors(self, cable: usize, sensors: CableSensors<T>) -> Result<Self> {
+        if cable >= M {
+            return Err(CoreError::CableIndex { cable, cables: M });
+        }
+        let mut s = self.sensors;
+        s[cable] = sensors;
+        self.with_sensors(s)
+    }
+
+    /// Set the σ of one measurement of one cable, which must have that sensor (see
+    /// [`Robot::with_sensors`]); `None` removes the sensor.
+    pub fn with_sigma(self, cable: usize, m: Measurement, sigma: Option<T>) -> Result<Self> {
+        if cable >= M {
+            return Err(CoreError::CableIndex { cable, cables: M });
+        }
+        let mut s = self.sensors[cable];
+        match m {
+            Measurement::Length => s.length = sigma,
+            Measurement::Theta => s.theta = sigma,
+            Measurement::Phi => s.phi = sigma,
+        }
+        self.with_cable_sensors(cable, s)
+    }
+
+    /// Distance from the origin beyond which poses and lengths are out of reach ([`REACH`]).
+    #[inline]
+    pub(crate) fn reach(&self) -> T {
+        self.reach
     }
 
     /// Squared cable length below which directions are undefined.
@@ -338,7 +393,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
 
     /// Set the unit-normalising weights α_ρ and α_ψ of eq. (20) (default 1).
     pub fn with_alpha(mut self, alpha_length: T, alpha_angle: T) -> Result<Self> {
-        let ok = |a: T| a.is_finite() && a > T::zero();
+        let ok = in_sigma_range::<T>;
         if !ok(alpha_length) {
             return Err(CoreError::InvalidAlpha {
                 measurement: Measurement::Length,
@@ -353,6 +408,42 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         self.alpha_angle = alpha_angle;
         self.update_weights();
         Ok(self)
+    }
+
+    /// The model's `N` coordinates of a pose ([`Pose::coordinates`], conventions: Pose models).
+    pub fn coordinates(&self, pose: &Pose<T>) -> SVector<T, N> {
+        pose.coordinates_unchecked(self.model)
+    }
+
+    /// A pose moved by an increment in the model's `N` twist coordinates
+    /// ([`Pose::retract_model`]).
+    pub fn retract(&self, pose: &Pose<T>, delta: &SVector<T, N>) -> Pose<T> {
+        pose.retract_model_unchecked(self.model, delta)
+    }
+
+    /// The same robot in another scalar type (e.g. `f32` for a microcontroller), checked
+    /// again: geometry or σ that the narrower type cannot represent are an error.
+    pub fn cast<U: RealField + Copy>(&self) -> Result<Robot<U, M, N>> {
+        let c = crate::model::cast_scalar::<T, U>;
+        let v = |x: &[Vector3<T>; M]| x.map(|p| p.map(c));
+        let frames = self.frames.map(|q| q.map(c));
+        let o = |s: Option<T>| s.map(c);
+        let sensors = self.sensors.map(|s| CableSensors {
+            length: o(s.length),
+            theta: o(s.theta),
+            phi: o(s.phi),
+        });
+        Robot::new(
+            self.model,
+            v(&self.anchors),
+            v(&self.attachments),
+            Some(frames),
+        )?
+        .with_sensors(sensors)?
+        .with_alpha(
+            crate::model::cast_scalar(self.alpha_length),
+            crate::model::cast_scalar(self.alpha_angle),
+        )
     }
 
     /// The pose model.
@@ -380,9 +471,13 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         (self.alpha_length, self.alpha_angle)
     }
 
-    /// The weight `1 / (α σ)` of measurement `m` of cable `i` (eq. 20), if that sensor exists.
+    /// The weight `1 / (α σ)` of measurement `m` of cable `i` (eq. 20), if that sensor
+    /// exists; `None` also for a cable index `i ≥ M`.
     #[inline]
     pub fn weight(&self, i: usize, m: Measurement) -> Option<T> {
+        if i >= M {
+            return None;
+        }
         let alpha = if m == Measurement::Length {
             self.alpha_length
         } else {

@@ -3,7 +3,15 @@
 
 use nalgebra::RealField;
 
-use crate::error::Measurement;
+use crate::error::{CoreError, Measurement, Result};
+
+fn check_cable<const M: usize>(cable: usize) -> Result<()> {
+    if cable < M {
+        Ok(())
+    } else {
+        Err(CoreError::CableIndex { cable, cables: M })
+    }
+}
 
 /// The sensors of one cable: each measurement present with its σ (standard deviation or
 /// error bound, eq. 20), or absent.
@@ -92,8 +100,11 @@ impl<const M: usize> Mask<M> {
         tilt: false,
     };
 
-    /// Whether measurement `m` of cable `i` is present.
+    /// Whether measurement `m` of cable `i` is present (`false` for a cable `i ≥ M`).
     pub fn get(&self, i: usize, m: Measurement) -> bool {
+        if i >= M {
+            return false;
+        }
         match m {
             Measurement::Length => self.length[i],
             Measurement::Theta => self.theta[i],
@@ -101,13 +112,29 @@ impl<const M: usize> Mask<M> {
         }
     }
 
-    /// Mark measurement `m` of cable `i` present or missing.
-    pub fn set(&mut self, i: usize, m: Measurement, present: bool) {
+    /// Mark measurement `m` of cable `i` present or missing; an error for a cable `i ≥ M`.
+    pub fn set(&mut self, i: usize, m: Measurement, present: bool) -> Result<()> {
+        check_cable::<M>(i)?;
+        self.set_unchecked(i, m, present);
+        Ok(())
+    }
+
+    pub(crate) fn set_unchecked(&mut self, i: usize, m: Measurement, present: bool) {
         match m {
             Measurement::Length => self.length[i] = present,
             Measurement::Theta => self.theta[i] = present,
             Measurement::Phi => self.phi[i] = present,
         }
+    }
+
+    /// Mark every measurement of cable `i` present or missing (a slack or broken cable);
+    /// an error for a cable `i ≥ M`.
+    pub fn set_cable(&mut self, i: usize, present: bool) -> Result<()> {
+        check_cable::<M>(i)?;
+        for m in Measurement::ALL {
+            self.set_unchecked(i, m, present);
+        }
+        Ok(())
     }
 }
 
@@ -143,8 +170,13 @@ impl<T: RealField + Copy, const M: usize> Measurements<T, M> {
         }
     }
 
-    /// The value of measurement `m` of cable `i`.
-    pub fn value(&self, i: usize, m: Measurement) -> T {
+    /// The value of measurement `m` of cable `i` (whether present or not); `None` for a
+    /// cable `i ≥ M`.
+    pub fn value(&self, i: usize, m: Measurement) -> Option<T> {
+        (i < M).then(|| self.value_unchecked(i, m))
+    }
+
+    pub(crate) fn value_unchecked(&self, i: usize, m: Measurement) -> T {
         match m {
             Measurement::Length => self.length[i],
             Measurement::Theta => self.theta[i],
@@ -152,14 +184,33 @@ impl<T: RealField + Copy, const M: usize> Measurements<T, M> {
         }
     }
 
-    /// Set measurement `m` of cable `i` and mark it present.
-    pub fn set(&mut self, i: usize, m: Measurement, value: T) {
+    /// Set measurement `m` of cable `i` and mark it present; an error for a cable `i ≥ M`.
+    pub fn set(&mut self, i: usize, m: Measurement, value: T) -> Result<()> {
+        check_cable::<M>(i)?;
+        self.set_unchecked(i, m, value);
+        Ok(())
+    }
+
+    pub(crate) fn set_unchecked(&mut self, i: usize, m: Measurement, value: T) {
         match m {
             Measurement::Length => self.length[i] = value,
             Measurement::Theta => self.theta[i] = value,
             Measurement::Phi => self.phi[i] = value,
         }
-        self.mask.set(i, m, true);
+        self.mask.set_unchecked(i, m, true);
+    }
+
+    /// The same sample in another scalar type (e.g. `f32` for a microcontroller).
+    pub fn cast<U: RealField + Copy>(&self) -> Measurements<U, M> {
+        let c = |a: &[T; M]| a.map(crate::model::cast_scalar::<T, U>);
+        Measurements {
+            length: c(&self.length),
+            theta: c(&self.theta),
+            phi: c(&self.phi),
+            attitude: self.attitude.map(crate::model::cast_scalar::<T, U>),
+            tilt: self.tilt.map(crate::model::cast_scalar::<T, U>),
+            mask: self.mask,
+        }
     }
 
     /// Mark every non-finite value missing, so that NaN can stand for "no reading"
@@ -167,8 +218,8 @@ impl<T: RealField + Copy, const M: usize> Measurements<T, M> {
     pub fn mask_non_finite(&mut self) {
         for i in 0..M {
             for m in Measurement::ALL {
-                if !self.value(i, m).is_finite() {
-                    self.mask.set(i, m, false);
+                if !self.value_unchecked(i, m).is_finite() {
+                    self.mask.set_unchecked(i, m, false);
                 }
             }
         }

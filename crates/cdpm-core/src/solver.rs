@@ -108,6 +108,11 @@ pub enum Termination {
     /// The solver stopped where the measurements do not determine the pose (singular
     /// normal matrix at the final pose); there is no covariance.
     Singular,
+    /// The cost or the pose stopped being finite, or the pose left the robot's reach
+    /// ([`REACH`](crate::REACH) times the size of its anchor layout): measurements no pose
+    /// of this robot explains (two parallel angle rays meet at infinity), or a start too
+    /// far away. Never a result.
+    Diverged,
 }
 
 impl Termination {
@@ -127,6 +132,7 @@ impl Termination {
             Termination::MaxIterations => "max_iterations",
             Termination::NoDescent => "no_descent",
             Termination::Singular => "singular",
+            Termination::Diverged => "diverged",
         }
     }
 }
@@ -149,10 +155,36 @@ pub struct SolveReport<T: RealField + Copy, const N: usize> {
     pub covariance: Option<SMatrix<T, N, N>>,
 }
 
+/// The χ² test of [`SolveReport::fits`] for a cost of `measurements` measurements and a
+/// pose of `dof` degrees of freedom, for front ends that keep reports as arrays.
+pub fn cost_fits<T: RealField + Copy>(cost: T, measurements: usize, dof: usize, p: T) -> bool {
+    if !cost.is_finite() {
+        return false;
+    }
+    match measurements.checked_sub(dof) {
+        Some(0) | None => true,
+        Some(k) => cost <= crate::chi2::chi2_quantile(k, p),
+    }
+}
+
+/// The probability of the χ² test of [`SolveReport::consistent`]: a true minimum whose σ
+/// are the real noise fails it once in a thousand samples.
+pub const FIT_PROBABILITY: f64 = 0.999;
+
 impl<T: RealField + Copy, const N: usize> SolveReport<T, N> {
-    /// True when the pose is a minimum of eq. (19) to the requested tolerances.
+    /// True when the pose is a minimum of eq. (19) to the requested tolerances. A minimum
+    /// is not necessarily the answer: see [`SolveReport::consistent`].
     pub fn converged(&self) -> bool {
         self.termination.converged()
+    }
+
+    /// Converged, and to a cost that noise at the robot's σ explains:
+    /// [`SolveReport::fits`] at [`FIT_PROBABILITY`]. False for a wrong local minimum
+    /// (reached from a start far in orientation), for measurements that the robot
+    /// description does not match, for a slack cable or a jumped encoder
+    /// ([`Robot::residuals`] tells which), and for σ set well below the real noise.
+    pub fn consistent(&self) -> bool {
+        self.converged() && self.fits(convert::<f64, T>(FIT_PROBABILITY))
     }
 
     /// Whether the final cost is what noise at the robot's σ explains: at most the
@@ -163,13 +195,7 @@ impl<T: RealField + Copy, const N: usize> SolveReport<T, N> {
     /// measurement (as many as degrees of freedom) nothing can be told, and it is true.
     /// A non-finite cost never fits.
     pub fn fits(&self, p: T) -> bool {
-        if !self.cost.is_finite() {
-            return false;
-        }
-        match self.measurements.checked_sub(N) {
-            Some(0) | None => true,
-            Some(dof) => self.cost <= crate::chi2::chi2_quantile(dof, p),
-        }
+        cost_fits(self.cost, self.measurements, N, p)
     }
 }
 
@@ -283,6 +309,9 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         let mut newton_base = false;
         let mut newton_mode = false;
         let termination = loop {
+            if !cur.cost.is_finite() {
+                break Termination::Diverged;
+            }
             if cur.cost <= floor {
                 // Residuals at rounding level: nothing left to fit.
                 break Termination::CostTolerance;
@@ -346,7 +375,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 // Take the step without another evaluation. Cost and covariance stay those
                 // of the linearisation point, one converged step away (the cost by the
                 // model's prediction).
-                pose = pose.retract_model(model, &delta);
+                pose = pose.retract_model_unchecked(model, &delta);
                 // The linearised residuals ‖W(r − Aδ)‖² = cost − 2 gᵀδ + δᵀHδ (H = AᵀW²A),
                 // which is cost − gᵀδ for a Gauss–Newton step; a Newton step's own model
                 // is not a sum of squares and predicts the cost less well.
@@ -359,7 +388,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 cur.cost = predicted.max(T::zero());
                 break Termination::StepTolerance;
             }
-            let candidate = pose.retract_model(model, &delta);
+            let candidate = pose.retract_model_unchecked(model, &delta);
             // Newton terms once Gauss–Newton has shown a slow contraction, and only where
             // the residuals left are noise: the step removes little of the cost (were the
             // cost mostly the pose's error, Gauss–Newton would converge fast on its own)
@@ -430,7 +459,11 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         } else {
             None
         };
-        let termination = if covariance.is_none() && termination.converged() {
+        let diverged =
+            !pose.is_finite() || !cur.cost.is_finite() || pose.position.norm() > self.reach();
+        let termination = if diverged {
+            Termination::Diverged
+        } else if covariance.is_none() && termination.converged() {
             Termination::Singular
         } else {
             termination

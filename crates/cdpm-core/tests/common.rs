@@ -78,7 +78,7 @@ pub fn well_conditioned<const M: usize, const N: usize>(
     pose: &Pose<f64>,
 ) -> bool {
     (0..M).all(|i| {
-        let g = robot.cable(i, pose);
+        let g = robot.cable(i, pose).unwrap();
         let v = g.v;
         g.rho > 0.05 && v.y * v.y + v.z * v.z > 0.01 && v.x * v.x + v.z * v.z > 0.01
     })
@@ -96,7 +96,7 @@ pub fn reference<const M: usize, const N: usize>(
     let mut cost = 0.0;
     robot
         .for_each_row(pose, method, &z.mask, |i, m, hk, w, row| {
-            let raw = z.value(i, m) - hk;
+            let raw = z.value(i, m).unwrap() - hk;
             let r = if m == Measurement::Length {
                 raw
             } else {
@@ -119,7 +119,7 @@ pub fn without<const M: usize>(
     let mut mask = z.mask;
     for (k, &gone) in missing.iter().enumerate() {
         if gone && k / 3 < M {
-            mask.set(k / 3, Measurement::ALL[k % 3], false);
+            mask.set(k / 3, Measurement::ALL[k % 3], false).unwrap();
         }
     }
     Measurements { mask, ..z }

@@ -20,7 +20,8 @@ fn fd_half_hessian<const M: usize, const N: usize>(
 ) -> SMatrix<f64, N, N> {
     let model = robot.model();
     let h = 1e-4;
-    let f = |d: SVector<f64, N>| reference(robot, z, method, &pose.retract_model(model, &d)).2;
+    let f =
+        |d: SVector<f64, N>| reference(robot, z, method, &pose.retract_model(model, &d).unwrap()).2;
     SMatrix::from_fn(|j, k| {
         let e = |i: usize| SVector::<f64, N>::from_fn(|r, _| if r == i { h } else { 0.0 });
         let (ej, ek) = (e(j), e(k));

@@ -40,7 +40,7 @@ fn check<const M: usize, const N: usize>(
         &(Vector3::new(offset[0], offset[1], offset[2]) * 0.01),
         &(Vector3::new(offset[3], offset[4], offset[5]) * 0.01),
     );
-    let x0 = Pose::from_coordinates::<N>(model, &x0.coordinates::<N>(model)).unwrap();
+    let x0 = Pose::from_coordinates::<N>(model, &x0.coordinates::<N>(model).unwrap()).unwrap();
     prop_assume!(well_conditioned(robot, &x0));
     let (h, g, _) = reference(robot, &z, method, &x0);
     let Some(hinv) = h.try_inverse() else {

@@ -31,7 +31,7 @@ fn pulley_well_conditioned<const M: usize, const N: usize>(
     pose: &Pose<f64>,
 ) -> bool {
     (0..M).all(|i| {
-        let g = robot.cable(i, pose);
+        let g = robot.cable(i, pose).unwrap();
         let Some(w) = g.pulley else { return false };
         let (_, den) = w.phi();
         w.w > 0.1 && w.free > 0.1 && den > 0.05
@@ -130,7 +130,7 @@ fn check_independent<const M: usize, const N: usize>(
 }
 
 fn ahead<const M: usize, const N: usize>(robot: &Robot<f64, M, N>, pose: &Pose<f64>) -> bool {
-    (0..M).all(|i| robot.cable(i, pose).v.x > 0.05)
+    (0..M).all(|i| robot.cable(i, pose).unwrap().v.x > 0.05)
 }
 
 proptest! {

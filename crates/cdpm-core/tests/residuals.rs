@@ -27,7 +27,7 @@ fn residuals_find_the_disturbed_measurement() {
     let r = robot.residuals(&z2, Method::Fusion, &truth).unwrap();
     assert!(r.get(2, Measurement::Phi).unwrap().abs() < 1e-9);
     // A missing reading is not a residual; a non-finite reading in use is an error.
-    z2.mask.set(0, Measurement::Theta, false);
+    z2.mask.set(0, Measurement::Theta, false).unwrap();
     assert_eq!(
         robot
             .residuals(&z2, Method::Fusion, &truth)
@@ -35,6 +35,6 @@ fn residuals_find_the_disturbed_measurement() {
             .get(0, Measurement::Theta),
         None
     );
-    z2.set(1, Measurement::Theta, f64::NAN);
+    z2.set(1, Measurement::Theta, f64::NAN).unwrap();
     assert!(robot.residuals(&z2, Method::Fusion, &truth).is_err());
 }

@@ -180,7 +180,7 @@ proptest! {
     fn coordinates_round_trip(p in common::vec3(), w in common::vec3()) {
         let w = w * 0.5;
         let pose = Pose { position: p, orientation: UnitQuaternion::from_scaled_axis(w) };
-        let x = pose.coordinates::<6>(PoseModel::SpatialRigid);
+        let x = pose.coordinates::<6>(PoseModel::SpatialRigid).unwrap();
         let back = Pose::from_coordinates(PoseModel::SpatialRigid, &x).unwrap();
         let (ep, ew) = pose_error(&pose, &back);
         prop_assert!(ep < 1e-12 && ew < 1e-9);

@@ -16,11 +16,21 @@ use crate::describe::parse_method;
 use crate::errors::{Error, Result};
 use crate::robot::Robot;
 
-/// A bound argument: `b` (symmetric, ±b) or `(lo, hi)`.
+/// A bound argument: `b ≥ 0` (symmetric, ±b) or `(lo, hi)` with `lo ≤ hi`.
 pub(crate) fn bound(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<[f64; 2]> {
     let a = read(obj, name)?;
     let [lo, hi] = match a.shape.as_slice() {
-        [] | [1] => [-a.data[0].abs(), a.data[0].abs()],
+        [] | [1] => {
+            let b = a.data[0];
+            // A negative half-width is a sign error, not the bound ±|b|.
+            if !(b >= 0.0 && b.is_finite()) {
+                return Err(Error::value(format!(
+                    "{name}: a symmetric bound ±b needs a finite b >= 0, got {b}"
+                ))
+                .into());
+            }
+            [-b, b]
+        }
         [2] => [a.data[0], a.data[1]],
         s => {
             return Err(Error::shape(format!(

@@ -16,11 +16,28 @@ pub struct F64Array {
 }
 
 static ASCONTIGUOUS: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
+static ISCOMPLEX: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
 
 /// `numpy.ascontiguousarray(obj, dtype=float64)`, copied out. Anything numpy cannot turn
 /// into a float array (ragged lists, strings, None) is a `ShapeError` naming `name`.
 pub fn read(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<F64Array> {
     let py = obj.py();
+    // numpy would drop the imaginary parts with only a warning.
+    let iscomplex = ISCOMPLEX.get_or_try_init(py, || -> PyResult<_> {
+        Ok(py.import("numpy")?.getattr("iscomplexobj")?.unbind())
+    })?;
+    // What iscomplexobj cannot read (ragged lists …) gets its message from the conversion.
+    let complex = iscomplex
+        .bind(py)
+        .call1((obj,))
+        .and_then(|c| c.is_truthy())
+        .unwrap_or(false);
+    if complex {
+        return Err(Error::value(format!(
+            "{name}: complex values are not accepted (pass the real part if that is what is meant)"
+        ))
+        .into());
+    }
     let f = ASCONTIGUOUS.get_or_try_init(py, || -> PyResult<_> {
         Ok(py.import("numpy")?.getattr("ascontiguousarray")?.unbind())
     })?;

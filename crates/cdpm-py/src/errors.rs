@@ -172,7 +172,10 @@ impl Error {
             | CoreError::InvalidOptions
             | CoreError::CableIndex { .. }
             | CoreError::InvalidPlatformSensor { .. }
-            | CoreError::PlatformMeasurement { .. } => Kind::Value,
+            | CoreError::PlatformMeasurement { .. }
+            | CoreError::ModelMismatch { .. }
+            | CoreError::MeasurementOutOfRange { .. }
+            | CoreError::PoseOutOfRange => Kind::Value,
         };
         Self::new(kind, format!("{context}: {e}"))
     }

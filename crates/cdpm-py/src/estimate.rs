@@ -2,7 +2,7 @@
 //! release the GIL, and let `DynRobot` loop over the samples.
 
 use cdpm_analysis::{BatchInput, BatchOutput};
-use cdpm_core::{CoreError, Method, PoseModel, SolverOptions, Termination};
+use cdpm_core::{CoreError, Method, PoseModel, SolverOptions, Termination, cost_fits};
 use pyo3::prelude::*;
 
 use crate::arrays::{
@@ -32,24 +32,52 @@ pub struct Estimate {
     /// (N, dof, dof) pose covariance (AᵀW²A)⁻¹, orientation in twist coordinates.
     #[pyo3(get)]
     covariance: Py<PyAny>,
+    /// (N,) bool: converged to a cost that noise at the robot's σ explains (χ² test at
+    /// p = 0.999, `SolveReport::consistent`).
+    #[pyo3(get)]
+    consistent: Py<PyAny>,
+    /// (N, M, 3) normalised residuals w (z − h(x)) at the estimate, [length, θ, φ] per
+    /// cable; NaN for a measurement not in use and for a failed sample.
+    #[pyo3(get)]
+    residuals: Py<PyAny>,
     /// The estimator used.
     #[pyo3(get)]
     method: &'static str,
     termination: Vec<Option<Termination>>,
     errors: Vec<Option<CoreError>>,
+    /// The batch's costs and measurement counts, for `fits`.
+    costs: Vec<f64>,
+    measurements: Vec<u32>,
+    dof: usize,
     single: bool,
 }
 
 #[pymethods]
 impl Estimate {
     /// Why each sample stopped: "step_tolerance", "cost_tolerance", "max_iterations",
-    /// "no_descent", "singular", or "error" (see `errors`). Built on access.
+    /// "no_descent", "singular", "diverged", or "error" (see `errors`). Built on access.
     #[getter]
     fn termination(&self) -> Vec<&'static str> {
         self.termination
             .iter()
             .map(|t| t.map_or("error", |t| t.name()))
             .collect()
+    }
+
+    /// (N,) bool: the cost is at most the p-quantile of χ² with (measurements − dof)
+    /// degrees of freedom; false for a failed sample.
+    #[pyo3(signature = (p = 0.999))]
+    fn fits<'py>(&self, py: Python<'py>, p: f64) -> PyResult<Bound<'py, PyAny>> {
+        if !(p > 0.0 && p < 1.0) {
+            return Err(Error::value(format!("p: must lie in (0, 1), got {p}")).into());
+        }
+        let fits: Vec<bool> = (0..self.costs.len())
+            .map(|k| {
+                self.termination[k].is_some()
+                    && cost_fits(self.costs[k], self.measurements[k] as usize, self.dof, p)
+            })
+            .collect();
+        to_numpy_of(py, fits, &batch_shape(self.costs.len(), self.single, &[]))
     }
 
     /// The error message of each failed sample (None where it was solved).
@@ -298,16 +326,23 @@ impl Robot {
         let dof = self.inner.dof();
         let with = |item: &[usize]| batch_shape(s.n, s.single, item);
         let converged: Vec<bool> = (0..s.n).map(|k| out.converged(k)).collect();
+        let consistent: Vec<bool> = (0..s.n).map(|k| robot.consistent(&out, k)).collect();
+        let m = self.inner.cables();
         let iterations: Vec<i64> = out.iterations.iter().map(|&i| i64::from(i)).collect();
         Ok(Estimate {
             poses: to_numpy(py, out.poses, &with(&[dof]))?.unbind(),
             converged: to_numpy_of(py, converged, &with(&[]))?.unbind(),
             iterations: to_numpy_of(py, iterations, &with(&[]))?.unbind(),
-            cost: to_numpy(py, out.cost, &with(&[]))?.unbind(),
+            cost: to_numpy(py, out.cost.clone(), &with(&[]))?.unbind(),
             covariance: to_numpy(py, out.covariance, &with(&[dof, dof]))?.unbind(),
+            consistent: to_numpy_of(py, consistent, &with(&[]))?.unbind(),
+            residuals: to_numpy(py, out.residuals, &with(&[m, 3]))?.unbind(),
             method: method_name.name(),
             termination: out.termination,
             errors: out.errors,
+            costs: out.cost,
+            measurements: out.measurements,
+            dof,
             single: s.single,
         })
     }

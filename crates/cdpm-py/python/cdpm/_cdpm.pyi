@@ -89,6 +89,14 @@ class Estimate:
     @property
     def covariance(self) -> _F64: ...
     @property
+    def consistent(self) -> npt.NDArray[np.bool_]:
+        """Converged to a cost the robot's sigma explain (chi-squared test at p = 0.999)."""
+    @property
+    def residuals(self) -> _F64:
+        """(N, M, 3) normalised residuals w (z - h(x)), [length, theta, phi] per cable; NaN if unused."""
+    def fits(self, p: float = 0.999) -> npt.NDArray[np.bool_]:
+        """Cost at most the p-quantile of chi-squared with (measurements - dof) degrees of freedom."""
+    @property
     def method(self) -> str: ...
     @property
     def termination(self) -> list[str]: ...
