@@ -1,7 +1,8 @@
 //! Latency of one fusion step and of one warm-started solve, for the paper's
 //! planar robot (2 cables, 2 DOF), an 8-cable 6-DOF robot and a 4-cable 6-DOF robot with
 //! swivel pulleys and an attitude sensor; lengths, angles, fusion; f64 and f32. Each warm-started solve starts from the previous sample's estimate along a
-//! periodic 1 kHz trajectory with sensor noise at the paper's σ.
+//! periodic 1 kHz trajectory with sensor noise at the paper's σ. `filter_update` is one
+//! update of the tracking filter (CoGiRo, fused).
 //!
 //! `planar_2cable_f64/warm_solve_hand_specialised/fusion` is not cdpm's solver: it is the
 //! planar fused warm solve written out by hand for this one robot (scalar 2-D algebra, no
@@ -12,7 +13,10 @@
 use std::hint::black_box;
 
 use cdpm::nalgebra::{RealField, UnitQuaternion, Vector3, convert};
-use cdpm::{Measurement, Measurements, Method, Pose, Robot, SolverOptions, atan2, catalog};
+use cdpm::{
+    Filter, FilterOptions, FilterStatus, Measurement, Measurements, Method, Pose, Robot,
+    SolverOptions, atan2, catalog,
+};
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 
 const SAMPLES: usize = 1000;
@@ -99,6 +103,49 @@ fn bench_robot<T: RealField + Copy, const M: usize, const N: usize>(
             });
         }
     }
+    group.finish();
+}
+
+/// One tracking-filter update (prediction, gating, correction) per sample, 1 ms apart,
+/// along the trajectory slowed twentyfold (0.5 m/s, 0.2 m/s² on CoGiRo) and run back and
+/// forth; the filter was started on the first sample and never restarts (checked first).
+fn bench_filter<T: RealField + Copy, const M: usize, const N: usize>(
+    c: &mut Criterion,
+    name: &str,
+    robot: Robot<T, M, N>,
+    pose_at: impl Fn(f64) -> Pose<T>,
+) {
+    let zs = trajectory(&robot, |t| pose_at(t / 20.0));
+    let sample = |k: usize| {
+        let j = k % (2 * SAMPLES);
+        &zs[if j < SAMPLES { j } else { 2 * SAMPLES - 1 - j }]
+    };
+    let mut filter =
+        Filter::new(robot, FilterOptions::default(), pose_at(0.0)).expect("valid options");
+    filter.update(&zs[0], T::zero()).expect("valid sample");
+    let mut check = filter;
+    for k in 1..2 * SAMPLES {
+        let r = check
+            .update(sample(k), convert::<f64, T>(k as f64 * 1e-3))
+            .expect("valid sample");
+        assert_eq!(r.status, FilterStatus::Tracking, "sample {k}");
+    }
+    let mut k = 0usize;
+    let mut group = c.benchmark_group(name);
+    group.bench_function(
+        BenchmarkId::new("filter_update", Method::Fusion.name()),
+        |b| {
+            b.iter(|| {
+                k += 1;
+                let t = convert::<f64, T>(k as f64 * 1e-3);
+                black_box(
+                    filter
+                        .update(black_box(sample(k)), t)
+                        .expect("valid sample"),
+                )
+            })
+        },
+    );
     group.finish();
 }
 
@@ -222,9 +269,8 @@ fn planar_hand_specialised(c: &mut Criterion) {
     );
 }
 
-fn spatial<T: RealField + Copy>(c: &mut Criterion, name: &str) {
-    let robot = catalog::cogiro::<T>().expect("valid robot");
-    bench_robot(c, name, robot, |t| Pose {
+fn cogiro_pose<T: RealField + Copy>(t: f64) -> Pose<T> {
+    Pose {
         position: Vector3::new(
             convert(1.5 * t.sin()),
             convert(1.0 * t.cos()),
@@ -235,7 +281,13 @@ fn spatial<T: RealField + Copy>(c: &mut Criterion, name: &str) {
             convert(0.1 * t.cos()),
             convert(0.2 * t.sin()),
         ),
-    });
+    }
+}
+
+fn spatial<T: RealField + Copy>(c: &mut Criterion, name: &str) {
+    let robot = catalog::cogiro::<T>().expect("valid robot");
+    bench_robot(c, name, robot, cogiro_pose);
+    bench_filter(c, name, robot, cogiro_pose);
 }
 
 /// The 4-cable suspended robot with 3 cm swivel pulleys, swivel encoders and an AHRS

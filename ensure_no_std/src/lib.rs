@@ -66,3 +66,27 @@ pub extern "C" fn cdpm_spatial_track_f64(lengths: &[f64; 8]) -> f64 {
         Err(_) => f64::NAN,
     }
 }
+
+/// One tracking-filter update of CoGiRo (f32 and f64); returns x of the f32 pose.
+#[unsafe(no_mangle)]
+pub extern "C" fn cdpm_cogiro_filter(lengths: &[f64; 8], t: f64) -> f32 {
+    use cdpm_core::{Filter, FilterOptions};
+    let (Ok(r64), Ok(r32)) = (catalog::cogiro::<f64>(), catalog::cogiro::<f32>()) else {
+        return f32::NAN;
+    };
+    let start = Pose::from_position(Vector3::new(0.0, 0.0, 1.3));
+    let Ok(mut z) = r64.measure(&start) else {
+        return f32::NAN;
+    };
+    z.length = *lengths;
+    let (Ok(mut f64_), Ok(mut f32_)) = (
+        Filter::new(r64, FilterOptions::default(), start),
+        Filter::new(r32, FilterOptions::default(), start.cast()),
+    ) else {
+        return f32::NAN;
+    };
+    match (f64_.update(&z, t), f32_.update(&z.cast(), t as f32)) {
+        (Ok(_), Ok(r)) => r.pose.position.x,
+        _ => f32::NAN,
+    }
+}

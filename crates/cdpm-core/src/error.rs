@@ -131,6 +131,9 @@ pub enum CoreError {
     /// The pose is beyond the robot's reach (a million times the size of its anchor
     /// layout): its cable lengths are not representable or meaningless.
     PoseOutOfRange,
+    /// A sample time given to the tracking filter is not finite, or is earlier than the
+    /// previous sample's.
+    InvalidTime,
 }
 
 impl fmt::Display for CoreError {
@@ -205,6 +208,9 @@ impl fmt::Display for CoreError {
             CoreError::PoseOutOfRange => {
                 f.write_str("pose is beyond the robot's reach (cable lengths overflow)")
             }
+            CoreError::InvalidTime => f.write_str(
+                "sample time is not finite or is earlier than the previous sample's",
+            ),
         }
     }
 }

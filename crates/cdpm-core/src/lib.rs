@@ -38,6 +38,7 @@ mod equations;
 mod error;
 mod euler;
 mod fd;
+mod filter;
 mod jacobian;
 mod kinematics;
 mod linalg;
@@ -56,6 +57,10 @@ pub use chi2::{chi2_quantile, normal_quantile};
 pub use equations::NormalEquations;
 pub use error::{CoreError, Degeneracy, Measurement, PlatformSensor, Result};
 pub use euler::{euler_rate_map, euler_zyx_to_rotation, rotation_to_euler_zyx};
+pub use filter::{
+    DEFAULT_ANGULAR_ACCELERATION, DEFAULT_GATE_PROBABILITY, DEFAULT_LINEAR_ACCELERATION, Filter,
+    FilterOptions, FilterReport, FilterStatus, ProcessNoise,
+};
 pub use jacobian::Jacobian;
 pub use kinematics::{CableGeometry, wrap_angle};
 pub use model::{Pose, PoseModel};

@@ -175,7 +175,8 @@ impl Error {
             | CoreError::PlatformMeasurement { .. }
             | CoreError::ModelMismatch { .. }
             | CoreError::MeasurementOutOfRange { .. }
-            | CoreError::PoseOutOfRange => Kind::Value,
+            | CoreError::PoseOutOfRange
+            | CoreError::InvalidTime => Kind::Value,
         };
         Self::new(kind, format!("{context}: {e}"))
     }

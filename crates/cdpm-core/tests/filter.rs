@@ -1,0 +1,445 @@
+//! The tracking filter on simulated 1 kHz trajectories: accuracy against the per-sample
+//! fusion with a bound from the steady-state theory of the constant-velocity Kalman filter,
+//! dropouts, outliers, re-initialisation, f32, and typed errors.
+
+use cdpm_core::nalgebra::{SVector, UnitQuaternion, Vector3};
+use cdpm_core::{
+    CoreError, Filter, FilterOptions, FilterStatus, Measurement, Measurements, Method, Pose, Robot,
+    SolverOptions, catalog,
+};
+
+/// xorshift64* and Box–Muller: reproducible Gaussian noise without a dependency.
+struct Rng(u64);
+
+impl Rng {
+    fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        ((self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn normal(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (2.0 * core::f64::consts::PI * v).cos()
+    }
+}
+
+/// A constant-acceleration motion: position `p0 + v0 t + a t²/2`, orientation turning
+/// about a fixed axis by `w0 t + α t²/2`.
+#[derive(Clone, Copy)]
+struct Motion {
+    p0: Vector3<f64>,
+    v0: Vector3<f64>,
+    a: Vector3<f64>,
+    q0: UnitQuaternion<f64>,
+    axis: Vector3<f64>,
+    w0: f64,
+    alpha: f64,
+}
+
+impl Motion {
+    fn pose(&self, t: f64) -> Pose<f64> {
+        let turn = self.axis * (self.w0 * t + 0.5 * self.alpha * t * t);
+        Pose::new(
+            self.p0 + self.v0 * t + self.a * (0.5 * t * t),
+            UnitQuaternion::from_scaled_axis(turn) * self.q0,
+        )
+    }
+}
+
+/// The robot's measurements at `pose` with Gaussian noise at its σ.
+fn noisy<const M: usize, const N: usize>(
+    robot: &Robot<f64, M, N>,
+    pose: &Pose<f64>,
+    rng: &mut Rng,
+) -> Measurements<f64, M> {
+    let mut z = robot.measure(pose).unwrap();
+    for i in 0..M {
+        for m in Measurement::ALL {
+            if let Some(s) = robot.sensors()[i].sigma(m) {
+                let v = z.value(i, m).unwrap() + s * rng.normal();
+                z.set(i, m, v).unwrap();
+            }
+        }
+    }
+    z
+}
+
+/// The steady-state position rms that theory predicts for the constant-velocity filter
+/// on per-sample estimates of covariance `sigma_f²` per coordinate (Kalman–Bucy: variance
+/// `√2 q^¼ r^¾` with `r = σ_f² T`), plus the lag `a √(r/q)` a constant acceleration `a`
+/// leaves (the error obeys `ë + √2 ω ė + ω² e = a`, `ω² = √(q/r)`).
+fn predicted_rms(sigma_f: &[f64], accel: &[f64], q: f64, period: f64) -> f64 {
+    let mut mse = 0.0;
+    for (s, a) in sigma_f.iter().zip(accel) {
+        let r = s * s * period;
+        mse += 2f64.sqrt() * q.powf(0.25) * r.powf(0.75) + a * a * r / q;
+    }
+    mse.sqrt()
+}
+
+struct Run {
+    fused_rms: f64,
+    filter_rms: f64,
+    reports: Vec<cdpm_core::FilterReport<f64, 8, 6>>,
+}
+
+fn position_error(a: &Pose<f64>, b: &Pose<f64>) -> f64 {
+    (a.position - b.position).norm_squared()
+}
+
+fn cogiro_motion() -> Motion {
+    Motion {
+        p0: Vector3::new(-0.3, 0.2, 1.2),
+        v0: Vector3::new(0.2, -0.1, 0.0),
+        a: Vector3::new(1.0, -0.6, 0.3),
+        q0: UnitQuaternion::from_euler_angles(0.02, -0.01, 0.05),
+        axis: Vector3::new(0.3, -0.2, 1.0).normalize(),
+        w0: 0.1,
+        alpha: 0.5,
+    }
+}
+
+/// CoGiRo at 1 kHz for `samples`, with `edit` changing sample `k` before the filter sees
+/// it (the fused solve sees the clean sample). Errors are counted after `settle` samples.
+fn run_cogiro(
+    samples: usize,
+    settle: usize,
+    mut edit: impl FnMut(usize, &mut Measurements<f64, 8>),
+) -> Run {
+    let robot = catalog::cogiro::<f64>().unwrap();
+    let motion = cogiro_motion();
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let mut filter = Filter::new(robot, FilterOptions::default(), motion.pose(0.0)).unwrap();
+    let mut fused = motion.pose(0.0);
+    let (mut fe, mut ke, mut n) = (0.0, 0.0, 0);
+    let mut reports = Vec::new();
+    for k in 0..samples {
+        let t = k as f64 * 1e-3;
+        let truth = motion.pose(t);
+        let mut z = noisy(&robot, &truth, &mut rng);
+        let (pose, rep) = robot
+            .solve(&z, Method::Fusion, &fused, &SolverOptions::default())
+            .unwrap();
+        assert!(rep.converged());
+        fused = pose;
+        edit(k, &mut z);
+        let r = filter.update(&z, t).unwrap();
+        if k >= settle {
+            fe += position_error(&fused, &truth);
+            ke += position_error(&r.pose, &truth);
+            n += 1;
+        }
+        reports.push(r);
+    }
+    Run {
+        fused_rms: (fe / n as f64).sqrt(),
+        filter_rms: (ke / n as f64).sqrt(),
+        reports,
+    }
+}
+
+/// σ of the fused position estimate per axis, from its covariance (linearisation at the
+/// middle of the motion), and the motion's acceleration.
+fn cogiro_theory(t: f64) -> (f64, f64) {
+    let robot = catalog::cogiro::<f64>().unwrap();
+    let motion = cogiro_motion();
+    let truth = motion.pose(t);
+    let z = robot.measure(&truth).unwrap();
+    let (_, rep) = robot
+        .solve(&z, Method::Fusion, &truth, &SolverOptions::default())
+        .unwrap();
+    let c = rep.covariance.unwrap();
+    let sigma: Vec<f64> = (0..3).map(|k| c[(k, k)].sqrt()).collect();
+    let fused = sigma.iter().map(|s| s * s).sum::<f64>().sqrt();
+    let q = cdpm_core::DEFAULT_LINEAR_ACCELERATION.powi(2);
+    let accel = [motion.a.x, motion.a.y, motion.a.z];
+    (fused, predicted_rms(&sigma, &accel, q, 1e-3))
+}
+
+#[test]
+fn cogiro_filter_beats_fusion_at_1khz_as_theory_predicts() {
+    let run = run_cogiro(1000, 100, |_, _| {});
+    let (fused_sigma, theory) = cogiro_theory(0.5);
+    eprintln!(
+        "cogiro: fused rms {:.5} (σ {fused_sigma:.5}), filter rms {:.5}, theory {theory:.5}",
+        run.fused_rms, run.filter_rms
+    );
+    // The simulation's noise is the robot's σ: the fused rms is its covariance's.
+    assert!(
+        (run.fused_rms / fused_sigma - 1.0).abs() < 0.2,
+        "fused rms {} vs σ {}",
+        run.fused_rms,
+        fused_sigma
+    );
+    assert!(
+        run.filter_rms < 1.5 * theory,
+        "filter rms {} vs theory {}",
+        run.filter_rms,
+        theory
+    );
+    assert!(
+        run.filter_rms < 0.5 * run.fused_rms,
+        "filter rms {} vs fused {}",
+        run.filter_rms,
+        run.fused_rms
+    );
+    // Its covariance says as much: the position σ is within a factor of two of the error.
+    let last = run.reports.last().unwrap();
+    let sigma = (0..3)
+        .map(|k| last.pose_covariance[(k, k)])
+        .sum::<f64>()
+        .sqrt();
+    assert!(
+        sigma / run.filter_rms > 0.5 && sigma / run.filter_rms < 2.0,
+        "{sigma} vs {}",
+        run.filter_rms
+    );
+    assert!(
+        run.reports
+            .iter()
+            .skip(1)
+            .all(|r| r.status == FilterStatus::Tracking)
+    );
+    // The twist: ṗ at the end of the motion, to the filter's own σ times four.
+    let v = cogiro_motion().v0 + cogiro_motion().a * 0.999;
+    for k in 0..3 {
+        let s = last.twist_covariance[(k, k)].sqrt();
+        assert!(
+            (last.twist[k] - v[k]).abs() < 4.0 * s,
+            "ṗ{k}: {} vs {}",
+            last.twist[k],
+            v[k]
+        );
+    }
+}
+
+#[test]
+fn dropouts_are_predictions() {
+    // Samples 300–349 carry nothing; one cable in ten samples is missing.
+    let run = run_cogiro(600, 100, |k, z| {
+        if (300..350).contains(&k) {
+            z.length = [f64::NAN; 8];
+            z.theta = [f64::NAN; 8];
+            z.phi = [f64::NAN; 8];
+        } else if k % 10 == 0 {
+            z.mask.set_cable(k % 8, false).unwrap();
+        }
+    });
+    let gap = &run.reports[300..350];
+    assert!(
+        gap.iter()
+            .all(|r| r.status == FilterStatus::Tracking && r.used == 0)
+    );
+    // The uncertainty grows through the gap and shrinks again after it.
+    let var = |r: &cdpm_core::FilterReport<f64, 8, 6>| r.pose_covariance[(0, 0)];
+    assert!(var(&gap[49]) > var(&gap[0]));
+    assert!(var(&run.reports[400]) < var(&gap[49]));
+    assert!(
+        run.filter_rms < 0.5 * run.fused_rms,
+        "{} vs {}",
+        run.filter_rms,
+        run.fused_rms
+    );
+    assert_eq!(run.reports[310].used, 0);
+    assert_eq!(run.reports[20].used, 21);
+}
+
+#[test]
+fn an_outlier_is_rejected_and_flagged() {
+    let run = run_cogiro(400, 100, |k, z| {
+        if k == 250 {
+            z.length[3] += 0.5;
+        }
+        if k == 260 {
+            z.phi[5] += 0.3;
+        }
+    });
+    let r = &run.reports[250];
+    assert!(
+        r.rejected.length[3] && r.rejected_count == 1,
+        "{:?}",
+        r.rejected
+    );
+    assert_eq!(r.used, 23);
+    let r = &run.reports[260];
+    assert!(
+        r.rejected.phi[5] && r.rejected_count == 1,
+        "{:?}",
+        r.rejected
+    );
+    assert!(run.filter_rms < 0.5 * run.fused_rms);
+    // Noise-level measurements are rejected with probability 1e-4 each: 0.96 expected in
+    // 400 samples of 24, and 7 or more with probability 1e-4 (Poisson).
+    let rejected: usize = run.reports.iter().map(|r| r.rejected_count).sum::<usize>() - 2;
+    let which: Vec<(usize, usize)> = run
+        .reports
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.rejected_count > 0)
+        .map(|(k, r)| (k, r.rejected_count))
+        .collect();
+    assert!(rejected < 7, "{rejected} {which:?}");
+}
+
+#[test]
+fn a_jump_reinitialises_from_a_fused_solve() {
+    // From sample 200 the platform is 1.5 m away from where it moved smoothly (a log cut
+    // and spliced): lengths and angles are rejected until the filter restarts.
+    let robot = catalog::cogiro::<f64>().unwrap();
+    let motion = cogiro_motion();
+    let mut rng = Rng(7);
+    let opts = FilterOptions::default();
+    let mut filter = Filter::new(robot, opts, motion.pose(0.0)).unwrap();
+    let jump = Vector3::new(1.5, 0.0, 0.0);
+    let mut statuses = Vec::new();
+    let mut last = None;
+    for k in 0..300 {
+        let t = k as f64 * 1e-3;
+        let mut truth = motion.pose(t);
+        if k >= 200 {
+            truth.position += jump;
+        }
+        let z = noisy(&robot, &truth, &mut rng);
+        let r = filter.update(&z, t).unwrap();
+        statuses.push(r.status);
+        last = Some((r, truth));
+    }
+    assert_eq!(statuses[0], FilterStatus::Initialised);
+    let restart = statuses
+        .iter()
+        .position(|s| *s == FilterStatus::Reinitialised);
+    assert_eq!(restart, Some(200 + opts.reinit_after - 1), "{statuses:?}");
+    let (r, truth) = last.unwrap();
+    assert!((r.pose.position - truth.position).norm() < 0.01);
+}
+
+#[test]
+fn paper_robot_filter_beats_fusion() {
+    let robot = catalog::paper_planar::<f64>(1.0).unwrap();
+    let (p0, v0, a) = (
+        Vector3::new(0.3, -0.6, 0.0),
+        Vector3::new(0.1, 0.0, 0.0),
+        Vector3::new(0.1, 0.05, 0.0),
+    );
+    let truth = |t: f64| Pose::from_position(p0 + v0 * t + a * (0.5 * t * t));
+    let mut rng = Rng(11);
+    let mut filter = Filter::new(robot, FilterOptions::default(), truth(0.0)).unwrap();
+    let mut fused = truth(0.0);
+    let (mut fe, mut ke, mut n) = (0.0, 0.0, 0);
+    for k in 0..2000 {
+        let t = k as f64 * 1e-3;
+        let z = noisy(&robot, &truth(t), &mut rng);
+        fused = robot
+            .solve(&z, Method::Fusion, &fused, &SolverOptions::default())
+            .unwrap()
+            .0;
+        let r = filter.update(&z, t).unwrap();
+        if k >= 100 {
+            fe += position_error(&fused, &truth(t));
+            ke += position_error(&r.pose, &truth(t));
+            n += 1;
+        }
+    }
+    let (fused_rms, filter_rms) = ((fe / n as f64).sqrt(), (ke / n as f64).sqrt());
+    let z = robot.measure(&truth(1.0)).unwrap();
+    let c = robot
+        .solve(&z, Method::Fusion, &truth(1.0), &SolverOptions::default())
+        .unwrap()
+        .1
+        .covariance
+        .unwrap();
+    let sigma = [c[(0, 0)].sqrt(), c[(1, 1)].sqrt()];
+    let theory = predicted_rms(&sigma, &[a.x, a.y], 1.0, 1e-3);
+    eprintln!("paper: fused rms {fused_rms:.5}, filter rms {filter_rms:.5}, theory {theory:.5}");
+    assert!(filter_rms < 1.5 * theory, "{filter_rms} vs theory {theory}");
+    assert!(filter_rms < 0.5 * fused_rms, "{filter_rms} vs {fused_rms}");
+}
+
+#[test]
+fn f32_filter_tracks() {
+    let robot64 = catalog::cogiro::<f64>().unwrap();
+    let robot = catalog::cogiro::<f32>().unwrap();
+    let motion = cogiro_motion();
+    let mut rng = Rng(3);
+    let mut filter = Filter::new(robot, FilterOptions::default(), motion.pose(0.0).cast()).unwrap();
+    let (mut ke, mut n) = (0.0, 0);
+    for k in 0..500 {
+        let t = k as f64 * 1e-3;
+        let truth = motion.pose(t);
+        let z = noisy(&robot64, &truth, &mut rng).cast::<f32>();
+        let r = filter.update(&z, t as f32).unwrap();
+        assert_ne!(r.status, FilterStatus::NoFix);
+        if k >= 100 {
+            let p: Pose<f64> = r.pose.cast();
+            ke += position_error(&p, &truth);
+            n += 1;
+        }
+    }
+    let rms = (ke / n as f64).sqrt();
+    let (fused_sigma, theory) = cogiro_theory(0.25);
+    assert!(
+        rms < 1.5 * theory && rms < 0.5 * fused_sigma,
+        "{rms} vs {theory}"
+    );
+}
+
+#[test]
+fn bad_inputs_are_typed_errors() {
+    let robot = catalog::paper_planar::<f64>(1.0).unwrap();
+    let start = Pose::from_position(Vector3::new(0.5, -0.5, 0.0));
+    let mut bad = FilterOptions::default();
+    bad.process_noise.linear = 0.0;
+    assert_eq!(
+        Filter::new(robot, bad, start).err(),
+        Some(CoreError::InvalidOptions)
+    );
+    let bad = FilterOptions {
+        gate_probability: Some(1.0),
+        ..Default::default()
+    };
+    assert_eq!(
+        Filter::new(robot, bad, start).err(),
+        Some(CoreError::InvalidOptions)
+    );
+    let bad = FilterOptions {
+        reinit_after: 0,
+        ..Default::default()
+    };
+    assert_eq!(
+        Filter::new(robot, bad, start).err(),
+        Some(CoreError::InvalidOptions)
+    );
+    let nan = Pose::from_position(Vector3::new(f64::NAN, 0.0, 0.0));
+    assert_eq!(
+        Filter::new(robot, FilterOptions::default(), nan).err(),
+        Some(CoreError::NonFinitePose)
+    );
+
+    let mut f = Filter::new(robot, FilterOptions::default(), start).unwrap();
+    let z = robot.measure(&start).unwrap();
+    // Nothing measured: no fix, NaN estimate, and the next sample starts the filter.
+    let r = f.update(&Measurements::empty(), 0.0).unwrap();
+    assert_eq!(r.status, FilterStatus::NoFix);
+    assert!(r.pose.position.x.is_nan() && r.twist[0].is_nan());
+    assert_eq!(
+        f.update(&z, 0.001).unwrap().status,
+        FilterStatus::Initialised
+    );
+    assert_eq!(f.update(&z, 0.0005), Err(CoreError::InvalidTime));
+    assert_eq!(f.update(&z, f64::NAN), Err(CoreError::InvalidTime));
+    let mut neg = z;
+    neg.length[1] = -0.1;
+    assert_eq!(
+        f.update(&neg, 0.002),
+        Err(CoreError::MeasurementOutOfRange {
+            cable: 1,
+            measurement: Measurement::Length
+        })
+    );
+    // The state survived the refused samples; equal times are allowed.
+    let r = f.update(&z, 0.001).unwrap();
+    assert_eq!(r.status, FilterStatus::Tracking);
+    assert!((r.pose.position - start.position).norm() < 1e-9);
+    let _: SVector<f64, 2> = r.twist;
+}
