@@ -63,7 +63,9 @@ def test_quick_start_commands_exist():
     assert "cargo install --path crates/cdpm-cli" in readme
     assert 'name = "cdpm"' in (REPO / "crates/cdpm-cli/Cargo.toml").read_text()
     assert "pip install ./crates/cdpm-py" in readme
-    assert (REPO / "crates/cdpm-py/pyproject.toml").is_file()
-    for command in ["cargo run --release -p cdpm-cli -- demo", "bash scripts/test-all.sh"]:
+    assert 'cdpm = "cdpm._cli:main"' in (REPO / "crates/cdpm-py/pyproject.toml").read_text()
+    # Installing comes before the first use of the command.
+    assert readme.index("pip install ./crates/cdpm-py") < readme.index("```sh\ncdpm demo\n```")
+    for command in ["cdpm demo", "bash scripts/test-all.sh"]:
         assert f"```sh\n{command}\n```" in readme, command
     assert Path(REPO / "scripts/test-all.sh").is_file()

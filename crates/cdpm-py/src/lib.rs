@@ -3,6 +3,7 @@
 
 mod analysis;
 mod arrays;
+mod cli;
 mod describe;
 mod errors;
 mod estimate;
@@ -41,6 +42,7 @@ fn _cdpm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(euler_rate_map, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::workspace_map, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::calibrate, m)?)?;
+    m.add_function(wrap_pyfunction!(cli::_cli_main, m)?)?;
     m.add("STANDARD_GRAVITY", cdpm_analysis::statics::STANDARD_GRAVITY)?;
     Ok(())
 }

@@ -22,6 +22,7 @@ __all__ = [
     "SolveError",
     "UnboundedRegionError",
     "__version__",
+    "_cli_main",
     "_json_default",
     "_robot_from_json",
     "calibrate",
@@ -263,5 +264,6 @@ def calibrate(
 ) -> tuple[Robot, dict[str, Any]]:
     """Self-calibration from raw readings: (calibrated robot, report dict)."""
 
+def _cli_main(argv: list[str]) -> int: ...
 def _json_default(o: Any) -> Any: ...
 def _robot_from_json(text: str) -> Robot: ...
