@@ -17,6 +17,7 @@ pub mod fuzzing;
 mod input;
 mod joint_names;
 mod log_input;
+pub mod log_samples;
 pub mod mcap_io;
 mod metrics;
 mod outputs;

@@ -41,10 +41,12 @@ pub enum Kind {
     Unbounded,
     /// A pose that no admissible cable tensions hold (statics).
     Infeasible,
+    /// A log that cannot be read or holds nothing usable, or an output not written.
+    Log,
 }
 
 impl Kind {
-    const ALL: [Kind; 8] = [
+    const ALL: [Kind; 9] = [
         Kind::Shape,
         Kind::Value,
         Kind::Robot,
@@ -53,6 +55,7 @@ impl Kind {
         Kind::Solve,
         Kind::Unbounded,
         Kind::Infeasible,
+        Kind::Log,
     ];
 
     /// Python class name.
@@ -66,6 +69,7 @@ impl Kind {
             Kind::Solve => "SolveError",
             Kind::Unbounded => "UnboundedRegionError",
             Kind::Infeasible => "InfeasiblePoseError",
+            Kind::Log => "LogError",
         }
     }
 
@@ -89,6 +93,9 @@ impl Kind {
             Kind::Infeasible => {
                 "No admissible cable tensions hold the platform at this pose; `reason` says why."
             }
+            Kind::Log => {
+                "A log cannot be read or holds nothing usable, or an output cannot be written."
+            }
         }
     }
 }
@@ -102,7 +109,7 @@ fn types(py: Python<'_>) -> PyResult<&Vec<Py<PyType>>> {
             .iter()
             .map(|&k| {
                 let builtin = match k {
-                    Kind::RobotFile => py.get_type::<PyOSError>(),
+                    Kind::RobotFile | Kind::Log => py.get_type::<PyOSError>(),
                     _ => py.get_type::<PyValueError>(),
                 };
                 let bases = PyTuple::new(py, [base.clone(), builtin])?;
@@ -263,6 +270,19 @@ impl Error {
             e @ (CalibrationError::TooFewReadings { .. }
             | CalibrationError::Unobservable(_)
             | CalibrationError::Numerical(_)) => Self::new(Kind::Solve, e.to_string()),
+        }
+    }
+}
+
+impl Error {
+    /// An error of the `cdpm` command's library: a robot-file error as `from_toml` raises
+    /// it, a usage error (what the command exits 2 for) as an invalid value, anything else
+    /// (the input, the output) as a log error.
+    pub fn cli(e: cdpm_cli::error::CliError) -> Self {
+        match e {
+            cdpm_cli::error::CliError::Robot(r) => Self::from(r),
+            e if e.exit_code() == cdpm_cli::error::EXIT_USAGE => Self::value(e.to_string()),
+            e => Self::new(Kind::Log, e.to_string()),
         }
     }
 }

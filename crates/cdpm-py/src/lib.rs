@@ -7,6 +7,7 @@ mod cli;
 mod describe;
 mod errors;
 mod estimate;
+mod logs;
 mod robot;
 
 use pyo3::prelude::*;
@@ -43,6 +44,8 @@ fn _cdpm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis::workspace_map, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(cli::_cli_main, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::read_log, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::fuse_log, m)?)?;
     m.add("STANDARD_GRAVITY", cdpm_analysis::statics::STANDARD_GRAVITY)?;
     Ok(())
 }

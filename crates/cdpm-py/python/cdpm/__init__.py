@@ -18,6 +18,7 @@ from ._cdpm import (
     GeometryError,
     InfeasiblePoseError,
     InvalidValueError,
+    LogError,
     Robot,
     RobotError,
     RobotFileError,
@@ -27,6 +28,8 @@ from ._cdpm import (
     __version__,
     calibrate,
     euler_rate_map,
+    fuse_log,
+    read_log,
     workspace_map,
 )
 
@@ -39,6 +42,7 @@ __all__ = [
     "GeometryError",
     "InfeasiblePoseError",
     "InvalidValueError",
+    "LogError",
     "Robot",
     "RobotError",
     "RobotFileError",
@@ -48,5 +52,7 @@ __all__ = [
     "__version__",
     "calibrate",
     "euler_rate_map",
+    "fuse_log",
+    "read_log",
     "workspace_map",
 ]

@@ -14,6 +14,7 @@ __all__ = [
     "GeometryError",
     "InfeasiblePoseError",
     "InvalidValueError",
+    "LogError",
     "Robot",
     "RobotError",
     "RobotFileError",
@@ -27,6 +28,8 @@ __all__ = [
     "_robot_from_json",
     "calibrate",
     "euler_rate_map",
+    "fuse_log",
+    "read_log",
     "workspace_map",
 ]
 
@@ -66,6 +69,9 @@ class SolveError(CdpmError, ValueError):
 
 class UnboundedRegionError(CdpmError, ValueError):
     """The error region is unbounded: too few or linearly dependent measurements."""
+
+class LogError(CdpmError, OSError):
+    """A log cannot be read or holds nothing usable, or an output cannot be written."""
 
 class InfeasiblePoseError(CdpmError, ValueError):
     """No admissible cable tensions hold the platform at this pose; `reason` says why."""
@@ -263,6 +269,40 @@ def calibrate(
     x0: Optional[_ArrayLike] = None,
 ) -> tuple[Robot, dict[str, Any]]:
     """Self-calibration from raw readings: (calibrated robot, report dict)."""
+
+def read_log(
+    path: _Path,
+    robot: Union[Robot, str, os.PathLike[str]],
+    *,
+    topics: Optional[list[str]] = None,
+    ground_truth: Optional[str] = None,
+    pairing_tolerance_ms: Optional[float] = None,
+    length_joint: Optional[str] = None,
+    theta_joint: Optional[str] = None,
+    phi_joint: Optional[str] = None,
+) -> dict[str, Any]:
+    """A log's samples as `cdpm fuse` reads them: times, lengths, angles, ground truth, counts."""
+
+def fuse_log(
+    input: _Path,
+    robot: Union[Robot, str, os.PathLike[str]],
+    output: _Path,
+    *,
+    estimators: Optional[list[_Method]] = None,
+    topics: Optional[list[str]] = None,
+    ground_truth: Optional[str] = None,
+    pairing_tolerance_ms: Optional[float] = None,
+    length_joint: Optional[str] = None,
+    theta_joint: Optional[str] = None,
+    phi_joint: Optional[str] = None,
+    initial: Optional[list[float]] = None,
+    align_samples: int = 1,
+    copy: bool = True,
+    strict: bool = False,
+    newton: bool = True,
+    sequential: bool = False,
+) -> dict[str, Any]:
+    """`cdpm fuse` in-process (GIL released): writes `output`, returns the report."""
 
 def _cli_main(argv: list[str]) -> int: ...
 def _json_default(o: Any) -> Any: ...

@@ -1,0 +1,142 @@
+//! A log's samples in memory, read exactly as `cdpm fuse` reads them (topics, joint names,
+//! pairing of split messages, ground-truth matching): what `cdpm calibrate` and Python's
+//! `cdpm.read_log` use.
+
+use std::path::Path;
+
+use cdpm_analysis::RobotDescription;
+
+use crate::error::CliError;
+use crate::input::Partial;
+use crate::joint_names::JointPatternArgs;
+use crate::log_input::{InputCounts, OpenedLog, open_log};
+use crate::mcap_io::McapEvent;
+use crate::metrics::Truth;
+use crate::verdict;
+
+/// Where to find the measurements in a log; `None` and empty fields take the robot file's
+/// `[log]` section, as the flags of `cdpm fuse` do.
+#[derive(Debug, Clone)]
+pub struct LogQuery {
+    /// Joint-name patterns (`--length-joint` …).
+    pub joints: JointPatternArgs,
+    /// Measurement topics (`--topic`).
+    pub topics: Vec<String>,
+    /// Ground-truth topic (`--ground-truth`).
+    pub ground_truth: Option<String>,
+    /// Pairing tolerance in ms (`--pairing-tolerance-ms`).
+    pub pairing_tolerance_ms: Option<f64>,
+}
+
+impl Default for LogQuery {
+    fn default() -> Self {
+        LogQuery {
+            joints: JointPatternArgs {
+                length_joint: "cable<i>_length".into(),
+                theta_joint: "cable<i>_theta".into(),
+                phi_joint: "cable<i>_phi".into(),
+            },
+            topics: Vec::new(),
+            ground_truth: None,
+            pairing_tolerance_ms: None,
+        }
+    }
+}
+
+/// Every sample of a log, in read order.
+#[derive(Debug, Clone)]
+pub struct LogSamples {
+    /// What was read and what was wrong with it (as in `cdpm fuse --report`).
+    pub counts: InputCounts,
+    pub cables: usize,
+    /// Sample times (header stamp, else log time) \[ns\].
+    pub times_ns: Vec<u64>,
+    /// `samples × cables × 3`: length \[m\], θ, φ \[rad\] of each cable as logged (sensor
+    /// offsets not removed); NaN where the sample has no value.
+    pub values: Vec<f64>,
+    /// `samples × 3`: the ground-truth position matched to each sample (the nearest in time
+    /// within the pairing tolerance, as `fuse` matches it); NaN where none is.
+    pub truth: Vec<f64>,
+    /// Every ground-truth message read: times \[ns\] and positions, in time order.
+    pub truth_times_ns: Vec<u64>,
+    pub truth_positions: Vec<[f64; 3]>,
+    /// The ground-truth topic read and the pairing tolerance used \[ns\].
+    pub ground_truth_topic: String,
+    pub tolerance_ns: u64,
+}
+
+impl LogSamples {
+    pub fn samples(&self) -> usize {
+        self.times_ns.len()
+    }
+}
+
+/// Reads every sample of the log at `path` for the robot `desc`. A file that cannot be read
+/// to its end, or that holds no sample, is an error (with what the log holds).
+pub fn read_samples(
+    path: &Path,
+    desc: &RobotDescription,
+    query: &LogQuery,
+) -> Result<LogSamples, CliError> {
+    let patterns = query.joints.patterns()?;
+    let OpenedLog {
+        file,
+        mut input,
+        gt_topic,
+        tolerance_ns,
+    } = open_log(
+        path,
+        desc,
+        &query.joints,
+        &query.topics,
+        query.ground_truth.as_deref(),
+        query.pairing_tolerance_ms,
+    )?;
+    let topics = input.topics().to_vec();
+    let mut samples: Vec<Partial> = Vec::new();
+    let mut truth = Truth::default();
+    let mut truth_read = Vec::new();
+    for ev in file.walk() {
+        match ev {
+            Err(e) => {
+                return Err(CliError::Input {
+                    path: path.to_path_buf(),
+                    source: Box::new(e),
+                });
+            }
+            Ok(McapEvent::Channel(c)) => input.channel(&c),
+            Ok(McapEvent::Message(msg)) => input.message(&msg, &mut samples),
+            Ok(_) => {}
+        }
+        for (t, p) in input.take_truth() {
+            truth.push(t, p);
+            truth_read.push((t, p));
+        }
+    }
+    input.finish(&mut samples);
+    if samples.is_empty() {
+        return Err(verdict::no_measurements(
+            path,
+            &input.counts,
+            &patterns,
+            &topics,
+        ));
+    }
+    let m = desc.cables.len();
+    let mut matched = Vec::with_capacity(3 * samples.len());
+    for p in &samples {
+        matched.extend(truth.nearest(p.t, tolerance_ns).unwrap_or([f64::NAN; 3]));
+    }
+    truth_read.sort_by_key(|s| s.0);
+    Ok(LogSamples {
+        counts: input.counts,
+        cables: m,
+        times_ns: samples.iter().map(|p| p.t).collect(),
+        values: samples.into_iter().flat_map(|p| p.values).collect(),
+        truth: matched,
+        truth_times_ns: truth_read.iter().map(|s| s.0).collect(),
+        truth_positions: truth_read.into_iter().map(|s| s.1).collect(),
+        ground_truth_topic: gt_topic,
+        tolerance_ns,
+    })
+}
