@@ -215,6 +215,71 @@ fn push_residuals<const M: usize, const N: usize>(
     }
 }
 
+/// Samples per rayon task of an independent batch: below this, splitting costs more than
+/// it saves.
+const PARALLEL_MIN_SAMPLES: usize = 8;
+
+/// One solved sample of a batch, before it is appended to the [`BatchOutput`].
+struct Solved<const M: usize, const N: usize> {
+    result: Result<(Pose<f64>, cdpm_core::SolveReport<f64, N>), CoreError>,
+    coordinates: SVector<f64, N>,
+    residuals: Vec<f64>,
+}
+
+/// Solves sample `k` of `input` from `start`.
+fn solve_sample<const M: usize, const N: usize>(
+    robot: &Robot<f64, M, N>,
+    input: &BatchInput,
+    k: usize,
+    start: Result<Pose<f64>, CoreError>,
+) -> Solved<M, N> {
+    let z = sample(robot, input, k);
+    let result = start.and_then(|s| robot.solve(&z, input.method, &s, &input.options));
+    let mut residuals = Vec::with_capacity(3 * M);
+    let coordinates = match &result {
+        Ok((pose, _)) => {
+            push_residuals(robot, &z, input.method, pose, &mut residuals);
+            robot.coordinates(pose)
+        }
+        Err(_) => {
+            residuals.extend(std::iter::repeat_n(f64::NAN, 3 * M));
+            SVector::repeat(f64::NAN)
+        }
+    };
+    Solved {
+        result,
+        coordinates,
+        residuals,
+    }
+}
+
+/// Appends one solved sample to `out`.
+fn push_solved<const M: usize, const N: usize>(out: &mut BatchOutput, s: Solved<M, N>) {
+    out.residuals.extend(s.residuals);
+    out.poses.extend(s.coordinates.iter());
+    match s.result {
+        Ok((_, report)) => {
+            out.measurements.push(report.measurements as u32);
+            out.termination.push(Some(report.termination));
+            out.iterations.push(report.iterations as u32);
+            out.cost.push(report.cost);
+            match report.covariance {
+                Some(c) => out.covariance.extend(c.transpose().iter()),
+                None => out.covariance.extend(std::iter::repeat_n(f64::NAN, N * N)),
+            }
+            out.errors.push(None);
+        }
+        Err(e) => {
+            out.measurements.push(0);
+            out.termination.push(None);
+            out.iterations.push(0);
+            out.cost.push(f64::NAN);
+            out.covariance.extend(std::iter::repeat_n(f64::NAN, N * N));
+            out.errors.push(Some(e));
+        }
+    }
+}
+
 impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
     fn measure(&self, pose: &[f64], out: &mut [f64]) -> Result<(), CoreError> {
         let p = pose_of::<N>(self.model(), pose)?;
@@ -250,47 +315,36 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
     }
 
     fn estimate(&self, input: &BatchInput, out: &mut BatchOutput) {
-        let model = self.model();
         let per_sample_x0 = input.x0.len() == input.samples * N && input.samples > 1;
+        let cold = |k: usize| {
+            let off = if per_sample_x0 { k * N } else { 0 };
+            pose_of::<N>(self.model(), &input.x0[off..off + N])
+        };
+        if !input.warm_start {
+            // Independent samples: solved on every core. Each sample's arithmetic is the same
+            // as on one thread, and `collect` keeps the order, so the output is bit-identical.
+            use rayon::prelude::*;
+            let solved: Vec<_> = (0..input.samples)
+                .into_par_iter()
+                .with_min_len(PARALLEL_MIN_SAMPLES)
+                .map(|k| solve_sample(self, input, k, cold(k)))
+                .collect();
+            for s in solved {
+                push_solved(out, s);
+            }
+            return;
+        }
+        // A warm-started sequence: each start is the previous converged estimate.
         let mut last_good: Option<Pose<f64>> = None;
         for k in 0..input.samples {
-            let start = match (input.warm_start, last_good) {
-                (true, Some(p)) => Ok(p),
-                _ => {
-                    let off = if per_sample_x0 { k * N } else { 0 };
-                    pose_of::<N>(model, &input.x0[off..off + N])
-                }
-            };
-            let z = sample(self, input, k);
-            let res = start.and_then(|s| self.solve(&z, input.method, &s, &input.options));
-            match res {
-                Ok((pose, report)) => {
-                    push_residuals(self, &z, input.method, &pose, &mut out.residuals);
-                    out.measurements.push(report.measurements as u32);
-                    out.poses.extend(self.coordinates(&pose).iter());
-                    out.termination.push(Some(report.termination));
-                    out.iterations.push(report.iterations as u32);
-                    out.cost.push(report.cost);
-                    match report.covariance {
-                        Some(c) => out.covariance.extend(c.transpose().iter()),
-                        None => out.covariance.extend(std::iter::repeat_n(f64::NAN, N * N)),
-                    }
-                    out.errors.push(None);
-                    if report.converged() {
-                        last_good = Some(pose);
-                    }
-                }
-                Err(e) => {
-                    out.measurements.push(0);
-                    out.residuals.extend(std::iter::repeat_n(f64::NAN, 3 * M));
-                    out.poses.extend(std::iter::repeat_n(f64::NAN, N));
-                    out.termination.push(None);
-                    out.iterations.push(0);
-                    out.cost.push(f64::NAN);
-                    out.covariance.extend(std::iter::repeat_n(f64::NAN, N * N));
-                    out.errors.push(Some(e));
-                }
+            let start = last_good.map_or_else(|| cold(k), Ok);
+            let s = solve_sample(self, input, k, start);
+            if let Ok((pose, report)) = &s.result
+                && report.converged()
+            {
+                last_good = Some(*pose);
             }
+            push_solved(out, s);
         }
     }
 
