@@ -14,6 +14,7 @@ use cdpm_core::{
 use crate::regions::{self, ErrorBounds, MapEntry, MapOptions, RegionError, RowSet};
 use crate::robot_file::{RobotDescription, RobotFileError};
 use crate::statics::{self, StaticsError, StaticsParams};
+use crate::tracking::{FilterInput, FilterOutput};
 
 /// Fewest cables a robot file may have.
 pub const MIN_CABLES: usize = 2;
@@ -113,6 +114,7 @@ trait RobotOps: Send + Sync {
     fn measure(&self, pose: &[f64], out: &mut [f64]) -> Result<(), CoreError>;
     fn jacobian_rows(&self, pose: &[f64], method: Method) -> Result<Rows, CoreError>;
     fn estimate(&self, input: &BatchInput, out: &mut BatchOutput);
+    fn filter(&self, input: &FilterInput, out: &mut FilterOutput) -> Result<(), CoreError>;
     fn closed_form(
         &self,
         lengths: Option<[f64; 2]>,
@@ -176,12 +178,23 @@ fn sample<const M: usize, const N: usize>(
     input: &BatchInput,
     k: usize,
 ) -> Measurements<f64, M> {
+    measurements_at(robot, input.lengths, input.theta, input.phi, k)
+}
+
+/// Sample `k` of row-major `S × M` arrays as core measurements (NaN: missing).
+pub(crate) fn measurements_at<const M: usize, const N: usize>(
+    robot: &Robot<f64, M, N>,
+    lengths: Option<&[f64]>,
+    theta: Option<&[f64]>,
+    phi: Option<&[f64]>,
+    k: usize,
+) -> Measurements<f64, M> {
     let mut z = Measurements::empty();
     let planar = robot.model().is_planar();
     for (arr, m) in [
-        (input.lengths, Measurement::Length),
-        (if planar { None } else { input.theta }, Measurement::Theta),
-        (input.phi, Measurement::Phi),
+        (lengths, Measurement::Length),
+        (if planar { None } else { theta }, Measurement::Theta),
+        (phi, Measurement::Phi),
     ] {
         if let Some(a) = arr {
             for i in 0..M {
@@ -281,6 +294,10 @@ fn push_solved<const M: usize, const N: usize>(out: &mut BatchOutput, s: Solved<
 }
 
 impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
+    fn filter(&self, input: &FilterInput, out: &mut FilterOutput) -> Result<(), CoreError> {
+        crate::tracking::run(self, input, out)
+    }
+
     fn measure(&self, pose: &[f64], out: &mut [f64]) -> Result<(), CoreError> {
         let p = pose_of::<N>(self.model(), pose)?;
         let l = self.lengths(&p);
@@ -782,6 +799,56 @@ impl DynRobot {
             residuals: Vec::with_capacity(s * 3 * m),
         };
         self.ops.estimate(input, &mut out);
+        Ok(out)
+    }
+
+    /// Run the tracking filter (docs/conventions.md §Tracking filter) through a batch.
+    /// Shapes are checked first; options the filter refuses and a non-finite `x0` are
+    /// errors; per-sample refusals are recorded in the output. The description's sensor
+    /// model is removed from the readings first, as in [`DynRobot::estimate`].
+    pub fn filter(&self, input: &FilterInput) -> Result<FilterOutput, AnyError> {
+        let (s, m) = (input.samples, self.cables());
+        for (arr, name) in [
+            (input.lengths, "lengths"),
+            (input.theta, "theta"),
+            (input.phi, "phi"),
+        ] {
+            if let Some(a) = arr
+                && a.len() != s * m
+            {
+                return Err(ShapeError {
+                    argument: name,
+                    message: format!(
+                        "expected {s} samples × {m} cables = {} values, got {}",
+                        s * m,
+                        a.len()
+                    ),
+                }
+                .into());
+            }
+        }
+        if input.times.len() != s {
+            return Err(ShapeError {
+                argument: "times",
+                message: format!("expected {s} sample times, got {}", input.times.len()),
+            }
+            .into());
+        }
+        self.check_pose(input.x0, "x0")?;
+        let corrected;
+        let input = if self.desc.has_sensor_corrections() {
+            corrected = self.correct_measurements(input.lengths, input.theta, input.phi);
+            &FilterInput {
+                lengths: corrected.lengths.as_deref(),
+                theta: corrected.theta.as_deref(),
+                phi: corrected.phi.as_deref(),
+                ..*input
+            }
+        } else {
+            input
+        };
+        let mut out = FilterOutput::default();
+        self.ops.filter(input, &mut out)?;
         Ok(out)
     }
 

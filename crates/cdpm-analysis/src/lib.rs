@@ -12,9 +12,11 @@ pub mod dynamic;
 pub mod regions;
 pub mod robot_file;
 pub mod statics;
+pub mod tracking;
 pub mod workspace;
 
 pub use dynamic::{
     AnyError, BatchInput, BatchOutput, Corrected, DynRobot, Geometry, Rows, ShapeError,
 };
 pub use robot_file::{RobotDescription, RobotFileError};
+pub use tracking::{FilterInput, FilterOutput};

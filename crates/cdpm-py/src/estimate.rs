@@ -210,7 +210,7 @@ impl Robot {
     }
 
     /// `x0` as `dof` or `S × dof` values (None: the robot's default start).
-    fn start(&self, x0: Option<&Bound<'_, PyAny>>, n: usize) -> PyResult<Vec<f64>> {
+    pub(crate) fn start(&self, x0: Option<&Bound<'_, PyAny>>, n: usize) -> PyResult<Vec<f64>> {
         let dof = self.inner.dof();
         let Some(obj) = x0 else {
             return Ok(self.inner.default_initial_pose());

@@ -9,6 +9,7 @@ mod errors;
 mod estimate;
 mod logs;
 mod robot;
+mod tracking;
 
 use pyo3::prelude::*;
 

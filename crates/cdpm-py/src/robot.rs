@@ -411,6 +411,47 @@ impl Robot {
         )
     }
 
+    /// Track the pose through the samples with the tracking filter (docs/conventions.md
+    /// §Tracking filter): an error-state Kalman filter over pose and velocity with a
+    /// constant-velocity model, the same measurements as `estimate`, each gated by a χ²
+    /// test of its innovation. `times` (N,) seconds, not decreasing; `process_noise` σ of
+    /// the acceleration, a float or (m/s², rad/s²), default (1, 1). Returns a dict of
+    /// `poses` (N, dof), `velocities` (N, dof), `covariances` (N, 2 dof, 2 dof) of
+    /// [pose error; velocity], `rejected` (N, M, 3) bool, `used` (N,), `status` and
+    /// `errors` (lists of N).
+    #[pyo3(signature = (lengths=None, angles=None, *, times, x0=None, method="fusion", sigma_length=None, sigma_angle=None, process_noise=None, gate_probability=Some(0.9999), reinit_after=5, on_error="raise"))]
+    #[allow(clippy::too_many_arguments)]
+    fn filter<'py>(
+        &self,
+        py: Python<'py>,
+        lengths: Option<&Bound<'py, PyAny>>,
+        angles: Option<&Bound<'py, PyAny>>,
+        times: &Bound<'py, PyAny>,
+        x0: Option<&Bound<'py, PyAny>>,
+        method: &str,
+        sigma_length: Option<f64>,
+        sigma_angle: Option<f64>,
+        process_noise: Option<&Bound<'py, PyAny>>,
+        gate_probability: Option<f64>,
+        reinit_after: usize,
+        on_error: &str,
+    ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        self.filter_impl(
+            py,
+            lengths,
+            angles,
+            times,
+            x0,
+            method,
+            sigma_length,
+            sigma_angle,
+            process_noise,
+            gate_probability,
+            reinit_after,
+            on_error,
+        )
+    }
+
     /// Closed-form pose of the planar point robot from its first two cables: two-circle
     /// intersection of the lengths (the branch nearest `prior`, else below the anchors)
     /// or, for samples without both lengths, two-line intersection of the angles.

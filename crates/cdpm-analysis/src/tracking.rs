@@ -1,0 +1,109 @@
+//! The tracking filter over a batch of samples (docs/conventions.md §Tracking filter): the
+//! core's [`Filter`] run once through a log, with its estimates laid out as flat arrays for
+//! the front ends.
+
+use cdpm_core::{CoreError, Filter, FilterOptions, FilterStatus, Measurement, Pose, Robot};
+
+use crate::dynamic::measurements_at;
+
+/// A batch for [`DynRobot::filter`](crate::DynRobot::filter). Arrays are row-major; NaN
+/// marks a missing measurement of that sample.
+#[derive(Debug, Clone, Copy)]
+pub struct FilterInput<'a> {
+    /// Number of samples `S`.
+    pub samples: usize,
+    /// `S × M` lengths, or none.
+    pub lengths: Option<&'a [f64]>,
+    /// `S × M` angles θ, or none (planar robots have none).
+    pub theta: Option<&'a [f64]>,
+    /// `S × M` angles φ, or none.
+    pub phi: Option<&'a [f64]>,
+    /// `S` sample times, seconds, not decreasing.
+    pub times: &'a [f64],
+    /// The start of the fused solve that initialises the filter: `N` values.
+    pub x0: &'a [f64],
+    pub options: FilterOptions<f64>,
+}
+
+/// The filter's estimate after each sample. A sample the filter refused (a time earlier
+/// than the previous one, an impossible length) has NaN estimates, no status and its
+/// error in `errors`; the filter goes on from its state before that sample.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FilterOutput {
+    /// `S × N` poses (the model's coordinates).
+    pub poses: Vec<f64>,
+    /// `S × N` twists `[ṗ; ω]` in the model's coordinates.
+    pub twists: Vec<f64>,
+    /// `S × 2N × 2N` covariances of `[pose error; twist]`: blocks pose, pose × twist,
+    /// twist × pose, twist.
+    pub covariance: Vec<f64>,
+    pub status: Vec<Option<FilterStatus>>,
+    /// Measurements folded in at each sample.
+    pub used: Vec<u32>,
+    /// `S × M × 3` (`[length, θ, φ]` per cable): the measurements the gate rejected.
+    pub rejected: Vec<bool>,
+    pub errors: Vec<Option<CoreError>>,
+}
+
+impl FilterOutput {
+    /// The first refused sample and its error.
+    pub fn first_error(&self) -> Option<(usize, CoreError)> {
+        self.errors
+            .iter()
+            .enumerate()
+            .find_map(|(k, e)| e.map(|e| (k, e)))
+    }
+}
+
+/// Run the filter over the batch (shapes checked by the caller).
+pub(crate) fn run<const M: usize, const N: usize>(
+    robot: &Robot<f64, M, N>,
+    input: &FilterInput,
+    out: &mut FilterOutput,
+) -> Result<(), CoreError> {
+    let x0 = nalgebra::SVector::<f64, N>::from_column_slice(&input.x0[..N]);
+    let start = Pose::from_coordinates(robot.model(), &x0)?;
+    let mut filter = Filter::new(*robot, input.options, start)?;
+    let s = input.samples;
+    out.poses.reserve(s * N);
+    out.twists.reserve(s * N);
+    out.covariance.reserve(s * 4 * N * N);
+    for k in 0..s {
+        let z = measurements_at(robot, input.lengths, input.theta, input.phi, k);
+        match filter.update(&z, input.times[k]) {
+            Ok(r) => {
+                out.poses.extend(robot.coordinates(&r.pose).iter());
+                out.twists.extend(r.twist.iter());
+                for i in 0..2 * N {
+                    for j in 0..2 * N {
+                        out.covariance.push(match (i < N, j < N) {
+                            (true, true) => r.pose_covariance[(i, j)],
+                            (true, false) => r.cross_covariance[(i, j - N)],
+                            (false, true) => r.cross_covariance[(j, i - N)],
+                            (false, false) => r.twist_covariance[(i - N, j - N)],
+                        });
+                    }
+                }
+                out.status.push(Some(r.status));
+                out.used.push(r.used as u32);
+                for i in 0..M {
+                    for m in Measurement::ALL {
+                        out.rejected.push(r.rejected.get(i, m));
+                    }
+                }
+                out.errors.push(None);
+            }
+            Err(e) => {
+                out.poses.extend(std::iter::repeat_n(f64::NAN, N));
+                out.twists.extend(std::iter::repeat_n(f64::NAN, N));
+                out.covariance
+                    .extend(std::iter::repeat_n(f64::NAN, 4 * N * N));
+                out.status.push(None);
+                out.used.push(0);
+                out.rejected.extend(std::iter::repeat_n(false, 3 * M));
+                out.errors.push(Some(e));
+            }
+        }
+    }
+    Ok(())
+}
