@@ -216,7 +216,9 @@ def test_usage_errors_exit_2(run_cdpm, robot, robot_file, tmp_path):
     bad = robot_file(ROBOT.replace("anchor = [1.0, 0.0]", "anchor = [1.0, 0.0, 2.0]"), "bad.toml")
     r = run_cdpm("fuse", bag, "--robot", bad, "-o", tmp_path / "o.mcap")
     assert r.returncode == 2
-    assert "cable[1].anchor" in r.stderr and "bad.toml:10:" in r.stderr
+    # The line of cable 1's `anchor =` (the header is line 10).
+    line = 1 + ROBOT.splitlines().index("anchor = [1.0, 0.0]")
+    assert f"bad.toml:{line}: cable[1].anchor:" in r.stderr, r.stderr
     r = run_cdpm("fuse", bag, "--robot", robot, "-o", tmp_path / "o.mcap", "--estimators", "x")
     assert r.returncode == 2
     assert not (tmp_path / "o.mcap").exists()

@@ -131,3 +131,27 @@ def test_integer_and_list_inputs_are_accepted() -> None:
     # Non-contiguous views are read correctly.
     poses = np.array([[0.5, -0.5, 9], [0.2, -0.3, 9]])[:, :2]
     assert np.allclose(P.lengths(poses), [P.lengths(poses[0]), P.lengths(poses[1])])
+
+
+ONE_ANCHOR = """model = "spatial_rigid"
+""" + "".join(
+    f"\n[[cable]]\nanchor = [0.0, 0.0, 3.0]\nattachment = [{x}, {y}, {z}]\n{extra}"
+    for (x, y, z) in [(-0.2, -0.2, -0.1), (0.2, -0.2, -0.1), (-0.2, 0.2, -0.1), (0.2, 0.2, -0.1),
+                      (-0.2, -0.2, 0.1), (0.2, -0.2, 0.1), (-0.2, 0.2, 0.1), (0.2, 0.2, 0.1)]
+    for extra in ["{sensors}"]
+)
+
+
+def test_geometry_no_estimator_can_use_is_a_robot_error(tmp_path: Path) -> None:
+    path = tmp_path / "one_anchor.toml"
+    path.write_text(ONE_ANCHOR.format(sensors='sensors = ["length"]\n'))
+    # All anchors at one point and lengths only: the file, the field and the line.
+    with pytest.raises(cdpm.RobotError, match=rf"^{path}:3: cable\[0\]: no estimator"):
+        cdpm.Robot.from_toml(path)
+
+
+def test_geometry_some_estimators_cannot_use_is_a_warning() -> None:
+    # With angle sensors each cable's vector is measured: fusion works, lengths alone do not.
+    with pytest.warns(UserWarning, match="lengths only cannot determine the pose"):
+        robot = cdpm.Robot.from_toml_str(ONE_ANCHOR.format(sensors=""))
+    assert robot.cables == 8

@@ -243,7 +243,14 @@ def test_hypothesis_6dof_round_trip(seed: int) -> None:
     st.floats(1e-4, 1), st.floats(1e-4, 1), st.booleans(),
 )
 def test_hypothesis_description_round_trips(anchors: list, sl: float, sa: float, rigid: bool) -> None:
-    att = np.full((len(anchors), 3), 0.25) * np.arange(len(anchors))[:, None] if rigid else None
+    i = np.arange(len(anchors))
+    # Attachments not on one line: a platform hung at collinear points cannot show its
+    # rotation about that line, and such a robot is refused at construction.
+    att = 0.25 * np.stack([i, i % 2, (i // 2) % 2], axis=1) if rigid else None
+    if rigid and len(anchors) < 3:
+        with pytest.raises(cdpm.RobotError, match="no estimator can determine the pose"):
+            cdpm.Robot.spatial(anchors, att, sigma_length=sl, sigma_angle=sa)
+        return
     robot = cdpm.Robot.spatial(anchors, att, sigma_length=sl, sigma_angle=sa, name="h")
     assert cdpm.Robot.from_dict(robot.to_dict()) == robot
     assert cdpm.Robot.from_toml_str(robot.to_toml_str()) == robot

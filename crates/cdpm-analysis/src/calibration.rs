@@ -1471,10 +1471,12 @@ mod tests {
 
     #[test]
     fn prediction_matches_core_measure() {
-        // With zero offsets and unit scale, ĥ is the core's h(x).
+        // With zero offsets and unit scale, ĥ is the core's h(x). (Two cables cannot see
+        // the rotation about the line through their attachments: the AHRS makes it a robot.)
         let desc = RobotDescription::from_toml_str(
             r#"
 model = "spatial_rigid"
+attitude = {}
 [[cable]]
 anchor = [-2.0, -1.5, 3.0]
 attachment = [0.3, -0.2, 0.4]

@@ -11,15 +11,14 @@ use cdpm_core::{
     SolverOptions, Termination, cost_fits,
 };
 
+mod observability;
+
 use crate::regions::{self, ErrorBounds, MapEntry, MapOptions, RegionError, RowSet};
 use crate::robot_file::{RobotDescription, RobotFileError};
 use crate::statics::{self, StaticsError, StaticsParams};
 use crate::tracking::{FilterInput, FilterOutput};
 
-/// Fewest cables a robot file may have.
-pub const MIN_CABLES: usize = 2;
-/// Most cables a robot file may have (each count is one monomorphisation of the core).
-pub const MAX_CABLES: usize = 16;
+pub use crate::robot_file::{MAX_CABLES, MIN_CABLES};
 
 /// A batch of samples for [`DynRobot::estimate`]. Arrays are row-major; NaN marks a
 /// missing measurement of that sample.
@@ -472,6 +471,13 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
 pub struct DynRobot {
     desc: RobotDescription,
     ops: Box<dyn RobotOps>,
+    warnings: Vec<String>,
+}
+
+impl AsRef<RobotDescription> for DynRobot {
+    fn as_ref(&self) -> &RobotDescription {
+        &self.desc
+    }
 }
 
 impl std::fmt::Debug for DynRobot {
@@ -558,21 +564,31 @@ macro_rules! dispatch_m {
 }
 
 impl DynRobot {
-    /// Build from a validated description.
+    /// Build from a description: validate it, build the core robot and check that its
+    /// sensors determine the pose (docs/conventions.md §Observability). Geometry that no
+    /// estimator can use is an error naming the file, the field and the line; geometry
+    /// that only some estimators cannot use is kept in [`Self::warnings`].
     pub fn new(desc: RobotDescription) -> Result<Self, RobotFileError> {
-        desc.validate("robot", None)?;
+        desc.validate()?;
         let ops = match desc.dof() {
             2 => dispatch_m!(&desc, 2, 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16),
             3 => dispatch_m!(&desc, 3, 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16),
             _ => dispatch_m!(&desc, 6, 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16),
         }
-        .map_err(|e| RobotFileError::Invalid {
-            source_name: "robot".into(),
-            line: None,
-            field: "cable".into(),
-            message: e.to_string(),
-        })?;
-        Ok(DynRobot { desc, ops })
+        .map_err(|e| desc.locate_core_error(e))?;
+        let warnings = observability::check(&desc, ops.as_ref())?;
+        Ok(DynRobot {
+            desc,
+            ops,
+            warnings,
+        })
+    }
+
+    /// What the load-time check found degenerate for some estimators (e.g. "lengths
+    /// only cannot determine the pose: …"); empty for a well-posed robot. The CLI prints
+    /// these, Python raises them as warnings.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
     }
 
     /// The description this robot was built from.

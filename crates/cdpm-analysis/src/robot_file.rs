@@ -34,9 +34,45 @@
 //! # pairing_tolerance_ns = 500000  # messages this close in time form one sample
 //! ```
 
+mod locate;
+mod validate;
+
 use serde::{Deserialize, Serialize};
 
 use cdpm_core::{DEFAULT_SIGMA_ANGLE, DEFAULT_SIGMA_LENGTH, Measurement, PoseModel};
+
+pub(crate) use locate::Section;
+
+/// Fewest cables a robot file may have.
+pub const MIN_CABLES: usize = 2;
+/// Most cables a robot file may have (each count is one monomorphisation of the core).
+pub const MAX_CABLES: usize = 16;
+/// Largest coordinate magnitude \[m\] a robot file may hold: beyond it the unit is wrong
+/// (the files are in metres) and the squares of distances lose all precision.
+pub const MAX_COORDINATE: f64 = 1e6;
+
+/// Where a description was read from: the name that prefixes its errors and, for TOML,
+/// the text whose lines they cite. Not part of the description's value: two descriptions
+/// that differ only in their origin are equal.
+#[derive(Debug, Clone, Default)]
+pub struct Origin {
+    /// The file's path, `builtin:<name>` or `robot`.
+    pub source_name: Option<String>,
+    /// The TOML text.
+    pub text: Option<std::sync::Arc<str>>,
+}
+
+impl AsRef<RobotDescription> for RobotDescription {
+    fn as_ref(&self) -> &RobotDescription {
+        self
+    }
+}
+
+impl PartialEq for Origin {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
 
 /// Pose model names as written in files.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -178,15 +214,16 @@ impl PlatformSensorDescription {
         cdpm_core::nalgebra::UnitQuaternion::from_scaled_axis(cdpm_core::nalgebra::Vector3::from(v))
     }
 
-    fn check<const K: usize>(&self, default: f64) -> Result<(), String> {
+    /// The first invalid value, as (key, message).
+    fn check<const K: usize>(&self, default: f64) -> Result<(), (&'static str, String)> {
         let Some(s) = self.sigmas::<K>(default) else {
-            return Err(format!("sigma: give one value or {K}"));
+            return Err(("sigma", format!("give one value or {K}")));
         };
-        if let Some(v) = s.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
-            return Err(format!("sigma: must be finite and > 0, got {v}"));
+        if let Some(v) = s.iter().find(|v| !validate::sigma_in_range(**v)) {
+            return Err(("sigma", validate::sigma_message(*v)));
         }
         if self.mount.is_some_and(|m| m.iter().any(|v| !v.is_finite())) {
-            return Err("mount: must be finite".into());
+            return Err(("mount", "must be finite".into()));
         }
         Ok(())
     }
@@ -274,6 +311,9 @@ pub struct RobotDescription {
     pub tilt: Option<PlatformSensorDescription>,
     #[serde(default)]
     pub log: LogMapping,
+    /// Where the description was read from (for error messages; not serialised).
+    #[serde(skip)]
+    pub origin: Origin,
 }
 
 /// A robot file that could not be read, with where.
@@ -301,32 +341,50 @@ pub enum RobotFileError {
 impl RobotDescription {
     /// Parse TOML text; `source_name` (a path) prefixes every message.
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self, RobotFileError> {
-        let desc: RobotDescription = toml::from_str(text).map_err(|e| RobotFileError::Parse {
-            source_name: source_name.into(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
-        desc.validate(source_name, Some(text))?;
+        let mut desc: RobotDescription =
+            toml::from_str(text).map_err(|e| RobotFileError::Parse {
+                source_name: source_name.into(),
+                message: e.to_string().trim_end().to_string(),
+            })?;
+        desc.origin = Origin {
+            source_name: Some(source_name.into()),
+            text: Some(text.into()),
+        };
+        desc.validate()?;
         Ok(desc)
     }
 
     /// Parse JSON text (what Python's `Robot.from_dict` sends).
     pub fn from_json_str(text: &str, source_name: &str) -> Result<Self, RobotFileError> {
-        let desc: RobotDescription =
+        let mut desc: RobotDescription =
             serde_json::from_str(text).map_err(|e| RobotFileError::Parse {
                 source_name: source_name.into(),
                 message: e.to_string(),
             })?;
-        desc.validate(source_name, None)?;
+        desc.origin.source_name = Some(source_name.into());
+        desc.validate()?;
         Ok(desc)
     }
 
     /// Read a TOML file.
     pub fn from_toml_file(path: &std::path::Path) -> Result<Self, RobotFileError> {
-        let text = std::fs::read_to_string(path).map_err(|e| RobotFileError::Io {
-            path: path.display().to_string(),
+        let name = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|e| RobotFileError::Io {
+            path: name.clone(),
             message: e.to_string(),
         })?;
-        Self::from_toml_str(&text, &path.display().to_string())
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let at = e.utf8_error().valid_up_to();
+            let (line, column) = locate::line_column(e.as_bytes(), at);
+            RobotFileError::Parse {
+                source_name: name.clone(),
+                message: format!(
+                    "line {line}, column {column}: not UTF-8 text (byte 0x{:02x})",
+                    e.as_bytes()[at]
+                ),
+            }
+        })?;
+        Self::from_toml_str(&text, &name)
     }
 
     /// The description as TOML text.
@@ -412,14 +470,20 @@ impl RobotDescription {
             attitude: None,
             tilt: None,
             log: LogMapping::default(),
+            origin: Origin::default(),
         };
-        desc.validate("robot", None)?;
+        desc.validate()?;
         Ok(desc)
     }
 
     /// Degrees of freedom of the pose.
     pub fn dof(&self) -> usize {
         PoseModel::from(self.model).dof()
+    }
+
+    /// The pose model.
+    pub fn model(&self) -> PoseModel {
+        PoseModel::from(self.model)
     }
 
     /// The log joint name of measurement `m` of cable `i` (0-based): the file's override or
@@ -459,187 +523,4 @@ impl RobotDescription {
             phi: has(SensorName::Phi).then(|| c.sigma_phi.unwrap_or(self.sigma_angle)),
         }
     }
-
-    /// Check what serde cannot: counts, coordinates, σ. Errors carry the line of the
-    /// offending `[[cable]]` when the TOML text is at hand.
-    pub fn validate(&self, source_name: &str, text: Option<&str>) -> Result<(), RobotFileError> {
-        let err = |cable: Option<usize>, field: String, message: String| RobotFileError::Invalid {
-            source_name: source_name.into(),
-            line: cable.and_then(|i| text.and_then(|t| cable_line(t, i))),
-            field,
-            message,
-        };
-        let model = PoseModel::from(self.model);
-        let m = self.cables.len();
-        if !(crate::dynamic::MIN_CABLES..=crate::dynamic::MAX_CABLES).contains(&m) {
-            return Err(err(
-                None,
-                "cable".into(),
-                format!(
-                    "{m} cables given; cdpm supports {} to {}",
-                    crate::dynamic::MIN_CABLES,
-                    crate::dynamic::MAX_CABLES
-                ),
-            ));
-        }
-        for (name, v) in [
-            ("sigma_length", self.sigma_length),
-            ("sigma_angle", self.sigma_angle),
-            ("alpha_length", self.alpha_length),
-            ("alpha_angle", self.alpha_angle),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(err(
-                    None,
-                    name.into(),
-                    format!("must be finite and > 0, got {v}"),
-                ));
-            }
-        }
-        if let Some(v) = self.length_scale
-            && !(v.is_finite() && v > 0.0)
-        {
-            {
-                return Err(err(
-                    None,
-                    "length_scale".into(),
-                    format!("must be finite and > 0, got {v}"),
-                ));
-            }
-        }
-        for (name, sensor, default, k) in [
-            ("attitude", &self.attitude, DEFAULT_SIGMA_ATTITUDE, 3),
-            ("tilt", &self.tilt, DEFAULT_SIGMA_TILT, 2),
-        ] {
-            let Some(sensor) = sensor else { continue };
-            if model != PoseModel::SpatialRigid {
-                return Err(err(
-                    None,
-                    name.into(),
-                    format!(
-                        "platform sensors need the spatial_rigid model, not {}",
-                        model.name()
-                    ),
-                ));
-            }
-            let checked = if k == 3 {
-                sensor.check::<3>(default)
-            } else {
-                sensor.check::<2>(default)
-            };
-            checked.map_err(|m| err(None, name.into(), m))?;
-        }
-        let dim = if model.is_planar() { 2 } else { 3 };
-        for (i, c) in self.cables.iter().enumerate() {
-            let field = |f: &str| format!("cable[{i}].{f}");
-            if c.anchor.len() != dim {
-                return Err(err(
-                    Some(i),
-                    field("anchor"),
-                    format!(
-                        "{} coordinates given, the {} model takes {dim}",
-                        c.anchor.len(),
-                        model.name()
-                    ),
-                ));
-            }
-            if let Some(a) = &c.attachment {
-                if a.len() != dim {
-                    return Err(err(
-                        Some(i),
-                        field("attachment"),
-                        format!(
-                            "{} coordinates given, the {} model takes {dim}",
-                            a.len(),
-                            model.name()
-                        ),
-                    ));
-                }
-                if model.is_point() && a.iter().any(|&x| x != 0.0) {
-                    return Err(err(
-                        Some(i),
-                        field("attachment"),
-                        format!(
-                            "the {} model has all cables meet at one point: attachments must be zero",
-                            model.name()
-                        ),
-                    ));
-                }
-            }
-            let coords = c.anchor.iter().chain(c.attachment.iter().flatten());
-            let frame = c.frame.iter().flatten().flatten();
-            if coords.chain(frame).any(|x| !x.is_finite()) {
-                return Err(err(
-                    Some(i),
-                    field("anchor"),
-                    "coordinates must be finite".into(),
-                ));
-            }
-            if let Some(list) = &c.sensors
-                && planar_theta(model, list)
-            {
-                return Err(err(
-                    Some(i),
-                    field("sensors"),
-                    "planar robots measure one angle per cable: use \"phi\", not \"theta\"".into(),
-                ));
-            }
-            if let Some(r) = c.pulley_radius
-                && !(r.is_finite() && r >= 0.0)
-            {
-                return Err(err(
-                    Some(i),
-                    field("pulley_radius"),
-                    format!("must be finite and >= 0, got {r}"),
-                ));
-            }
-            for (f, v) in [
-                ("length_offset", c.length_offset),
-                ("theta_offset", c.theta_offset),
-                ("phi_offset", c.phi_offset),
-            ] {
-                if let Some(v) = v
-                    && !v.is_finite()
-                {
-                    return Err(err(Some(i), field(f), format!("must be finite, got {v}")));
-                }
-            }
-            if c.theta_offset.is_some_and(|v| v != 0.0) && model.is_planar() {
-                return Err(err(
-                    Some(i),
-                    field("theta_offset"),
-                    "planar robots have no theta sensor".into(),
-                ));
-            }
-            for (f, v) in [
-                ("sigma_length", c.sigma_length),
-                ("sigma_theta", c.sigma_theta),
-                ("sigma_phi", c.sigma_phi),
-            ] {
-                if let Some(v) = v
-                    && !(v.is_finite() && v > 0.0)
-                {
-                    return Err(err(
-                        Some(i),
-                        field(f),
-                        format!("must be finite and > 0, got {v}"),
-                    ));
-                }
-            }
-        }
-        Ok(())
-    }
-}
-
-fn planar_theta(model: PoseModel, list: &[SensorName]) -> bool {
-    model.is_planar() && list.contains(&SensorName::Theta)
-}
-
-/// The 1-based line of the `i`-th `[[cable]]` header of a TOML text.
-fn cable_line(text: &str, i: usize) -> Option<usize> {
-    text.lines()
-        .enumerate()
-        .filter(|(_, l)| l.trim_start().starts_with("[[cable]]"))
-        .nth(i)
-        .map(|(n, _)| n + 1)
 }

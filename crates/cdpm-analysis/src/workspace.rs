@@ -3,6 +3,9 @@
 //! the defaults that the `cdpm` commands and the region maps start from when the caller
 //! gives none.
 
+use crate::RobotDescription;
+
+#[cfg(doc)]
 use crate::DynRobot;
 
 /// The axis-aligned box of the anchors `a_i` and their centroid, in F (3-D; a planar
@@ -18,9 +21,9 @@ pub struct AnchorBox {
 }
 
 impl AnchorBox {
-    /// The box of `robot`'s anchors.
-    pub fn of(robot: &DynRobot) -> Self {
-        let cables = &robot.description().cables;
+    /// The box of `robot`'s anchors (a [`DynRobot`] or a [`RobotDescription`]).
+    pub fn of(robot: &impl AsRef<RobotDescription>) -> Self {
+        let cables = &robot.as_ref().cables;
         let n = cables.len() as f64;
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
@@ -52,11 +55,11 @@ impl AnchorBox {
 /// span (planar: along −Y; spatial: by 0.4 of the smaller horizontal span along −Z), no
 /// rotation. Spans under 0.5 m count as 0.5 m. The default start of the estimators and the
 /// centre of simulated trajectories.
-pub fn workspace_centre(robot: &DynRobot) -> Vec<f64> {
+pub fn workspace_centre(robot: &impl AsRef<RobotDescription>) -> Vec<f64> {
     let b = AnchorBox::of(robot);
     let c = b.centroid;
-    let mut x = vec![0.0; robot.dof()];
-    if robot.model().is_planar() {
+    let mut x = vec![0.0; robot.as_ref().dof()];
+    if robot.as_ref().model().is_planar() {
         let s = b.span(0).max(0.5);
         x[0] = c[0];
         x[1] = c[1] - 0.5 * s;
@@ -72,10 +75,10 @@ pub fn workspace_centre(robot: &DynRobot) -> Vec<f64> {
 /// The half-width of trajectories that stay well inside the workspace: a quarter of the
 /// anchors' span along X (planar), a fifth of the smaller horizontal span (spatial); at
 /// least 5 cm.
-pub fn workspace_scale(robot: &DynRobot) -> f64 {
+pub fn workspace_scale(robot: &impl AsRef<RobotDescription>) -> f64 {
     let b = AnchorBox::of(robot);
     let (lo, hi) = (b.lo, b.hi);
-    if robot.model().is_planar() {
+    if robot.as_ref().model().is_planar() {
         ((hi[0] - lo[0]) * 0.25).max(0.05)
     } else {
         ((hi[0] - lo[0]).min(hi[1] - lo[1]) * 0.2).max(0.05)
@@ -85,11 +88,11 @@ pub fn workspace_scale(robot: &DynRobot) -> f64 {
 /// The default ranges `([x0, x1], [y0, y1])` of a region map's grid: the anchors' span
 /// along X with 10 % margins; along Y, planar: 10 %–90 % of that span below the anchors,
 /// spatial: the anchors' span with 10 % margins. Spans under 0.5 m count as 0.5 m.
-pub fn default_grid_ranges(robot: &DynRobot) -> ([f64; 2], [f64; 2]) {
+pub fn default_grid_ranges(robot: &impl AsRef<RobotDescription>) -> ([f64; 2], [f64; 2]) {
     let AnchorBox { lo, hi, .. } = AnchorBox::of(robot);
     let sx = (hi[0] - lo[0]).max(0.5);
     let dx = [lo[0] + 0.1 * sx, hi[0] - 0.1 * sx];
-    let dy = if robot.model().is_planar() {
+    let dy = if robot.as_ref().model().is_planar() {
         [lo[1] - 0.9 * sx, lo[1] - 0.1 * sx]
     } else {
         let sy = (hi[1] - lo[1]).max(0.5);
@@ -102,7 +105,7 @@ pub fn default_grid_ranges(robot: &DynRobot) -> ([f64; 2], [f64; 2]) {
 /// coordinates, every other coordinate that of [`workspace_centre`] (row-major in y, then
 /// x; endpoints included; the mid-point when a count is 1).
 pub fn grid_poses(
-    robot: &DynRobot,
+    robot: &impl AsRef<RobotDescription>,
     x: [f64; 2],
     y: [f64; 2],
     nx: usize,
@@ -134,7 +137,7 @@ pub(crate) fn grid_coordinate(r: [f64; 2], n: usize, i: usize) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::RobotDescription;
+    use crate::{DynRobot, RobotDescription};
 
     fn planar() -> DynRobot {
         let d = RobotDescription::from_toml_str(

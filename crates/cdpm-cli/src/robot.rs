@@ -36,7 +36,11 @@ pub fn load(spec: &Path) -> Result<DynRobot, CliError> {
         None => RobotDescription::from_toml_file(spec),
     }
     .map_err(CliError::Robot)?;
-    DynRobot::new(desc).map_err(CliError::Robot)
+    let robot = DynRobot::new(desc).map_err(CliError::Robot)?;
+    for w in robot.warnings() {
+        eprintln!("cdpm: warning: {w}");
+    }
+    Ok(robot)
 }
 
 /// A pose's position and orientation (x, y, z, w) from its coordinates, by the core's

@@ -67,10 +67,21 @@ pub(crate) fn frames(
 }
 
 impl Robot {
-    pub(crate) fn from_description(desc: RobotDescription) -> Result<Self> {
-        Ok(Robot {
-            inner: DynRobot::new(desc)?,
-        })
+    /// The robot of `desc`; what the load-time check found degenerate for some estimators
+    /// is raised as a `UserWarning` (an error under `warnings.simplefilter("error")`).
+    pub(crate) fn from_description(desc: RobotDescription) -> PyResult<Self> {
+        let inner = DynRobot::new(desc).map_err(Error::from)?;
+        if !inner.warnings().is_empty() {
+            Python::attach(|py| -> PyResult<()> {
+                let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
+                for w in inner.warnings() {
+                    let text = std::ffi::CString::new(w.replace('\0', " ")).unwrap_or_default();
+                    PyErr::warn(py, &category, &text, 1)?;
+                }
+                Ok(())
+            })?;
+        }
+        Ok(Robot { inner })
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -100,7 +111,7 @@ impl Robot {
         let mut desc = RobotDescription::from_arrays(model, a, r, f, sigma_length, sigma_angle)
             .map_err(Error::from)?;
         desc.name = name;
-        Ok(Self::from_description(desc)?)
+        Self::from_description(desc)
     }
 }
 
@@ -122,5 +133,5 @@ pub(crate) fn _json_default(o: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
 #[pyfunction]
 pub fn _robot_from_json(text: &str) -> PyResult<Robot> {
     let desc = RobotDescription::from_json_str(text, "robot").map_err(Error::from)?;
-    Ok(Robot::from_description(desc)?)
+    Robot::from_description(desc)
 }

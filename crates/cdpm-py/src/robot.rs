@@ -188,14 +188,14 @@ impl Robot {
     #[staticmethod]
     fn from_toml(path: PathBuf) -> PyResult<Self> {
         let desc = RobotDescription::from_toml_file(&path).map_err(Error::from)?;
-        Ok(Self::from_description(desc)?)
+        Self::from_description(desc)
     }
 
     /// Parse robot-file TOML text.
     #[staticmethod]
     fn from_toml_str(text: &str) -> PyResult<Self> {
         let desc = RobotDescription::from_toml_str(text, "robot").map_err(Error::from)?;
-        Ok(Self::from_description(desc)?)
+        Self::from_description(desc)
     }
 
     /// A robot from a dict of the robot-file format (lists or numpy arrays as values).
@@ -208,7 +208,7 @@ impl Robot {
         )?;
         let text: String = json(py)?.call_method("dumps", (d,), Some(&kw))?.extract()?;
         let desc = RobotDescription::from_json_str(&text, "robot").map_err(Error::from)?;
-        Ok(Self::from_description(desc)?)
+        Self::from_description(desc)
     }
 
     /// Write the robot file (TOML), atomically.
