@@ -763,28 +763,35 @@ impl DynRobot {
         self.ops.is_feasible(pose, params)
     }
 
-    /// Solve eq. (19) for every sample of a batch. Per-sample failures are recorded in the
-    /// output, not raised: the caller chooses. Shapes are checked first.
-    pub fn estimate(&self, input: &BatchInput) -> Result<BatchOutput, ShapeError> {
-        let (s, m, n) = (input.samples, self.cables(), self.dof());
-        for (arr, name) in [
-            (input.lengths, "lengths"),
-            (input.theta, "theta"),
-            (input.phi, "phi"),
-        ] {
+    /// Each of `[lengths, theta, phi]` (row-major `samples × M`) is absent or whole.
+    fn check_cable_arrays(
+        &self,
+        samples: usize,
+        arrays: [Option<&[f64]>; 3],
+    ) -> Result<(), ShapeError> {
+        let m = self.cables();
+        for (arr, name) in arrays.into_iter().zip(["lengths", "theta", "phi"]) {
             if let Some(a) = arr
-                && a.len() != s * m
+                && a.len() != samples * m
             {
                 return Err(ShapeError {
                     argument: name,
                     message: format!(
-                        "expected {s} samples × {m} cables = {} values, got {}",
-                        s * m,
+                        "expected {samples} samples × {m} cables = {} values, got {}",
+                        samples * m,
                         a.len()
                     ),
                 });
             }
         }
+        Ok(())
+    }
+
+    /// Solve eq. (19) for every sample of a batch. Per-sample failures are recorded in the
+    /// output, not raised: the caller chooses. Shapes are checked first.
+    pub fn estimate(&self, input: &BatchInput) -> Result<BatchOutput, ShapeError> {
+        let (s, m, n) = (input.samples, self.cables(), self.dof());
+        self.check_cable_arrays(s, [input.lengths, input.theta, input.phi])?;
         if input.x0.len() != n && input.x0.len() != s * n {
             return Err(ShapeError {
                 argument: "x0",
@@ -823,26 +830,8 @@ impl DynRobot {
     /// errors; per-sample refusals are recorded in the output. The description's sensor
     /// model is removed from the readings first, as in [`DynRobot::estimate`].
     pub fn filter(&self, input: &FilterInput) -> Result<FilterOutput, AnyError> {
-        let (s, m) = (input.samples, self.cables());
-        for (arr, name) in [
-            (input.lengths, "lengths"),
-            (input.theta, "theta"),
-            (input.phi, "phi"),
-        ] {
-            if let Some(a) = arr
-                && a.len() != s * m
-            {
-                return Err(ShapeError {
-                    argument: name,
-                    message: format!(
-                        "expected {s} samples × {m} cables = {} values, got {}",
-                        s * m,
-                        a.len()
-                    ),
-                }
-                .into());
-            }
-        }
+        let s = input.samples;
+        self.check_cable_arrays(s, [input.lengths, input.theta, input.phi])?;
         if input.times.len() != s {
             return Err(ShapeError {
                 argument: "times",

@@ -419,7 +419,9 @@ impl Robot {
     /// `poses` (N, dof), `velocities` (N, dof), `covariances` (N, 2 dof, 2 dof) of
     /// [pose error; velocity], `rejected` (N, M, 3) bool, `used` (N,), `status` and
     /// `errors` (lists of N).
-    #[pyo3(signature = (lengths=None, angles=None, *, times, x0=None, method="fusion", sigma_length=None, sigma_angle=None, process_noise=None, gate_probability=Some(0.9999), reinit_after=5, on_error="raise"))]
+    #[pyo3(signature = (lengths=None, angles=None, *, times, x0=None, method="fusion", sigma_length=None, sigma_angle=None, process_noise=None, gate_probability=Some(0.9999), reinit_after=5, on_error="raise"),
+        // pyo3 renders the `Some(0.9999)` default as `...`; say the value.
+        text_signature = "(self, /, lengths=None, angles=None, *, times, x0=None, method='fusion', sigma_length=None, sigma_angle=None, process_noise=None, gate_probability=0.9999, reinit_after=5, on_error='raise')")]
     #[allow(clippy::too_many_arguments)]
     fn filter<'py>(
         &self,
