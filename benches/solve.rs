@@ -62,12 +62,13 @@ fn bench_robot<T: RealField + Copy, const M: usize, const N: usize>(
     c: &mut Criterion,
     name: &str,
     robot: Robot<T, M, N>,
+    methods: &[Method],
     pose_at: impl Fn(f64) -> Pose<T>,
 ) {
     let zs = trajectory(&robot, &pose_at);
     let start = pose_at(0.0);
     let mut group = c.benchmark_group(name);
-    for method in Method::ALL {
+    for &method in methods {
         let opts = SolverOptions::default();
         // Warm-up pass: converge once so that the step benchmark starts at the solution.
         let (solution, _) = robot
@@ -159,7 +160,7 @@ fn planar_pose<T: RealField + Copy>(t: f64) -> Pose<T> {
 
 fn planar<T: RealField + Copy>(c: &mut Criterion, name: &str) {
     let robot = catalog::paper_planar::<T>(convert(1.0)).expect("valid robot");
-    bench_robot(c, name, robot, planar_pose::<T>);
+    bench_robot(c, name, robot, &Method::ALL, planar_pose::<T>);
 }
 
 /// The paper's planar robot as the hand-specialised solve needs it: per cable the anchor,
@@ -286,7 +287,7 @@ fn cogiro_pose<T: RealField + Copy>(t: f64) -> Pose<T> {
 
 fn spatial<T: RealField + Copy>(c: &mut Criterion, name: &str) {
     let robot = catalog::cogiro::<T>().expect("valid robot");
-    bench_robot(c, name, robot, cogiro_pose);
+    bench_robot(c, name, robot, &Method::ALL, cogiro_pose);
     bench_filter(c, name, robot, cogiro_pose);
 }
 
@@ -294,7 +295,9 @@ fn spatial<T: RealField + Copy>(c: &mut Criterion, name: &str) {
 /// (`catalog::four_cable_pulleys`): lengths only uses the lengths and the attitude.
 fn four_cable<T: RealField + Copy>(c: &mut Criterion, name: &str) {
     let robot = catalog::four_cable_pulleys::<T>().expect("valid robot");
-    bench_robot(c, name, robot, |t| Pose {
+    // Angles only (8 angles and the attitude) meets a singular normal matrix along this
+    // trajectory; the lengths-and-attitude and fused solves are the ones a user runs.
+    bench_robot(c, name, robot, &[Method::Lengths, Method::Fusion], |t| Pose {
         position: Vector3::new(
             convert(0.5 * t.sin()),
             convert(0.4 * t.cos()),
