@@ -297,17 +297,19 @@ fn four_cable<T: RealField + Copy>(c: &mut Criterion, name: &str) {
     let robot = catalog::four_cable_pulleys::<T>().expect("valid robot");
     // Angles only (8 angles and the attitude) meets a singular normal matrix along this
     // trajectory; the lengths-and-attitude and fused solves are the ones a user runs.
-    bench_robot(c, name, robot, &[Method::Lengths, Method::Fusion], |t| Pose {
-        position: Vector3::new(
-            convert(0.5 * t.sin()),
-            convert(0.4 * t.cos()),
-            convert(0.8 + 0.2 * t.sin()),
-        ),
-        orientation: UnitQuaternion::from_euler_angles(
-            convert(0.03 * t.sin()),
-            convert(0.03 * t.cos()),
-            convert(0.1 * t.sin()),
-        ),
+    bench_robot(c, name, robot, &[Method::Lengths, Method::Fusion], |t| {
+        Pose {
+            position: Vector3::new(
+                convert(0.5 * t.sin()),
+                convert(0.4 * t.cos()),
+                convert(0.8 + 0.2 * t.sin()),
+            ),
+            orientation: UnitQuaternion::from_euler_angles(
+                convert(0.03 * t.sin()),
+                convert(0.03 * t.cos()),
+                convert(0.1 * t.sin()),
+            ),
+        }
     });
 }
 
