@@ -490,8 +490,13 @@ impl std::fmt::Debug for DynRobot {
 
 impl Clone for DynRobot {
     fn clone(&self) -> Self {
-        // The description was validated when `self` was built: rebuilding cannot fail.
-        DynRobot::new(self.desc.clone()).expect("a valid description rebuilds")
+        // The description was validated and checked when `self` was built: rebuilding the
+        // core robot cannot fail, and the observability verdict is the same.
+        DynRobot {
+            desc: self.desc.clone(),
+            ops: build_ops(&self.desc).expect("a valid description rebuilds"),
+            warnings: self.warnings.clone(),
+        }
     }
 }
 
@@ -563,6 +568,15 @@ macro_rules! dispatch_m {
     };
 }
 
+/// The core robot of a validated description, monomorphised for its cable count and DOF.
+fn build_ops(desc: &RobotDescription) -> Result<Box<dyn RobotOps>, CoreError> {
+    match desc.dof() {
+        2 => dispatch_m!(desc, 2, 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16),
+        3 => dispatch_m!(desc, 3, 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16),
+        _ => dispatch_m!(desc, 6, 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16),
+    }
+}
+
 impl DynRobot {
     /// Build from a description: validate it, build the core robot and check that its
     /// sensors determine the pose (docs/conventions.md §Observability). Geometry that no
@@ -570,12 +584,7 @@ impl DynRobot {
     /// that only some estimators cannot use is kept in [`Self::warnings`].
     pub fn new(desc: RobotDescription) -> Result<Self, RobotFileError> {
         desc.validate()?;
-        let ops = match desc.dof() {
-            2 => dispatch_m!(&desc, 2, 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16),
-            3 => dispatch_m!(&desc, 3, 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16),
-            _ => dispatch_m!(&desc, 6, 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16),
-        }
-        .map_err(|e| desc.locate_core_error(e))?;
+        let ops = build_ops(&desc).map_err(|e| desc.locate_core_error(e))?;
         let warnings = observability::check(&desc, ops.as_ref())?;
         Ok(DynRobot {
             desc,

@@ -102,16 +102,17 @@ fn best_rank(
         if rows.a.nrows() == 0 {
             return None;
         }
-        let mut a = rows.a.clone();
+        let mut a = rows.a;
         for (mut row, w) in a.row_iter_mut().zip(&rows.weights) {
             row *= *w;
         }
         let a = with_platform_rows(desc, a);
-        let sv = a.clone().svd(false, false).singular_values;
+        let count = a.nrows();
+        let sv = a.svd(false, false).singular_values;
         let top = sv.max();
         let rank = sv.iter().filter(|&&s| s > RANK_TOLERANCE * top).count();
         if best.is_none_or(|(_, r)| rank > r) {
-            best = Some((a.nrows(), rank));
+            best = Some((count, rank));
         }
     }
     best
