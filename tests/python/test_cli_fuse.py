@@ -329,3 +329,19 @@ def test_demo(run_cdpm, tmp_path):
         assert (d / name).exists(), name
     assert "paper I rms" in r.stdout and "fusion" in r.stdout
     assert (d / "trajectory.svg").read_text().startswith("<svg")
+    # Fuse, self-calibrate from the same log, fuse again: both tables, and a calibration that
+    # helps. The simulation's constant offsets (~1 cm, ~2°) dominate the nominal robot's
+    # error; the calibrated robot's error is left with noise and backlash (±2 mm).
+    for name in ["calibrated.toml", "fused-calibrated.mcap", "report-calibrated.json",
+                 "trajectory-calibrated.svg"]:
+        assert (d / name).exists(), name
+    assert "2. Self-calibrated" in r.stdout and "3. Fused again" in r.stdout
+    before = json.loads((d / "report.json").read_text())
+    after = json.loads((d / "report-calibrated.json").read_text())
+    rms = lambda rep: {e["estimator"]: e["errors"]["raw"]["rms_cm"] for e in rep["estimators"]}
+    b, a = rms(before), rms(after)
+    for est in ["lengths", "angles", "fusion"]:
+        assert a[est] < 0.6 * b[est], (est, a[est], b[est])
+        assert a[est] < 0.6, (est, a[est])
+    cal = (d / "calibrated.toml").read_text()
+    assert "length_offset" in cal and "phi_offset" in cal

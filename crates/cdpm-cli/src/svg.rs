@@ -1,18 +1,40 @@
 //! A small hand-written SVG line plot (the demo's figure, like the paper's Figs. 7–8).
 
+/// How a line is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stroke {
+    Solid,
+    Dashed,
+    Dotted,
+    /// Wide and pale, drawn under the others (a reference such as the ground truth).
+    Wide,
+}
+
+impl Stroke {
+    /// SVG attributes: width, dashes, opacity.
+    fn attributes(self) -> &'static str {
+        match self {
+            Stroke::Solid => " stroke-width=\"1.2\"",
+            Stroke::Dashed => " stroke-width=\"1.4\" stroke-dasharray=\"7,4\"",
+            Stroke::Dotted => " stroke-width=\"1.8\" stroke-dasharray=\"1.5,3\"",
+            Stroke::Wide => " stroke-width=\"4\" stroke-opacity=\"0.25\"",
+        }
+    }
+}
+
 /// One line of a plot.
 pub struct Series<'a> {
     pub label: &'a str,
     pub colour: &'a str,
-    pub dashed: bool,
+    pub stroke: Stroke,
     /// (t, value); NaN values break the line.
     pub points: Vec<(f64, f64)>,
 }
 
-/// One panel: a title, a y-axis label and its series.
+/// One panel: a title (drawn above its plot area), a y-axis label and its series.
 pub struct Panel<'a> {
-    pub title: &'a str,
-    pub y_label: &'a str,
+    pub title: String,
+    pub y_label: String,
     pub series: Vec<Series<'a>>,
 }
 
@@ -57,7 +79,7 @@ pub fn plot(title: &str, x_label: &str, panels: &[Panel]) -> String {
         let frame = Frame {
             x0: LEFT,
             x1: WIDTH - RIGHT,
-            y0: top + 10.0,
+            y0: top + TITLE,
             y1: top + PANEL_HEIGHT - BOTTOM,
             t: time,
             v: value_range(p),
@@ -72,7 +94,9 @@ pub fn plot(title: &str, x_label: &str, panels: &[Panel]) -> String {
 }
 
 const WIDTH: f64 = 900.0;
-const PANEL_HEIGHT: f64 = 300.0;
+const PANEL_HEIGHT: f64 = 250.0;
+/// Room above each plot area for its title, so that the title never covers a curve.
+const TITLE: f64 = 26.0;
 /// Margins around each panel's plot area.
 const LEFT: f64 = 70.0;
 const RIGHT: f64 = 150.0;
@@ -173,10 +197,10 @@ fn axes(s: &mut String, f: &Frame, x_label: &str, p: &Panel) {
         esc(x_label),
         x0 - 50.0,
         (y0 + y1) / 2.0,
-        esc(p.y_label),
-        x0 + 5.0,
-        y0 + 15.0,
-        esc(p.title)
+        esc(&p.y_label),
+        x0,
+        y0 - 8.0,
+        esc(&p.title)
     ));
 }
 
@@ -199,19 +223,15 @@ fn line(s: &mut String, f: &Frame, j: usize, se: &Series) {
             pen_down = false;
         }
     }
-    let dash = if se.dashed {
-        " stroke-dasharray=\"6,3\""
-    } else {
-        ""
-    };
+    let style = se.stroke.attributes();
     s.push_str(&format!(
-        "<path d=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.3\"{dash}/>\n",
+        "<path d=\"{}\" fill=\"none\" stroke=\"{}\"{style}/>\n",
         d.trim_end(),
         se.colour
     ));
     let ly = f.y0 + 15.0 + 18.0 * j as f64;
     s.push_str(&format!(
-        "<line x1=\"{}\" x2=\"{}\" y1=\"{ly}\" y2=\"{ly}\" stroke=\"{}\" stroke-width=\"2\"{dash}/>\
+        "<line x1=\"{}\" x2=\"{}\" y1=\"{ly}\" y2=\"{ly}\" stroke=\"{}\"{style}/>\
          <text x=\"{}\" y=\"{}\">{}</text>\n",
         f.x1 + 10.0,
         f.x1 + 35.0,
@@ -238,12 +258,12 @@ mod tests {
             "t <1>",
             "time [s]",
             &[Panel {
-                title: "x",
-                y_label: "x [m]",
+                title: "x".into(),
+                y_label: "x [m]".into(),
                 series: vec![Series {
                     label: "truth",
                     colour: "black",
-                    dashed: false,
+                    stroke: Stroke::Solid,
                     points: vec![(0.0, 1.0), (1.0, f64::NAN), (2.0, 3.0)],
                 }],
             }],

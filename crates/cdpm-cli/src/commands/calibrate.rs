@@ -287,6 +287,27 @@ pub fn options(args: &CalibrateArgs, robot: &DynRobot) -> Result<CalibrationOpti
     })
 }
 
+impl CalibrateArgs {
+    /// The arguments `cdpm calibrate INPUT --robot ROBOT -o OUTPUT` gets with every other flag
+    /// at its command-line default, read from the clap definition itself (for `demo` and
+    /// tests, which calibrate their own logs).
+    pub fn new(input: PathBuf, robot: PathBuf, output: PathBuf) -> Self {
+        use clap::FromArgMatches;
+        let argv: [std::ffi::OsString; 5] = [
+            input.into_os_string(),
+            "--robot".into(),
+            robot.into_os_string(),
+            "--output".into(),
+            output.into_os_string(),
+        ];
+        let matches = CalibrateArgs::augment_args(clap::Command::new("calibrate"))
+            .no_binary_name(true)
+            .try_get_matches_from(argv)
+            .expect("three paths are all `cdpm calibrate` requires");
+        CalibrateArgs::from_arg_matches(&matches).expect("clap's own defaults are valid")
+    }
+}
+
 fn calibration_error(e: CalibrationError) -> CliError {
     match e {
         CalibrationError::Robot(e) => CliError::Robot(e),

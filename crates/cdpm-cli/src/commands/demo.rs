@@ -1,13 +1,18 @@
 //! `cdpm demo`: the paper's experiment, simulated — simulate the planar robot, fuse, print
-//! the Table-I/II comparison beside the paper's numbers, and write the logs and a figure.
+//! the Table-I/II comparison beside the paper's numbers, self-calibrate the sensor offsets
+//! from the same log, fuse again, and write the logs and a figure.
 
 use std::path::{Path, PathBuf};
 
 use clap::Args;
 
-use crate::commands::fuse::{self, FuseArgs};
-use crate::commands::simulate::{self, SimulateArgs};
+use cdpm_analysis::calibration::CalibrationReport;
+
+use crate::commands::calibrate::{self, CalibrateArgs};
+use crate::commands::fuse::{self, FuseArgs, FuseReport};
+use crate::commands::simulate::{self, SensorOffsets, SimulateArgs};
 use crate::error::{CliError, print_stdout};
+use crate::outputs::write_atomic;
 use crate::robot;
 
 /// Help text after the options.
@@ -15,11 +20,14 @@ pub const AFTER_HELP: &str = "\
 Writes DIR/sim.mcap (the simulated log: JointState lengths and angles with the paper's error \
 sources, ground truth), DIR/fused.mcap (the log plus the three estimators' poses), \
 DIR/report.json (the error tables and counts), DIR/trajectory.svg (x and y over time: truth and \
-the three estimators, raw and aligned, like the paper's Figs. 7 and 8), DIR/robot.toml.
+the three estimators, raw and aligned, like the paper's Figs. 7 and 8), DIR/robot.toml, \
+DIR/calibrated.toml (the sensor offsets self-calibrated from the log, as `cdpm calibrate` \
+finds them), DIR/fused-calibrated.mcap, DIR/report-calibrated.json and \
+DIR/trajectory-calibrated.svg (the log fused again with the calibrated robot).
 
 Exit codes:
   0  success
-  1  a file could not be written
+  1  a file could not be written, or the fusion or the calibration solved nothing
   2  usage error";
 
 /// Arguments of `cdpm demo`.
@@ -42,57 +50,151 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
         path: args.out.clone(),
         source,
     })?;
-    let write = |name: &str, text: &str| -> Result<PathBuf, CliError> {
-        let p = args.out.join(name);
-        std::fs::write(&p, text).map_err(|source| CliError::WriteFile {
-            path: p.clone(),
-            source,
-        })?;
-        Ok(p)
-    };
-    let robot_path = write("robot.toml", robot::PAPER_PLANAR_TOML)?;
+    let path = |name: &str| args.out.join(name);
+    let robot_path = path("robot.toml");
+    write_atomic(&robot_path, robot::PAPER_PLANAR_TOML.as_bytes())?;
     let robot = robot::load(&robot_path)?;
-    let sim = args.out.join("sim.mcap");
-    let fused = args.out.join("fused.mcap");
-    let report_path = args.out.join("report.json");
+    let sim = path("sim.mcap");
     let sargs = SimulateArgs {
         seed: args.seed,
         samples: args.samples,
         ..SimulateArgs::new(robot_path.clone(), sim.clone())
     };
     let s = simulate::simulate(&sargs, &robot)?;
-    let fargs = FuseArgs {
-        report: Some(report_path.clone()),
-        ..FuseArgs::new(sim.clone(), robot_path, fused.clone())
-    };
-    let report = fuse::fuse(&fargs, &robot)?;
-    fuse::write_report(&report_path, &report)?;
-    fuse::finish_status(&report)?;
-    let figure = write("trajectory.svg", &crate::figures::trajectory_svg(&fused)?)?;
+
+    // 1. The nominal robot: the sensors' offsets are unknown.
+    let (fused, report_path) = (path("fused.mcap"), path("report.json"));
+    let report = fuse_once(&sim, &robot_path, &fused, &report_path)?;
+    let figure = path("trajectory.svg");
+    let title = "cdpm demo: pose of the end-effector, ground truth and the three estimators";
+    write_atomic(
+        &figure,
+        crate::figures::trajectory_svg(&fused, title)?.as_bytes(),
+    )?;
+
+    // 2. Self-calibration from the same log (readings only, no ground truth).
+    let calibrated = path("calibrated.toml");
+    let cargs = CalibrateArgs::new(sim.clone(), robot_path, calibrated.clone());
+    let (_, cal) = calibrate::calibrate(&cargs, &robot)?;
+    write_atomic(&calibrated, cal.robot.to_toml_string().as_bytes())?;
+
+    // 3. The same log fused again with the calibrated robot.
+    let (fused_cal, report_cal) = (
+        path("fused-calibrated.mcap"),
+        path("report-calibrated.json"),
+    );
+    let after = fuse_once(&sim, &calibrated, &fused_cal, &report_cal)?;
+    let figure_cal = path("trajectory-calibrated.svg");
+    let title = "cdpm demo, after self-calibration: ground truth and the three estimators";
+    write_atomic(
+        &figure_cal,
+        crate::figures::trajectory_svg(&fused_cal, title)?.as_bytes(),
+    )?;
+
     let mut text = format!(
         "cdpm demo: the paper's planar robot (anchors 1 m apart), simulated with its error \
          sources\n  (lengths ~1 cm: encoder initialisation + backlash; angles ~2°: initialisation; \
          quantisation, noise, dropouts;\n  ground truth ~1 mm), {} samples at 100 Hz, seed {}, \
-         fused by lengths only, angles only and fusion.\n\n",
+         fused by lengths only, angles only and fusion.\n\n1. Fused with the nominal robot \
+         (the sensors' offsets unknown):\n",
         s.samples, args.seed
     );
     text.push_str(&fuse::error_table(&report, true));
-    text.push_str(
-        "  (paper columns: the paper's experiment, Tables I and II; a simulation does not \
-         reproduce them exactly)\n\n",
-    );
+    text.push_str(BEFORE_CALIBRATION);
+    text.push_str(&offsets_table(&cal.report, &s.offsets));
+    text.push_str("\n3. Fused again with the calibrated robot:\n");
+    text.push_str(&fuse::error_table(&after, false));
     text.push_str(&format!(
-        "wrote, in {}:\n  {}  simulated log\n  {}  log + estimates (open in Foxglove: \
-         /cdpm/<estimator>/foxglove)\n  {}  error tables and counts\n  {}  x and y over time \
-         (like the paper's Figs. 7-8)\n  {}  the robot description\n",
+        "\nwrote, in {}:\n  sim.mcap  simulated log\n  fused.mcap  log + estimates \
+         (open in Foxglove: /cdpm/<estimator>/foxglove)\n  report.json  error tables and \
+         counts\n  {}  x and y over time (like the paper's Figs. 7-8)\n  robot.toml  the \
+         robot description\n  calibrated.toml  the self-calibrated robot description\n  \
+         fused-calibrated.mcap, report-calibrated.json, trajectory-calibrated.svg  the log \
+         fused with it\n",
         show(&args.out),
-        file_name(&sim),
-        file_name(&fused),
-        file_name(&report_path),
         file_name(&figure),
-        "robot.toml"
     ));
     print_stdout(&text)
+}
+
+/// Why the first table's fused column can look worse than lengths only, and what step 2
+/// does. Checked on the default seed: the fused error's largest departures from its mean are
+/// the samples with one reading missing.
+const BEFORE_CALIBRATION: &str = "  (paper columns: the paper's experiment, Tables I and II; a \
+simulation does not reproduce them exactly)
+  Every sensor still carries its constant offset, and lengths and angles are biased in \
+different directions: the fused pose is a compromise between them whose error changes with \
+the pose, and jumps at the samples where one reading dropped out (the compromise of the \
+other three differs). Removing the first sample's error (\"aligned\", Table II) cannot \
+remove that, so the fused aligned max can exceed lengths only's. Calibration removes the \
+cause.
+
+2. Self-calibrated from the same log (readings only, no ground truth):
+";
+
+/// The calibrated offsets beside the ones the simulation drew.
+fn offsets_table(r: &CalibrationReport, truth: &SensorOffsets) -> String {
+    let value = |name: &str| -> Option<f64> {
+        let (cable, kind) = name.strip_prefix("cable[")?.split_once("].")?;
+        let i: usize = cable.parse().ok()?;
+        let v = match kind {
+            "length_offset" => &truth.length,
+            "theta_offset" => &truth.theta,
+            "phi_offset" => &truth.phi,
+            _ => return None,
+        };
+        v.get(i).copied()
+    };
+    let rows: Vec<Vec<String>> = r
+        .parameters
+        .iter()
+        .map(|p| {
+            let unit = |v: f64| {
+                if p.name.ends_with("length_offset") {
+                    format!("{:.2} mm", 1e3 * v)
+                } else {
+                    format!("{:.3}°", v.to_degrees())
+                }
+            };
+            vec![
+                p.name.clone(),
+                value(&p.name).map_or_else(|| "-".into(), unit),
+                unit(p.estimate),
+                if p.observable && p.std_dev.is_finite() {
+                    format!("± {}", unit(p.std_dev))
+                } else {
+                    "unobservable".into()
+                },
+            ]
+        })
+        .collect();
+    let mut s = crate::format::table(
+        "  ",
+        &["parameter", "simulated", "calibrated", "std"],
+        &rows,
+    );
+    s.push_str(&format!(
+        "  ({} iterations on {} samples; cost {:.1} → {:.1}. The simulated backlash, ±2 mm with \
+         the direction of motion, is no constant offset: the calibration absorbs part of it, \
+         and its std assumes independent reading errors, hence the differences beyond the \
+         std.)\n",
+        r.iterations, r.samples_used, r.initial_cost, r.final_cost
+    ));
+    s
+}
+
+/// Fuses `sim` with `robot` into `out`, writes the report and refuses a run that solved
+/// nothing.
+fn fuse_once(sim: &Path, robot: &Path, out: &Path, report: &Path) -> Result<FuseReport, CliError> {
+    let fargs = FuseArgs {
+        report: Some(report.to_path_buf()),
+        ..FuseArgs::new(sim.to_path_buf(), robot.to_path_buf(), out.to_path_buf())
+    };
+    let loaded = robot::load(robot)?;
+    let r = fuse::fuse(&fargs, &loaded)?;
+    fuse::write_report(report, &r)?;
+    fuse::finish_status(&r)?;
+    Ok(r)
 }
 
 fn show(p: &Path) -> String {

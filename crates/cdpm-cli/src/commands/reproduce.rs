@@ -247,7 +247,10 @@ fn experiment(args: &ReproduceArgs) -> Result<Experiment, CliError> {
             "the simulated experiment has no ground-truth errors".into(),
         ));
     }
-    let svg = crate::figures::trajectory_svg(&fused)?;
+    let svg = crate::figures::trajectory_svg(
+        &fused,
+        "Figs. 7-8 reproduced: pose of the end-effector, ground truth and the three estimators",
+    )?;
     write(&args.out, "fig7_8_trajectory.svg", &svg)?;
     let mut sums = vec![[0.0f64; 4]; 3];
     let (mut beats_raw, mut beats_aligned) = (0, 0);

@@ -257,6 +257,18 @@ pub struct SimulateReport {
     pub dropped_joints: u64,
     pub topics: Vec<String>,
     pub duration_s: f64,
+    /// The constant sensor offsets drawn for this run, per cable, in the sense of the robot
+    /// file's `length_offset` / `theta_offset` / `phi_offset` (reading = model + offset): what
+    /// a calibration of the log should find, up to the backlash's mean.
+    pub offsets: SensorOffsets,
+}
+
+/// Constant offsets of the simulated sensors, per cable [m, rad].
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct SensorOffsets {
+    pub length: Vec<f64>,
+    pub theta: Vec<f64>,
+    pub phi: Vec<f64>,
 }
 
 fn quantise(v: f64, step: f64) -> f64 {
@@ -412,6 +424,11 @@ pub fn simulate(args: &SimulateArgs, robot: &DynRobot) -> Result<SimulateReport,
         dropped_joints: 0,
         topics,
         duration_s: duration,
+        offsets: SensorOffsets {
+            length: length_offset.clone(),
+            theta: theta_offset.clone(),
+            phi: phi_offset.clone(),
+        },
     };
     let dt_ns = 1e9 / args.rate;
     let mut prev_len: Option<Vec<f64>> = None;
