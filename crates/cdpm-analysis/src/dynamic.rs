@@ -113,7 +113,12 @@ trait RobotOps: Send + Sync {
     fn measure(&self, pose: &[f64], out: &mut [f64]) -> Result<(), CoreError>;
     fn jacobian_rows(&self, pose: &[f64], method: Method) -> Result<Rows, CoreError>;
     fn estimate(&self, input: &BatchInput, out: &mut BatchOutput);
-    fn filter(&self, input: &FilterInput, out: &mut FilterOutput) -> Result<(), CoreError>;
+    fn filter(
+        &self,
+        input: &FilterInput,
+        smoothed: bool,
+        out: &mut FilterOutput,
+    ) -> Result<(), CoreError>;
     fn closed_form(
         &self,
         lengths: Option<[f64; 2]>,
@@ -293,8 +298,13 @@ fn push_solved<const M: usize, const N: usize>(out: &mut BatchOutput, s: Solved<
 }
 
 impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
-    fn filter(&self, input: &FilterInput, out: &mut FilterOutput) -> Result<(), CoreError> {
-        crate::tracking::run(self, input, out)
+    fn filter(
+        &self,
+        input: &FilterInput,
+        smoothed: bool,
+        out: &mut FilterOutput,
+    ) -> Result<(), CoreError> {
+        crate::tracking::run(self, input, smoothed, out)
     }
 
     fn measure(&self, pose: &[f64], out: &mut [f64]) -> Result<(), CoreError> {
@@ -839,6 +849,18 @@ impl DynRobot {
     /// errors; per-sample refusals are recorded in the output. The description's sensor
     /// model is removed from the readings first, as in [`DynRobot::estimate`].
     pub fn filter(&self, input: &FilterInput) -> Result<FilterOutput, AnyError> {
+        self.track(input, false)
+    }
+
+    /// Run the tracking filter through a batch, then the fixed-interval smoother
+    /// backwards over it (docs/conventions.md §Tracking filter): each estimate given every
+    /// sample of its segment. Status, `used` and `rejected` are the filter's; the checks
+    /// are [`DynRobot::filter`]'s.
+    pub fn smooth(&self, input: &FilterInput) -> Result<FilterOutput, AnyError> {
+        self.track(input, true)
+    }
+
+    fn track(&self, input: &FilterInput, smoothed: bool) -> Result<FilterOutput, AnyError> {
         let s = input.samples;
         self.check_cable_arrays(s, [input.lengths, input.theta, input.phi])?;
         if input.times.len() != s {
@@ -862,7 +884,7 @@ impl DynRobot {
             input
         };
         let mut out = FilterOutput::default();
-        self.ops.filter(input, &mut out)?;
+        self.ops.filter(input, smoothed, &mut out)?;
         Ok(out)
     }
 

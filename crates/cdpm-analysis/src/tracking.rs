@@ -1,12 +1,15 @@
-//! The tracking filter over a batch of samples (docs/conventions.md §Tracking filter): the
-//! core's [`Filter`] run once through a log, with its estimates laid out as flat arrays for
-//! the front ends.
+//! The tracking filter and smoother over a batch of samples (docs/conventions.md §Tracking
+//! filter): the core's [`Filter`] run once through a log, optionally followed by the
+//! fixed-interval smoother, with the estimates laid out as flat arrays for the front ends.
+
+mod smooth;
 
 use cdpm_core::{CoreError, Filter, FilterOptions, FilterStatus, Measurement, Pose, Robot};
 
 use crate::dynamic::measurements_at;
 
-/// A batch for [`DynRobot::filter`](crate::DynRobot::filter). Arrays are row-major; NaN
+/// A batch for [`DynRobot::filter`](crate::DynRobot::filter) and
+/// [`DynRobot::smooth`](crate::DynRobot::smooth). Arrays are row-major; NaN
 /// marks a missing measurement of that sample.
 #[derive(Debug, Clone, Copy)]
 pub struct FilterInput<'a> {
@@ -25,7 +28,7 @@ pub struct FilterInput<'a> {
     pub options: FilterOptions<f64>,
 }
 
-/// The filter's estimate after each sample. A sample the filter refused (a time earlier
+/// The filter's estimate after each sample (the smoother's: given all samples). A sample the filter refused (a time earlier
 /// than the previous one, an impossible length) has NaN estimates, no status and its
 /// error in `errors`; the filter goes on from its state before that sample.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -55,10 +58,12 @@ impl FilterOutput {
     }
 }
 
-/// Run the filter over the batch (shapes checked by the caller).
+/// Run the filter over the batch (shapes checked by the caller), then the smoother
+/// backwards over it when `smoothed`.
 pub(crate) fn run<const M: usize, const N: usize>(
     robot: &Robot<f64, M, N>,
     input: &FilterInput,
+    smoothed: bool,
     out: &mut FilterOutput,
 ) -> Result<(), CoreError> {
     let x0 = nalgebra::SVector::<f64, N>::from_column_slice(&input.x0[..N]);
@@ -68,10 +73,17 @@ pub(crate) fn run<const M: usize, const N: usize>(
     out.poses.reserve(s * N);
     out.twists.reserve(s * N);
     out.covariance.reserve(s * 4 * N * N);
+    let mut kept = Vec::with_capacity(if smoothed { s } else { 0 });
     for k in 0..s {
         let z = measurements_at(robot, input.lengths, input.theta, input.phi, k);
         match filter.update(&z, input.times[k]) {
             Ok(r) => {
+                if smoothed {
+                    kept.push((r.status != FilterStatus::NoFix).then(|| smooth::Kept {
+                        pose: r.pose,
+                        prediction: filter.prediction().copied(),
+                    }));
+                }
                 out.poses.extend(robot.coordinates(&r.pose).iter());
                 out.twists.extend(r.twist.iter());
                 for i in 0..2 * N {
@@ -94,6 +106,9 @@ pub(crate) fn run<const M: usize, const N: usize>(
                 out.errors.push(None);
             }
             Err(e) => {
+                if smoothed {
+                    kept.push(None);
+                }
                 out.poses.extend(std::iter::repeat_n(f64::NAN, N));
                 out.twists.extend(std::iter::repeat_n(f64::NAN, N));
                 out.covariance
@@ -104,6 +119,9 @@ pub(crate) fn run<const M: usize, const N: usize>(
                 out.errors.push(Some(e));
             }
         }
+    }
+    if smoothed {
+        smooth::smooth(robot, &kept, out);
     }
     Ok(())
 }

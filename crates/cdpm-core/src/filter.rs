@@ -132,6 +132,26 @@ pub struct FilterReport<T: RealField + Copy, const M: usize, const N: usize> {
     pub lost_run: usize,
 }
 
+/// The prediction that an update corrected (conventions: Tracking filter), for a smoother
+/// run over the reports afterwards: the prior at the sample's time and the error-state
+/// transition `[[A, B], [0, 1]]` that carried the previous sample's posterior error
+/// (pose, twist) to it, linearised at that posterior.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prediction<T: RealField + Copy, const N: usize> {
+    /// The sample's time, seconds.
+    pub time: T,
+    pub pose: Pose<T>,
+    pub twist: SVector<T, N>,
+    pub pose_covariance: SMatrix<T, N, N>,
+    pub twist_covariance: SMatrix<T, N, N>,
+    /// Cross-covariance: rows pose, columns twist.
+    pub cross_covariance: SMatrix<T, N, N>,
+    /// `A`: the previous pose error's part in the predicted pose error.
+    pub pose_transition: SMatrix<T, N, N>,
+    /// `B`: the previous twist error's part in the predicted pose error.
+    pub twist_transition: SMatrix<T, N, N>,
+}
+
 /// The filter's state between samples.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct State<T: RealField + Copy, const N: usize> {
@@ -166,6 +186,7 @@ pub struct Filter<T: RealField + Copy, const M: usize, const N: usize> {
     start: Pose<T>,
     state: Option<State<T, N>>,
     lost_run: usize,
+    prediction: Option<Prediction<T, N>>,
 }
 
 impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
@@ -200,6 +221,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
             start,
             state: None,
             lost_run: 0,
+            prediction: None,
         })
     }
 
@@ -211,6 +233,13 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
         &self.options
     }
 
+    /// The prediction that the last [`Filter::update`] corrected; `None` when that update
+    /// started or restarted the filter, found no fix, or returned an error (a smoother
+    /// starts a new segment there).
+    pub fn prediction(&self) -> Option<&Prediction<T, N>> {
+        self.prediction.as_ref()
+    }
+
     /// Forget the state: the next sample starts the filter again from a fused solve begun
     /// at `start`.
     pub fn reset(&mut self, start: Pose<T>) -> Result<()> {
@@ -220,6 +249,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
         self.start = start;
         self.state = None;
         self.lost_run = 0;
+        self.prediction = None;
         Ok(())
     }
 
@@ -231,6 +261,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
     /// [`CoreError::DegenerateGeometry`] for a cable in use on degenerate geometry at the
     /// predicted pose.
     pub fn update(&mut self, z: &Measurements<T, M>, t: T) -> Result<FilterReport<T, M, N>> {
+        self.prediction = None;
         if !t.is_finite() || self.state.is_some_and(|s| t < s.time) {
             return Err(CoreError::InvalidTime);
         }
@@ -241,7 +272,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
             let start = self.start;
             return Ok(self.initialise(&zc, t, &start, FilterStatus::Initialised));
         };
-        let prior = self.predict(&state, t);
+        let (prior, f) = self.predict(&state, t);
         let step = self.correct(&prior, &zc)?;
         let lost = step.posterior.is_none() || 2 * step.rejected_count > step.in_use;
         self.lost_run = if lost { self.lost_run + 1 } else { 0 };
@@ -255,6 +286,16 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
         // falls back to the prediction, flagged as a lost sample.
         let post = step.posterior.unwrap_or(prior);
         self.state = Some(post);
+        self.prediction = Some(Prediction {
+            time: t,
+            pose: prior.pose,
+            twist: prior.twist,
+            pose_covariance: prior.pp,
+            twist_covariance: prior.vv,
+            cross_covariance: prior.pv,
+            pose_transition: f.a,
+            twist_transition: f.b,
+        });
         Ok(self.report(FilterStatus::Tracking, &post, &step))
     }
 

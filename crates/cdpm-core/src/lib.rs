@@ -59,7 +59,7 @@ pub use error::{CoreError, Degeneracy, Measurement, PlatformSensor, Result};
 pub use euler::{euler_rate_map, euler_zyx_to_rotation, rotation_to_euler_zyx};
 pub use filter::{
     DEFAULT_ANGULAR_ACCELERATION, DEFAULT_GATE_PROBABILITY, DEFAULT_LINEAR_ACCELERATION, Filter,
-    FilterOptions, FilterReport, FilterStatus, ProcessNoise,
+    FilterOptions, FilterReport, FilterStatus, Prediction, ProcessNoise,
 };
 pub use jacobian::Jacobian;
 pub use kinematics::{CableGeometry, wrap_angle};

@@ -235,6 +235,41 @@ impl<T: RealField + Copy> Pose<T> {
         )
     }
 
+    /// The increment `δ` in the model's `N` twist coordinates that carries this pose to
+    /// `other` (`self.retract_model(δ) ≈ other`): the position difference and, for rigid
+    /// bodies, the rotation vector of `Q_other Q_selfᵀ` (the inverse of
+    /// [`Pose::retract_model`]). [`CoreError::ModelMismatch`] when `N` is not the model's.
+    pub fn local_model<const N: usize>(
+        &self,
+        model: PoseModel,
+        other: &Pose<T>,
+    ) -> Result<SVector<T, N>> {
+        if N != model.dof() {
+            return Err(CoreError::ModelMismatch {
+                dof: model.dof(),
+                n: N,
+            });
+        }
+        Ok(self.local_model_unchecked(model, other))
+    }
+
+    /// [`Pose::local_model`] for an `N` known to be the model's.
+    pub(crate) fn local_model_unchecked<const N: usize>(
+        &self,
+        model: PoseModel,
+        other: &Pose<T>,
+    ) -> SVector<T, N> {
+        let dp = other.position - self.position;
+        let dw = if model.is_point() {
+            Vector3::zeros()
+        } else {
+            (other.orientation * self.orientation.inverse()).scaled_axis()
+        };
+        let t = [dp.x, dp.y, dp.z, dw.x, dw.y, dw.z];
+        let idx = model.twist_indices();
+        SVector::<T, N>::from_fn(|k, _| t[idx[k]])
+    }
+
     /// True when every coordinate is finite.
     pub fn is_finite(&self) -> bool {
         self.position.iter().all(|v| v.is_finite())

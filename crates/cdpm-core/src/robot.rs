@@ -421,6 +421,12 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         pose.retract_model_unchecked(self.model, delta)
     }
 
+    /// The increment in the model's `N` twist coordinates from `pose` to `other`, the
+    /// inverse of [`Robot::retract`] ([`Pose::local_model`]).
+    pub fn local(&self, pose: &Pose<T>, other: &Pose<T>) -> SVector<T, N> {
+        pose.local_model_unchecked(self.model, other)
+    }
+
     /// The same robot in another scalar type (e.g. `f32` for a microcontroller), checked
     /// again: geometry or σ that the narrower type cannot represent are an error.
     pub fn cast<U: RealField + Copy>(&self) -> Result<Robot<U, M, N>> {

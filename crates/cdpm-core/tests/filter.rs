@@ -2,10 +2,10 @@
 //! fusion with a bound from the steady-state theory of the constant-velocity Kalman filter,
 //! dropouts, outliers, re-initialisation, f32, and typed errors.
 
-use cdpm_core::nalgebra::{SVector, UnitQuaternion, Vector3};
+use cdpm_core::nalgebra::{SMatrix, SVector, UnitQuaternion, Vector3};
 use cdpm_core::{
-    CoreError, Filter, FilterOptions, FilterStatus, Measurement, Measurements, Method, Pose, Robot,
-    SolverOptions, catalog,
+    CoreError, Filter, FilterOptions, FilterStatus, Measurement, Measurements, Method, Pose,
+    PoseModel, Robot, SolverOptions, catalog,
 };
 
 /// xorshift64* and Box–Muller: reproducible Gaussian noise without a dependency.
@@ -442,4 +442,57 @@ fn bad_inputs_are_typed_errors() {
     assert_eq!(r.status, FilterStatus::Tracking);
     assert!((r.pose.position - start.position).norm() < 1e-9);
     let _: SVector<f64, 2> = r.twist;
+}
+
+#[test]
+fn local_inverts_retract_in_every_model() {
+    let base = Pose::new(
+        Vector3::new(0.1, -0.2, 1.3),
+        UnitQuaternion::from_euler_angles(0.3, -0.2, 2.9),
+    );
+    let d6 = SVector::<f64, 6>::new(0.3, -0.2, 0.1, 0.8, -0.5, 1.2);
+    let back: SVector<f64, 6> = base
+        .local_model(
+            PoseModel::SpatialRigid,
+            &base.retract_model(PoseModel::SpatialRigid, &d6).unwrap(),
+        )
+        .unwrap();
+    assert!((back - d6).norm() < 1e-12, "{back}");
+    let planar = Pose::new(
+        Vector3::new(0.1, -0.2, 0.0),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 3.0),
+    );
+    // A turn across ±π: the increment is the short way round.
+    let d3 = SVector::<f64, 3>::new(0.2, 0.1, 0.4);
+    let moved = planar.retract_model(PoseModel::PlanarRigid, &d3).unwrap();
+    let back: SVector<f64, 3> = planar.local_model(PoseModel::PlanarRigid, &moved).unwrap();
+    assert!((back - d3).norm() < 1e-12, "{back}");
+    assert_eq!(
+        planar
+            .local_model::<2>(PoseModel::PlanarRigid, &moved)
+            .err(),
+        Some(CoreError::ModelMismatch { dof: 3, n: 2 })
+    );
+}
+
+#[test]
+fn the_prediction_is_kept_for_tracking_updates_only() {
+    let robot = catalog::paper_planar::<f64>(1.0).unwrap();
+    let start = Pose::from_position(Vector3::new(0.5, -0.5, 0.0));
+    let mut f = Filter::new(robot, FilterOptions::default(), start).unwrap();
+    let z = robot.measure(&start).unwrap();
+    f.update(&z, 0.0).unwrap();
+    assert!(f.prediction().is_none(), "initialised");
+    let post = f.update(&z, 0.01).unwrap();
+    let p = *f.prediction().unwrap();
+    // The prior covariance exceeds the posterior's: the sample added information.
+    assert!(p.pose_covariance[(0, 0)] > post.pose_covariance[(0, 0)]);
+    assert_eq!(p.time, 0.01);
+    assert_eq!(p.twist_transition, SMatrix::<f64, 2, 2>::identity() * 0.01);
+    assert!(f.update(&z, 0.005).is_err());
+    assert!(f.prediction().is_none(), "refused");
+    f.update(&z, 0.01).unwrap();
+    // Equal times: no motion, no process noise.
+    let p = *f.prediction().unwrap();
+    assert_eq!(p.twist_transition, SMatrix::<f64, 2, 2>::zeros());
 }

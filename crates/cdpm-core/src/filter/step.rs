@@ -116,10 +116,15 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
     /// The constant-velocity prediction of `s` to time `t`: `x ← x ⊕ v dt`, `P ← F P Fᵀ + Q`
     /// with white-noise acceleration of density `σ² · 1 s` per coordinate:
     /// `Q = q [[dt³/3, dt²/2], [dt²/2, dt]]`.
-    pub(crate) fn predict(&self, s: &State<T, N>, t: T) -> State<T, N> {
+    /// Also returns the transition it used (`A = 1`, `B = 0` for a step of zero length).
+    pub(crate) fn predict(&self, s: &State<T, N>, t: T) -> (State<T, N>, Transition<T, N>) {
         let dt = t - s.time;
         if dt <= T::zero() {
-            return State { time: t, ..*s };
+            let f = Transition {
+                a: SMatrix::identity(),
+                b: SMatrix::zeros(),
+            };
+            return (State { time: t, ..*s }, f);
         }
         let f = self.transition(&s.twist, dt);
         let (a, b) = (f.a, f.b);
@@ -140,14 +145,15 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
             pv[(k, k)] += q * dt * dt / two;
             vv[(k, k)] += q * dt;
         }
-        State {
+        let prior = State {
             time: t,
             pose: self.robot.retract(&s.pose, &(s.twist * dt)),
             twist: s.twist,
             pp: symmetric(&pp),
             pv,
             vv,
-        }
+        };
+        (prior, f)
     }
 
     /// Gate the sample's measurements against the prediction and fold the accepted ones in.

@@ -1,0 +1,202 @@
+//! Simulated 1 kHz logs for the tracking filter and smoother: a smooth motion, the robot's
+//! measurements with Gaussian noise at its σ, dropouts, and the three estimators' position
+//! errors against the truth.
+
+#![allow(dead_code)]
+
+use cdpm_analysis::{BatchInput, DynRobot, FilterInput, RobotDescription};
+use cdpm_core::nalgebra::{UnitQuaternion, Vector3};
+use cdpm_core::{FilterOptions, Method, Pose, PoseModel, SolverOptions};
+
+pub const COGIRO: &str = include_str!("../../../cdpm-cli/robots/cogiro.toml");
+pub const PAPER: &str = include_str!("../../../cdpm-cli/robots/paper_planar.toml");
+
+pub fn robot(text: &str) -> DynRobot {
+    DynRobot::new(RobotDescription::from_toml_str(text, "robot").unwrap()).unwrap()
+}
+
+/// xorshift64* and Box–Muller: reproducible Gaussian noise without a dependency.
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        ((self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    pub fn normal(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    }
+}
+
+/// A motion: position and rotation vector as functions of time, in a pose model.
+pub trait Motion {
+    fn pose(&self, t: f64) -> Pose<f64>;
+}
+
+/// `p0 + v0 t + a t²/2`, turning about a fixed axis by `w0 t + α t²/2`.
+pub struct Parabola {
+    pub p0: Vector3<f64>,
+    pub v0: Vector3<f64>,
+    pub a: Vector3<f64>,
+    pub q0: UnitQuaternion<f64>,
+    pub axis: Vector3<f64>,
+    pub w0: f64,
+    pub alpha: f64,
+}
+
+impl Motion for Parabola {
+    fn pose(&self, t: f64) -> Pose<f64> {
+        let turn = self.axis * (self.w0 * t + 0.5 * self.alpha * t * t);
+        Pose::new(
+            self.p0 + self.v0 * t + self.a * (0.5 * t * t),
+            UnitQuaternion::from_scaled_axis(turn) * self.q0,
+        )
+    }
+}
+
+/// Sinusoids: position `c + A sin(2π f t + φ)` per axis, rotation vector `R sin(2π g t)`
+/// per axis: peak accelerations `A (2π f)²` and `R (2π g)²`.
+pub struct Sway {
+    pub centre: Vector3<f64>,
+    pub amplitude: Vector3<f64>,
+    pub frequency: Vector3<f64>,
+    pub phase: Vector3<f64>,
+    pub turn: Vector3<f64>,
+    pub turn_frequency: f64,
+}
+
+impl Motion for Sway {
+    fn pose(&self, t: f64) -> Pose<f64> {
+        let tau = 2.0 * std::f64::consts::PI;
+        let p = Vector3::from_fn(|k, _| {
+            self.centre[k] + self.amplitude[k] * (tau * self.frequency[k] * t + self.phase[k]).sin()
+        });
+        let w = self.turn * (tau * self.turn_frequency * t).sin();
+        Pose::new(p, UnitQuaternion::from_scaled_axis(w))
+    }
+}
+
+pub fn coordinates(model: PoseModel, pose: &Pose<f64>) -> Vec<f64> {
+    let v = pose.coordinates::<6>(PoseModel::SpatialRigid).unwrap();
+    match model {
+        PoseModel::PlanarPoint => vec![v[0], v[1]],
+        PoseModel::SpatialPoint => vec![v[0], v[1], v[2]],
+        PoseModel::PlanarRigid => vec![v[0], v[1], v[5]],
+        PoseModel::SpatialRigid => v.iter().copied().collect(),
+    }
+}
+
+/// A simulated log: `S × M` arrays (NaN where a reading dropped out), times, the truth.
+pub struct Log {
+    pub samples: usize,
+    pub lengths: Vec<f64>,
+    pub theta: Option<Vec<f64>>,
+    pub phi: Vec<f64>,
+    pub times: Vec<f64>,
+    pub truth: Vec<Vec<f64>>,
+}
+
+/// Dropouts: each reading is lost with probability `p_drop`, and every sample in `gap`
+/// carries nothing.
+pub struct Dropouts {
+    pub p_drop: f64,
+    pub gap: std::ops::Range<usize>,
+}
+
+pub fn simulate(
+    robot: &DynRobot,
+    motion: &dyn Motion,
+    samples: usize,
+    period: f64,
+    drop: &Dropouts,
+    seed: u64,
+) -> Log {
+    let d = robot.description();
+    let m = robot.cables();
+    let planar = robot.model().is_planar();
+    let mut rng = Rng(seed);
+    let mut log = Log {
+        samples,
+        lengths: Vec::with_capacity(samples * m),
+        theta: (!planar).then(|| Vec::with_capacity(samples * m)),
+        phi: Vec::with_capacity(samples * m),
+        times: Vec::with_capacity(samples),
+        truth: Vec::with_capacity(samples),
+    };
+    for k in 0..samples {
+        let t = k as f64 * period;
+        let x = coordinates(robot.model(), &motion.pose(t));
+        let h = robot.measure(&x).unwrap();
+        let gap = drop.gap.contains(&k);
+        for i in 0..m {
+            let noisy = |v: f64, s: f64, rng: &mut Rng| {
+                let lost = gap || rng.uniform() < drop.p_drop;
+                if lost { f64::NAN } else { v + s * rng.normal() }
+            };
+            log.lengths.push(noisy(h[3 * i], d.sigma_length, &mut rng));
+            if let Some(th) = log.theta.as_mut() {
+                th.push(noisy(h[3 * i + 1], d.sigma_angle, &mut rng));
+            }
+            log.phi.push(noisy(h[3 * i + 2], d.sigma_angle, &mut rng));
+        }
+        log.times.push(t);
+        log.truth.push(x);
+    }
+    log
+}
+
+impl Log {
+    pub fn filter_input<'a>(&'a self, options: FilterOptions<f64>) -> FilterInput<'a> {
+        FilterInput {
+            samples: self.samples,
+            lengths: Some(&self.lengths),
+            theta: self.theta.as_deref(),
+            phi: Some(&self.phi),
+            times: &self.times,
+            x0: &self.truth[0],
+            options,
+        }
+    }
+
+    /// Per-sample fusion, warm-started from the previous estimate (NaN where it failed).
+    pub fn fused(&self, robot: &DynRobot) -> Vec<f64> {
+        let input = BatchInput {
+            samples: self.samples,
+            lengths: Some(&self.lengths),
+            theta: self.theta.as_deref(),
+            phi: Some(&self.phi),
+            x0: &self.truth[0],
+            warm_start: true,
+            method: Method::Fusion,
+            options: SolverOptions::default(),
+        };
+        robot.estimate(&input).unwrap().poses
+    }
+
+    /// Rms position error of `poses` (`S × N`) over the samples in `range`, and how many
+    /// had no estimate (NaN; left out of the rms).
+    pub fn position_rms(
+        &self,
+        poses: &[f64],
+        dof: usize,
+        dims: usize,
+        range: std::ops::Range<usize>,
+    ) -> (f64, usize) {
+        let (mut sum, mut n, mut missing) = (0.0, 0, 0);
+        for k in range {
+            let e: f64 = (0..dims)
+                .map(|c| (poses[k * dof + c] - self.truth[k][c]).powi(2))
+                .sum();
+            if e.is_finite() {
+                sum += e;
+                n += 1;
+            } else {
+                missing += 1;
+            }
+        }
+        ((sum / n as f64).sqrt(), missing)
+    }
+}
