@@ -1,7 +1,9 @@
 //! `Robot.estimate` and `Robot.closed_form`: batch calls that convert the arrays once,
 //! release the GIL, and let `DynRobot` loop over the samples.
 
-use cdpm_analysis::{BatchInput, BatchOutput};
+use std::borrow::Cow;
+
+use cdpm_analysis::{BatchInput, BatchOutput, DynRobot};
 use cdpm_core::{CoreError, Method, PoseModel, SolverOptions, Termination, cost_fits};
 use pyo3::prelude::*;
 
@@ -113,7 +115,7 @@ impl Estimate {
 }
 
 /// What to do with samples that cannot be solved.
-fn raises(on_error: &str) -> Result<bool> {
+pub(crate) fn raises(on_error: &str) -> Result<bool> {
     match on_error {
         "raise" => Ok(true),
         "nan" => Ok(false),
@@ -132,7 +134,66 @@ pub(crate) struct Samples {
     pub phi: Option<Vec<f64>>,
 }
 
+/// The measurement arguments every estimator takes (`estimate`, `filter`, `smooth`),
+/// converted once: the method, the sample arrays, and the robot with `sigma_length` /
+/// `sigma_angle` in place of its file's σ.
+pub(crate) struct MeasurementArgs<'a> {
+    pub method: Method,
+    pub samples: Samples,
+    pub robot: Cow<'a, DynRobot>,
+    /// Which arrays were given, for error messages ("lengths, angles").
+    pub names: &'static str,
+}
+
 impl Robot {
+    pub(crate) fn measurement_args(
+        &self,
+        lengths: Option<&Bound<'_, PyAny>>,
+        angles: Option<&Bound<'_, PyAny>>,
+        method: &str,
+        sigma_length: Option<f64>,
+        sigma_angle: Option<f64>,
+    ) -> PyResult<MeasurementArgs<'_>> {
+        let method = parse_method(method)?;
+        let lengths = lengths.filter(|o| !o.is_none());
+        let angles = angles.filter(|o| !o.is_none());
+        match method {
+            Method::Lengths if lengths.is_none() => {
+                return Err(Error::value("lengths: method='lengths' needs lengths").into());
+            }
+            Method::Angles if angles.is_none() => {
+                return Err(Error::value("angles: method='angles' needs angles").into());
+            }
+            _ => {}
+        }
+        let samples = self.samples(lengths, angles)?;
+        let robot = if sigma_length.is_some() || sigma_angle.is_some() {
+            for (name, v) in [("sigma_length", sigma_length), ("sigma_angle", sigma_angle)] {
+                if let Some(v) = v {
+                    require_positive(v, name)?;
+                }
+            }
+            Cow::Owned(
+                self.inner
+                    .with_sigmas(sigma_length, sigma_angle)
+                    .map_err(|e| Error::value(e.to_string()))?,
+            )
+        } else {
+            Cow::Borrowed(&self.inner)
+        };
+        let names = match (lengths.is_some(), angles.is_some()) {
+            (true, true) => "lengths, angles",
+            (true, false) => "lengths",
+            _ => "angles",
+        };
+        Ok(MeasurementArgs {
+            method,
+            samples,
+            robot,
+            names,
+        })
+    }
+
     pub(crate) fn samples(
         &self,
         lengths: Option<&Bound<'_, PyAny>>,
@@ -258,20 +319,9 @@ impl Robot {
         warm_start: bool,
         on_error: &str,
     ) -> PyResult<Estimate> {
-        let method_name = parse_method(method)?;
         let raise = raises(on_error)?;
-        let lengths = lengths.filter(|o| !o.is_none());
-        let angles = angles.filter(|o| !o.is_none());
-        match method_name {
-            Method::Lengths if lengths.is_none() => {
-                return Err(Error::value("lengths: method='lengths' needs lengths").into());
-            }
-            Method::Angles if angles.is_none() => {
-                return Err(Error::value("angles: method='angles' needs angles").into());
-            }
-            _ => {}
-        }
-        let s = self.samples(lengths, angles)?;
+        let args = self.measurement_args(lengths, angles, method, sigma_length, sigma_angle)?;
+        let (method_name, s) = (args.method, &args.samples);
         let x0 = self.start(x0, s.n)?;
         let defaults = SolverOptions::<f64>::default();
         let mut options = defaults;
@@ -289,21 +339,7 @@ impl Robot {
                 *slot = v;
             }
         }
-        let reweighted;
-        let robot = if sigma_length.is_some() || sigma_angle.is_some() {
-            for (name, v) in [("sigma_length", sigma_length), ("sigma_angle", sigma_angle)] {
-                if let Some(v) = v {
-                    require_positive(v, name)?;
-                }
-            }
-            reweighted = self
-                .inner
-                .with_sigmas(sigma_length, sigma_angle)
-                .map_err(|e| Error::value(e.to_string()))?;
-            &reweighted
-        } else {
-            &self.inner
-        };
+        let robot = args.robot.as_ref();
         let input = BatchInput {
             samples: s.n,
             lengths: s.lengths.as_deref(),
@@ -316,12 +352,7 @@ impl Robot {
         };
         let out: BatchOutput = py.detach(|| robot.estimate(&input)).map_err(Error::from)?;
         if let Some((k, e)) = out.first_error().filter(|_| raise) {
-            let names = match (lengths.is_some(), angles.is_some()) {
-                (true, true) => "lengths, angles",
-                (true, false) => "lengths",
-                _ => "angles",
-            };
-            return Err(Error::core(e, &sample_context(names, k, s.single)).into());
+            return Err(Error::core(e, &sample_context(args.names, k, s.single)).into());
         }
         let dof = self.inner.dof();
         let with = |item: &[usize]| batch_shape(s.n, s.single, item);

@@ -451,6 +451,48 @@ impl Robot {
             gate_probability,
             reinit_after,
             on_error,
+            false,
+        )
+    }
+
+    /// The fixed-interval smoother (docs/conventions.md §Tracking filter): `filter` run
+    /// forwards, then one Rauch–Tung–Striebel pass backwards over its linearisations, so
+    /// each estimate uses every sample of its segment (a re-initialisation starts a new
+    /// one). Same arguments and result as `filter`; `status`, `used` and `rejected` are the
+    /// filter's.
+    #[pyo3(signature = (lengths=None, angles=None, *, times, x0=None, method="fusion", sigma_length=None, sigma_angle=None, process_noise=None, gate_probability=Some(0.9999), reinit_after=5, on_error="raise"),
+        // pyo3 renders the `Some(0.9999)` default as `...`; say the value.
+        text_signature = "(self, /, lengths=None, angles=None, *, times, x0=None, method='fusion', sigma_length=None, sigma_angle=None, process_noise=None, gate_probability=0.9999, reinit_after=5, on_error='raise')")]
+    #[allow(clippy::too_many_arguments)]
+    fn smooth<'py>(
+        &self,
+        py: Python<'py>,
+        lengths: Option<&Bound<'py, PyAny>>,
+        angles: Option<&Bound<'py, PyAny>>,
+        times: &Bound<'py, PyAny>,
+        x0: Option<&Bound<'py, PyAny>>,
+        method: &str,
+        sigma_length: Option<f64>,
+        sigma_angle: Option<f64>,
+        process_noise: Option<&Bound<'py, PyAny>>,
+        gate_probability: Option<f64>,
+        reinit_after: usize,
+        on_error: &str,
+    ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        self.filter_impl(
+            py,
+            lengths,
+            angles,
+            times,
+            x0,
+            method,
+            sigma_length,
+            sigma_angle,
+            process_noise,
+            gate_probability,
+            reinit_after,
+            on_error,
+            true,
         )
     }
 

@@ -1,14 +1,15 @@
-//! `Robot.filter`: the tracking filter through a batch (docs/conventions.md §Tracking
-//! filter), arrays converted once and the GIL released while `DynRobot` runs it.
+//! `Robot.filter` and `Robot.smooth`: the tracking filter (and the smoother after it)
+//! through a batch (docs/conventions.md §Tracking filter), arrays converted once by the
+//! estimators' shared conversion and the GIL released while `DynRobot` runs it.
 
 use cdpm_analysis::{FilterInput, FilterOutput};
-use cdpm_core::{FilterOptions, Method, ProcessNoise};
+use cdpm_core::{FilterOptions, ProcessNoise};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arrays::{batch_shape, read, require_finite, require_positive, to_numpy, to_numpy_of};
-use crate::describe::parse_method;
-use crate::errors::{Error, Result};
+use crate::errors::Error;
+use crate::estimate::raises;
 use crate::robot::Robot;
 
 /// `process_noise`: one σ for both, or `(linear m/s², angular rad/s²)`.
@@ -31,16 +32,6 @@ fn process_noise(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<ProcessNoise
     Ok(Some(ProcessNoise { linear, angular }))
 }
 
-fn raises(on_error: &str) -> Result<bool> {
-    match on_error {
-        "raise" => Ok(true),
-        "nan" => Ok(false),
-        _ => Err(Error::value(format!(
-            "on_error: expected 'raise' or 'nan', got {on_error:?}"
-        ))),
-    }
-}
-
 impl Robot {
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn filter_impl<'py>(
@@ -57,21 +48,11 @@ impl Robot {
         gate_probability: Option<f64>,
         reinit_after: usize,
         on_error: &str,
+        smoothed: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let method_name = parse_method(method)?;
         let raise = raises(on_error)?;
-        let lengths = lengths.filter(|o| !o.is_none());
-        let angles = angles.filter(|o| !o.is_none());
-        match method_name {
-            Method::Lengths if lengths.is_none() => {
-                return Err(Error::value("lengths: method='lengths' needs lengths").into());
-            }
-            Method::Angles if angles.is_none() => {
-                return Err(Error::value("angles: method='angles' needs angles").into());
-            }
-            _ => {}
-        }
-        let s = self.samples(lengths, angles)?;
+        let args = self.measurement_args(lengths, angles, method, sigma_length, sigma_angle)?;
+        let s = &args.samples;
         let t = read(times, "times")?;
         if t.data.len() != s.n || t.shape.len() > 1 {
             return Err(Error::shape(format!(
@@ -85,7 +66,7 @@ impl Robot {
         require_finite(&t, "times")?;
         let x0 = self.start(x0, 1)?;
         let mut options = FilterOptions::<f64> {
-            method: method_name,
+            method: args.method,
             gate_probability,
             reinit_after,
             ..Default::default()
@@ -99,21 +80,6 @@ impl Robot {
         if reinit_after == 0 {
             return Err(Error::value("reinit_after: must be at least 1").into());
         }
-        let reweighted;
-        let robot = if sigma_length.is_some() || sigma_angle.is_some() {
-            for (name, v) in [("sigma_length", sigma_length), ("sigma_angle", sigma_angle)] {
-                if let Some(v) = v {
-                    require_positive(v, name)?;
-                }
-            }
-            reweighted = self
-                .inner
-                .with_sigmas(sigma_length, sigma_angle)
-                .map_err(|e| Error::value(e.to_string()))?;
-            &reweighted
-        } else {
-            &self.inner
-        };
         let input = FilterInput {
             samples: s.n,
             lengths: s.lengths.as_deref(),
@@ -123,9 +89,13 @@ impl Robot {
             x0: &x0,
             options,
         };
-        let out: FilterOutput = py
-            .detach(|| robot.filter(&input))
-            .map_err(|e| Error::any(e, "filter"))?;
+        let robot = args.robot.as_ref();
+        let (out, name): (_, &str) = if smoothed {
+            (py.detach(|| robot.smooth(&input)), "smooth")
+        } else {
+            (py.detach(|| robot.filter(&input)), "filter")
+        };
+        let out: FilterOutput = out.map_err(|e| Error::any(e, name))?;
         if let Some((k, e)) = out.first_error().filter(|_| raise) {
             let at = if s.single {
                 "sample".to_string()

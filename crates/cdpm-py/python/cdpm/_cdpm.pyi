@@ -212,6 +212,24 @@ class Robot:
         ``velocities`` (N, dof), ``covariances`` (N, 2 dof, 2 dof) of [pose error; velocity],
         ``rejected`` (N, M, 3) bool [length, theta, phi], ``used`` (N,) int64, ``status`` and
         ``errors`` (lists of N)."""
+    def smooth(
+        self,
+        lengths: Optional[_ArrayLike] = None,
+        angles: Optional[_ArrayLike] = None,
+        *,
+        times: _ArrayLike,
+        x0: Optional[_ArrayLike] = None,
+        method: _Method = "fusion",
+        sigma_length: Optional[float] = None,
+        sigma_angle: Optional[float] = None,
+        process_noise: Union[None, float, tuple[float, float]] = None,
+        gate_probability: Optional[float] = 0.9999,
+        reinit_after: int = 5,
+        on_error: _OnError = "raise",
+    ) -> dict[str, Any]:
+        """Fixed-interval smoother (docs/conventions.md, Tracking filter): ``filter`` forwards,
+        then one Rauch–Tung–Striebel pass backwards; the same arguments and dict as ``filter``,
+        each estimate given every sample of its segment."""
     def closed_form(
         self,
         lengths: Optional[_ArrayLike] = None,
