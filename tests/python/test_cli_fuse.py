@@ -15,6 +15,7 @@ from mcap_ros2.decoder import DecoderFactory
 from mcap_ros2.writer import Writer as Ros2Writer
 
 import cdpm
+import foxglove_msgs
 from conftest import (
     PLANAR_JOINTS, REPO, T0, joint_state, planar_measure, planar_pose_stamped, planar_robot_toml,
     register_msgdefs,
@@ -66,6 +67,8 @@ def read_all(path):
         for schema, channel, message in reader.iter_messages(log_time_order=True):
             if channel.message_encoding == "cdr":
                 decoded = factory.decoder_for(channel.message_encoding, schema)(message.data)
+            elif channel.message_encoding == "protobuf":
+                decoded = foxglove_msgs.decode(schema, channel, message.data)
             else:
                 decoded = json.loads(message.data)
             out.setdefault(channel.topic, []).append((schema, channel, message, decoded))
@@ -142,8 +145,16 @@ def test_fuse_official_bag(run_cdpm, robot, tmp_path):
             assert msg.header.frame_id == "world"
             assert len(msg.pose.covariance) == 36 and msg.pose.covariance[0] > 0
         fox = by_topic[f"/cdpm/{est}/foxglove"]
-        assert fox[0][0].name == "foxglove.PoseInFrame" and fox[0][0].encoding == "jsonschema"
-        assert set(fox[0][3]) == {"timestamp", "frame_id", "pose"}
+        assert fox[0][0].name == "foxglove.PoseInFrame"
+        foxglove_msgs.check_schema(fox[0][0], fox[0][1])
+        # The same pose as the ROS 2 message of the same sample.
+        assert len(fox) == len(poses)
+        for (_, _, _, ros), (_, _, _, f) in zip(poses[:: 37], fox[:: 37]):
+            assert foxglove_msgs.stamp_ns(f.timestamp) == stamp_ns(ros)
+            assert f.frame_id == "world"
+            assert f.pose.position.x == ros.pose.pose.position.x
+            assert f.pose.position.y == ros.pose.pose.position.y
+            assert f.pose.orientation.w == ros.pose.pose.orientation.w
     diag = by_topic["/cdpm/diagnostics"]
     assert len(diag) == 300
     assert diag[0][3]["fusion"]["converged"] is True

@@ -1,4 +1,4 @@
-"""What cdpm writes (CDR + ros2msg schema text, foxglove.PoseInFrame JSON), decoded by the
+"""What cdpm writes (CDR + ros2msg schema text, foxglove.PoseInFrame protobuf), decoded by the
 official readers: `mcap` and `mcap_ros2.decoder`."""
 
 import json
@@ -8,6 +8,8 @@ import subprocess
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+
+import foxglove_msgs
 
 T0 = 1_700_000_000_000_000_000
 
@@ -88,21 +90,20 @@ def test_schema_text_layout(fixture_file):
     assert text.count("MSG: ") == 6
 
 
-def test_pose_in_frame_json(fixture_file):
+def test_pose_in_frame_protobuf(fixture_file):
     _, by_topic = messages(fixture_file)
-    for k, (schema, channel, message, _) in enumerate(by_topic["/cdpm/pose_foxglove"]):
+    fox = by_topic["/cdpm/pose_foxglove"]
+    assert len(fox) == 10
+    for k, (schema, channel, message, _) in enumerate(fox):
         assert schema.name == "foxglove.PoseInFrame"
-        assert schema.encoding == "jsonschema"
-        assert channel.message_encoding == "json"
-        js = json.loads(schema.data)
-        assert js["title"] == "foxglove.PoseInFrame"
-        assert set(js["properties"]) == {"timestamp", "frame_id", "pose"}
-        msg = json.loads(message.data)
-        assert msg["timestamp"] == {"sec": T0 // 10**9, "nsec": k * 10_000_000}
-        assert msg["frame_id"] == "world"
-        p = msg["pose"]["position"]
-        assert (p["x"], p["y"], p["z"]) == pytest.approx((k, 2 * k, 3 * k))
-        assert msg["pose"]["orientation"]["w"] == pytest.approx(math.cos(k / 20))
+        foxglove_msgs.check_schema(schema, channel)
+        msg = foxglove_msgs.decode(schema, channel, message.data)
+        assert foxglove_msgs.stamp_ns(msg.timestamp) == T0 + k * 10_000_000
+        assert msg.frame_id == "world"
+        p = msg.pose.position
+        assert (p.x, p.y, p.z) == pytest.approx((k, 2 * k, 3 * k))
+        assert msg.pose.orientation.z == pytest.approx(math.sin(k / 20))
+        assert msg.pose.orientation.w == pytest.approx(math.cos(k / 20))
 
 
 def test_cdpm_info_reads_its_own_output(fixture_file, run_cdpm):

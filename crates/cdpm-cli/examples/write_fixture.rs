@@ -9,7 +9,8 @@
 //!   `(0, 0, sin(k/20), cos(k/20))`, frame `world`.
 //! - `/cdpm/pose` (geometry_msgs/msg/PoseWithCovarianceStamped): same pose, covariance
 //!   `c[i] = i + k / 10`.
-//! - `/cdpm/pose_foxglove` (foxglove.PoseInFrame, JSON): same pose.
+//! - `/cdpm/pose_foxglove` (foxglove.PoseInFrame, protobuf, from the Foxglove SDK):
+//!   same pose.
 
 use std::process::ExitCode;
 
@@ -44,7 +45,7 @@ fn write(path: &str) -> Result<(), WriteError> {
     let joints = w.add_ros2_channel::<JointState>("/joint_states")?;
     let truth = w.add_ros2_channel::<PoseStamped>("/ground_truth")?;
     let est = w.add_ros2_channel::<PoseWithCovarianceStamped>("/cdpm/pose")?;
-    let fox = w.add_pose_in_frame_channel("/cdpm/pose_foxglove")?;
+    let fox = w.add_foxglove_channel::<foxglove::PoseInFrame>("/cdpm/pose_foxglove")?;
     for i in 0..10u32 {
         let t = T0 + u64::from(i) * 10_000_000;
         let k = f64::from(i);
@@ -85,24 +86,13 @@ fn write(path: &str) -> Result<(), WriteError> {
         };
         w.write_ros2(est, t, &pwc)?;
         let p = pose(k);
+        let (q, o) = (p.position, p.orientation);
         let pif = foxglove::PoseInFrame {
-            timestamp: foxglove::Timestamp::from_nanos(t),
+            timestamp: Some(foxglove::timestamp(t)),
             frame_id: "world".into(),
-            pose: foxglove::Pose {
-                position: foxglove::Vector3 {
-                    x: p.position.x,
-                    y: p.position.y,
-                    z: p.position.z,
-                },
-                orientation: foxglove::Quaternion {
-                    x: p.orientation.x,
-                    y: p.orientation.y,
-                    z: p.orientation.z,
-                    w: p.orientation.w,
-                },
-            },
+            pose: Some(foxglove::pose([q.x, q.y, q.z], [o.x, o.y, o.z, o.w])),
         };
-        w.write_pose_in_frame(fox, t, &pif)?;
+        w.write_foxglove(fox, t, &pif)?;
     }
     w.finish()?;
     Ok(())

@@ -7,6 +7,11 @@ use crate::foxglove;
 use crate::mcap_io::{AtomicMcapWriter, Chunker, WriteError, WriterStopped};
 use crate::ros2::{self, Ros2Message};
 
+/// The MCAP schema encoding of cdpm's JSON channels (diagnostics, cable samples).
+pub const JSON_SCHEMA_ENCODING: &str = "jsonschema";
+/// The MCAP message encoding of cdpm's JSON channels.
+pub const JSON_MESSAGE_ENCODING: &str = "json";
+
 /// A writer that can add a channel with its schema.
 pub trait AddChannel {
     type Error;
@@ -66,22 +71,19 @@ pub trait MessageChannels: AddChannel {
     ) -> Result<u16, Self::Error> {
         self.add_schema_channel(
             topic,
-            (
-                schema_name,
-                foxglove::SCHEMA_ENCODING,
-                json_schema.as_bytes(),
-            ),
-            foxglove::MESSAGE_ENCODING,
+            (schema_name, JSON_SCHEMA_ENCODING, json_schema.as_bytes()),
+            JSON_MESSAGE_ENCODING,
         )
     }
 
-    /// Adds a `foxglove.PoseInFrame` JSON channel.
-    fn add_pose_in_frame_channel(&mut self, topic: &str) -> Result<u16, Self::Error> {
-        self.add_json_channel(
-            topic,
-            foxglove::POSE_IN_FRAME,
-            &foxglove::pose_in_frame_schema(),
-        )
+    /// Adds a channel of the Foxglove SDK's message type `T` (`protobuf` schema and
+    /// messages), e.g. `foxglove.PoseInFrame`.
+    fn add_foxglove_channel<T: foxglove::Encode>(
+        &mut self,
+        topic: &str,
+    ) -> Result<u16, Self::Error> {
+        let (name, encoding, data) = foxglove::schema::<T>();
+        self.add_schema_channel(topic, (&name, &encoding, &data), foxglove::MESSAGE_ENCODING)
     }
 }
 
@@ -96,13 +98,15 @@ pub trait WriteMessages {
         log_time: u64,
         msg: &T,
     ) -> Result<(), WriteError>;
-    /// Encodes and writes a `foxglove.PoseInFrame` JSON message.
-    fn write_pose_in_frame(
+    /// Encodes and writes a message of the Foxglove SDK's type `T`.
+    fn write_foxglove<T: foxglove::Encode>(
         &mut self,
         channel_id: u16,
         log_time: u64,
-        msg: &foxglove::PoseInFrame,
-    ) -> Result<(), WriteError>;
+        msg: &T,
+    ) -> Result<(), WriteError>
+    where
+        T::Error: Send + Sync + 'static;
 }
 
 impl WriteMessages for AtomicMcapWriter {
@@ -116,13 +120,17 @@ impl WriteMessages for AtomicMcapWriter {
         self.write_raw(channel_id, log_time, log_time, &data)
     }
 
-    fn write_pose_in_frame(
+    fn write_foxglove<T: foxglove::Encode>(
         &mut self,
         channel_id: u16,
         log_time: u64,
-        msg: &foxglove::PoseInFrame,
-    ) -> Result<(), WriteError> {
-        let data = foxglove::to_json_bytes(msg).map_err(|e| WriteError::Encode(Box::new(e)))?;
+        msg: &T,
+    ) -> Result<(), WriteError>
+    where
+        T::Error: Send + Sync + 'static,
+    {
+        let mut data = Vec::new();
+        foxglove::encode(msg, &mut data).map_err(|e| WriteError::Encode(Box::new(e)))?;
         self.write_raw(channel_id, log_time, log_time, &data)
     }
 }

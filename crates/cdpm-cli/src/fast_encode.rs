@@ -1,6 +1,6 @@
 //! Hand-written encoders of `fuse`'s per-sample output messages into reused buffers: the
-//! same bytes as the serde encoders ([`crate::ros2::encode`], [`crate::foxglove::to_json_bytes`],
-//! `serde_json` of the diagnostics), without the per-message allocations and serde
+//! same bytes as the serde encoders ([`crate::ros2::encode`], `serde_json` of the
+//! diagnostics), without the per-message allocations and serde
 //! machinery. The tests check the bytes against the serde encoders.
 
 /// `geometry_msgs/msg/PoseWithCovarianceStamped` as CDR little endian (encapsulation header
@@ -54,39 +54,6 @@ fn json_f64(buf: &mut Vec<u8>, v: f64) {
 /// A string as serde_json writes it (quoted, escaped).
 pub fn json_string(buf: &mut Vec<u8>, s: &str) {
     let _ = serde_json::to_writer(&mut *buf, s);
-}
-
-/// `foxglove.PoseInFrame` as JSON, appended to `buf` (cleared first); `frame_json` is the
-/// frame id as [`json_string`] writes it.
-pub fn pose_in_frame(
-    buf: &mut Vec<u8>,
-    timestamp: crate::foxglove::Timestamp,
-    frame_json: &[u8],
-    position: [f64; 3],
-    orientation: [f64; 4],
-) {
-    buf.clear();
-    buf.extend_from_slice(b"{\"timestamp\":{\"sec\":");
-    put_uint(buf, u64::from(timestamp.sec));
-    buf.extend_from_slice(b",\"nsec\":");
-    put_uint(buf, u64::from(timestamp.nsec));
-    buf.extend_from_slice(b"},\"frame_id\":");
-    buf.extend_from_slice(frame_json);
-    buf.extend_from_slice(b",\"pose\":{\"position\":{\"x\":");
-    json_f64(buf, position[0]);
-    buf.extend_from_slice(b",\"y\":");
-    json_f64(buf, position[1]);
-    buf.extend_from_slice(b",\"z\":");
-    json_f64(buf, position[2]);
-    buf.extend_from_slice(b"},\"orientation\":{\"x\":");
-    json_f64(buf, orientation[0]);
-    buf.extend_from_slice(b",\"y\":");
-    json_f64(buf, orientation[1]);
-    buf.extend_from_slice(b",\"z\":");
-    json_f64(buf, orientation[2]);
-    buf.extend_from_slice(b",\"w\":");
-    json_f64(buf, orientation[3]);
-    buf.extend_from_slice(b"}}}");
 }
 
 /// One estimator's entry of the diagnostics message.
@@ -193,7 +160,6 @@ mod tests {
     use serde::Serialize;
 
     use super::*;
-    use crate::foxglove;
     use crate::ros2::{
         self, Header, Point, Pose, PoseWithCovariance, PoseWithCovarianceStamped, Quaternion, Time,
     };
@@ -255,43 +221,6 @@ mod tests {
                 };
                 pose_with_covariance_stamped(&mut buf, stamp, frame, p, q, &cov);
                 assert_eq!(buf, ros2::encode(&msg).unwrap(), "frame {frame:?}");
-            }
-        }
-    }
-
-    #[test]
-    fn json_matches_serde() {
-        let mut buf = Vec::new();
-        let mut fj = Vec::new();
-        for frame in ["", "world", "a\"b\\c\n"] {
-            fj.clear();
-            json_string(&mut fj, frame);
-            for t in [0u64, 1_700_000_000_123_456_789] {
-                let ts = foxglove::Timestamp::from_nanos(t);
-                let p = [0.1 + 0.2, -1e-300, 12345.678];
-                let q = [f64::NAN, 0.0, -0.0, 1.0];
-                let msg = foxglove::PoseInFrame {
-                    timestamp: ts,
-                    frame_id: frame.into(),
-                    pose: foxglove::Pose {
-                        position: foxglove::Vector3 {
-                            x: p[0],
-                            y: p[1],
-                            z: p[2],
-                        },
-                        orientation: foxglove::Quaternion {
-                            x: q[0],
-                            y: q[1],
-                            z: q[2],
-                            w: q[3],
-                        },
-                    },
-                };
-                pose_in_frame(&mut buf, ts, &fj, p, q);
-                assert_eq!(
-                    String::from_utf8_lossy(&buf),
-                    String::from_utf8_lossy(&foxglove::to_json_bytes(&msg).unwrap())
-                );
             }
         }
     }

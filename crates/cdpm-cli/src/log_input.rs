@@ -9,8 +9,8 @@ use cdpm_analysis::RobotDescription;
 use mcap::{Channel, Message};
 use serde::Serialize;
 
+use crate::channels::JSON_MESSAGE_ENCODING;
 use crate::error::CliError;
-use crate::foxglove;
 use crate::input::{
     JSON_SAMPLE_SCHEMA_NAME, JointMap, JsonSample, Pairer, Partial, read_joint_state, slot,
 };
@@ -202,7 +202,7 @@ enum Discovery {
 fn measurement_role(schema: &str, encoding: &str) -> Option<Role> {
     if encoding == ros2::MESSAGE_ENCODING && ros2::is_type::<JointState>(schema) {
         Some(Role::Measurements)
-    } else if encoding == foxglove::MESSAGE_ENCODING && schema == JSON_SAMPLE_SCHEMA_NAME {
+    } else if encoding == JSON_MESSAGE_ENCODING && schema == JSON_SAMPLE_SCHEMA_NAME {
         Some(Role::Json)
     } else {
         None
@@ -305,7 +305,7 @@ impl LogInput {
         let role = if self.topics.contains(&c.topic) {
             self.configured_seen = true;
             measurement_role(schema, encoding)
-                .or_else(|| (encoding == foxglove::MESSAGE_ENCODING).then_some(Role::Json))
+                .or_else(|| (encoding == JSON_MESSAGE_ENCODING).then_some(Role::Json))
                 .unwrap_or_else(|| {
                     self.counts.unusable_channels.push(format!(
                         "{} ({} / {encoding})",

@@ -32,7 +32,7 @@ use crate::error::{CliError, Stage};
 use crate::fast_encode;
 use crate::foxglove;
 use crate::input::Partial;
-use crate::mcap_io::{Chunker, WriterStopped};
+use crate::mcap_io::{Chunker, WriteError, WriterStopped};
 use crate::metrics::{ErrorAccumulator, Truth};
 use crate::robot;
 use crate::ros2::Time;
@@ -258,7 +258,8 @@ struct Encoding<'s> {
     n: usize,
     m: usize,
     frame: &'s str,
-    frame_json: &'s [u8],
+    /// The reused `foxglove.PoseInFrame` (its frame id set once).
+    pose_msg: &'s mut foxglove::PoseInFrame,
 }
 
 /// Encodes and compares the estimates, and queues them with the copied input; see the
@@ -268,8 +269,7 @@ pub struct OutputStage {
     n: usize,
     m: usize,
     frame: String,
-    /// The frame id as JSON.
-    frame_json: Vec<u8>,
+    pose_msg: foxglove::PoseInFrame,
     /// Reused message buffer.
     buf: Vec<u8>,
     pub states: Vec<EstimatorState>,
@@ -295,14 +295,15 @@ impl OutputStage {
         diag_id: u16,
         tolerance_ns: u64,
     ) -> Self {
-        let mut frame_json = Vec::new();
-        fast_encode::json_string(&mut frame_json, frame);
         OutputStage {
             model: robot.model(),
             n: robot.dof(),
             m: robot.cables(),
             frame: frame.to_string(),
-            frame_json,
+            pose_msg: foxglove::PoseInFrame {
+                frame_id: frame.to_string(),
+                ..Default::default()
+            },
             buf: Vec::new(),
             states,
             diag_id,
@@ -355,12 +356,12 @@ impl OutputStage {
                 st.fail(s as u64, "the solver rejected the batch".into());
             }
         }
-        let enc = Encoding {
+        let mut enc = Encoding {
             model: self.model,
             n,
             m: self.m,
             frame: &self.frame,
-            frame_json: &self.frame_json,
+            pose_msg: &mut self.pose_msg,
         };
         let buf = &mut self.buf;
         for k in 0..s {
@@ -372,7 +373,7 @@ impl OutputStage {
                 if !usable[j] {
                     continue;
                 }
-                let (fields, p) = encode_estimate(&enc, st, solved, k, (t, log_time), buf, w)?;
+                let (fields, p) = encode_estimate(&mut enc, st, solved, k, (t, log_time), buf, w)?;
                 positions[j] = p;
                 let rank = match st.estimator {
                     Method::Angles => 0,
@@ -443,7 +444,7 @@ impl OutputStage {
 /// it; returns its diagnostics entry (without the error text) and its position for the
 /// ground-truth comparison (NaN when it did not converge).
 fn encode_estimate<'o>(
-    enc: &Encoding<'_>,
+    enc: &mut Encoding<'_>,
     st: &mut EstimatorState,
     solved: &'o Solved,
     k: usize,
@@ -504,13 +505,9 @@ fn encode_estimate<'o>(
     fast_encode::pose_with_covariance_stamped(buf, Time::from_nanos(t), enc.frame, p, quat, &cov);
     w.write_raw(st.pose_id, log_time, log_time, buf)
         .map_err(stopped)?;
-    fast_encode::pose_in_frame(
-        buf,
-        foxglove::Timestamp::from_nanos(t),
-        enc.frame_json,
-        p,
-        quat,
-    );
+    enc.pose_msg.timestamp = Some(foxglove::timestamp(t));
+    enc.pose_msg.pose = Some(foxglove::pose(p, quat));
+    foxglove::encode(&*enc.pose_msg, buf).map_err(encode_error)?;
     w.write_raw(st.fox_id, log_time, log_time, buf)
         .map_err(stopped)?;
     Ok((fields, position))
@@ -534,6 +531,12 @@ fn ros_covariance(enc: &Encoding<'_>, c: &[f64]) -> [f64; 36] {
         cov[0] = -1.0; // ROS: "covariance unknown"
     }
     cov
+}
+
+/// Encoding into a `Vec` cannot run out of room, the only failure of protobuf encoding; kept
+/// as an error all the same.
+fn encode_error(e: impl std::error::Error + Send + Sync + 'static) -> CliError {
+    CliError::Output(WriteError::Encode(Box::new(e)))
 }
 
 fn stopped(_: WriterStopped) -> CliError {

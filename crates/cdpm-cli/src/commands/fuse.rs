@@ -13,6 +13,7 @@ use clap::{Args, ValueEnum};
 use crate::channels::MessageChannels as _;
 use crate::copy_through::CopyThrough;
 use crate::error::{CliError, Stage, print_stdout};
+use crate::foxglove::PoseInFrame;
 use crate::input::Partial;
 use crate::joint_names::JointPatternArgs;
 use crate::log_input::{LogInput, OpenedLog, open_log};
@@ -39,7 +40,7 @@ pairing tolerance form one sample.
 Output: every input message, attachment and metadata record copied through (unless \
 --no-copy), and per estimator \
 /cdpm/<estimator> (geometry_msgs/msg/PoseWithCovarianceStamped, cdr), \
-/cdpm/<estimator>/foxglove (foxglove.PoseInFrame, json), and /cdpm/diagnostics (json: \
+/cdpm/<estimator>/foxglove (foxglove.PoseInFrame, protobuf), and /cdpm/diagnostics (json: \
 converged, iterations, cost, fits, outlier per estimator). The output is written to a \
 temporary file next to it and renamed when complete. The input's chunks are copied as they are stored (still \
 compressed) when its channels can keep their IDs, which is the usual case; otherwise, and for \
@@ -347,7 +348,7 @@ fn run_stages(
             let base = format!("/cdpm/{}", est.name());
             let pose_id = w.add_ros2_channel::<PoseWithCovarianceStamped>(&base)?;
             w.set_group(pose_id, poses);
-            let fox_id = w.add_pose_in_frame_channel(&format!("{base}/foxglove"))?;
+            let fox_id = w.add_foxglove_channel::<PoseInFrame>(&format!("{base}/foxglove"))?;
             states.push(EstimatorState::new(
                 est,
                 pose_id,

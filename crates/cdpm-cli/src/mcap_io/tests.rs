@@ -281,7 +281,9 @@ fn atomic_writer_copies_and_adds_channels() {
     let est = w
         .add_ros2_channel::<PoseWithCovarianceStamped>("/cdpm/pose")
         .unwrap();
-    let fox = w.add_pose_in_frame_channel("/cdpm/pose_foxglove").unwrap();
+    let fox = w
+        .add_foxglove_channel::<foxglove::PoseInFrame>("/cdpm/pose_foxglove")
+        .unwrap();
     for event in McapWalker::new(&input) {
         if let McapEvent::Message(m) = event.unwrap() {
             w.copy_message(&m).unwrap();
@@ -291,11 +293,11 @@ fn atomic_writer_copies_and_adds_channels() {
                 msg.pose.covariance[0] = 1e-4;
                 w.write_ros2(est, m.log_time, &msg).unwrap();
                 let pif = foxglove::PoseInFrame {
-                    timestamp: foxglove::Timestamp::from_nanos(m.log_time),
+                    timestamp: Some(foxglove::timestamp(m.log_time)),
                     frame_id: "world".into(),
                     ..Default::default()
                 };
-                w.write_pose_in_frame(fox, m.log_time, &pif).unwrap();
+                w.write_foxglove(fox, m.log_time, &pif).unwrap();
             }
         }
     }
@@ -320,10 +322,14 @@ fn atomic_writer_copies_and_adds_channels() {
         Some("geometry_msgs/msg/PoseWithCovarianceStamped")
     );
     let fox = by_topic["/cdpm/pose_foxglove"];
-    assert_eq!(fox.schema_encoding.as_deref(), Some("jsonschema"));
-    assert_eq!(fox.message_encoding, "json");
-    let v: serde_json::Value = serde_json::from_slice(fox.first_message.as_ref().unwrap()).unwrap();
-    assert_eq!(v["frame_id"], "world");
+    assert_eq!(fox.schema_encoding.as_deref(), Some("protobuf"));
+    assert_eq!(fox.message_encoding, "protobuf");
+    let v = <foxglove::PoseInFrame as ::foxglove::Decode>::decode(
+        &fox.first_message.as_ref().unwrap()[..],
+    )
+    .unwrap();
+    assert_eq!(v.frame_id, "world");
+    assert_eq!(v.timestamp, Some(foxglove::timestamp(T0)));
     let first: PoseWithCovarianceStamped =
         ros2::decode(by_topic["/cdpm/pose"].first_message.as_ref().unwrap()).unwrap();
     assert_eq!(first.pose.covariance[0], 1e-4);

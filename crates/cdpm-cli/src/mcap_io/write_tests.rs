@@ -7,6 +7,7 @@ use mcap::records::{Record, op};
 
 use super::*;
 use crate::channels::MessageChannels as _;
+use crate::foxglove;
 use crate::ros2::{JointState, PoseWithCovarianceStamped};
 
 const T0: u64 = 1_700_000_000_000_000_000;
@@ -93,7 +94,7 @@ fn write(
         });
         c.set_group(pose, group);
         let fox = c
-            .add_pose_in_frame_channel("/cdpm/fusion/foxglove")
+            .add_foxglove_channel::<foxglove::PoseInFrame>("/cdpm/fusion/foxglove")
             .unwrap();
         for ev in crate::mcap_io::McapWalker::new(input) {
             if let crate::mcap_io::McapEvent::Message(m) = ev.unwrap() {
@@ -118,7 +119,7 @@ fn write_with_mcap(dir: &Path, input: &[u8]) -> Vec<u8> {
         .add_ros2_channel::<PoseWithCovarianceStamped>("/cdpm/fusion")
         .unwrap();
     let fox = w
-        .add_pose_in_frame_channel("/cdpm/fusion/foxglove")
+        .add_foxglove_channel::<foxglove::PoseInFrame>("/cdpm/fusion/foxglove")
         .unwrap();
     for ev in crate::mcap_io::McapWalker::new(input) {
         if let crate::mcap_io::McapEvent::Message(m) = ev.unwrap() {
