@@ -200,3 +200,79 @@ impl Log {
         ((sum / n as f64).sqrt(), missing)
     }
 }
+
+/// The study's motion for a robot: CoGiRo sways 0.4, 0.3, 0.1 m at 0.5, 0.4, 0.6 Hz and
+/// turns 0.05–0.15 rad at 0.3 Hz; the planar robot sways 0.2, 0.1 m at 0.6, 0.5 Hz.
+pub fn study_motion(robot: &DynRobot) -> Sway {
+    if robot.model().is_planar() {
+        Sway {
+            centre: Vector3::new(0.5, -0.6, 0.0),
+            amplitude: Vector3::new(0.2, 0.1, 0.0),
+            frequency: Vector3::new(0.6, 0.5, 0.0),
+            phase: Vector3::new(0.0, 1.0, 0.0),
+            turn: Vector3::zeros(),
+            turn_frequency: 0.0,
+        }
+    } else {
+        Sway {
+            centre: Vector3::new(0.0, 0.0, 1.5),
+            amplitude: Vector3::new(0.4, 0.3, 0.1),
+            frequency: Vector3::new(0.5, 0.4, 0.6),
+            phase: Vector3::new(0.0, 1.0, 2.0),
+            turn: Vector3::new(0.05, 0.05, 0.15),
+            turn_frequency: 0.3,
+        }
+    }
+}
+
+/// Rms position errors of the three estimators on one simulated log.
+pub struct Study {
+    pub peak_acceleration: f64,
+    pub fused: f64,
+    pub filter: f64,
+    pub smoother: f64,
+}
+
+/// Simulate `seconds` at 1 kHz (1 % of readings lost, a 50 ms gap at 40 % of the log) and
+/// compare the estimators over the samples that the fusion solved, after the first 0.1 s.
+pub fn study_cases(text: &str, seconds: f64, options: FilterOptions<f64>, seed: u64) -> Study {
+    let robot = robot(text);
+    let motion = study_motion(&robot);
+    let samples = (seconds * 1000.0).round() as usize;
+    let gap_at = samples * 2 / 5;
+    let drop = Dropouts {
+        p_drop: 0.01,
+        gap: gap_at..gap_at + 50,
+    };
+    let log = simulate(&robot, &motion, samples, 1e-3, &drop, seed);
+    let fused = log.fused(&robot);
+    let input = log.filter_input(options);
+    let filtered = robot.filter(&input).unwrap();
+    let smoothed = robot.smooth(&input).unwrap();
+    let (n, dims) = (robot.dof(), if robot.model().is_planar() { 2 } else { 3 });
+    let solved: Vec<usize> = (100..samples)
+        .filter(|&k| fused[k * n].is_finite())
+        .collect();
+    let rms = |p: &[f64]| {
+        let s: f64 = solved
+            .iter()
+            .map(|&k| {
+                (0..dims)
+                    .map(|c| (p[k * n + c] - log.truth[k][c]).powi(2))
+                    .sum::<f64>()
+            })
+            .sum();
+        (s / solved.len() as f64).sqrt()
+    };
+    let tau = 2.0 * std::f64::consts::PI;
+    let peak = (0..3)
+        .map(|k| (motion.amplitude[k] * (tau * motion.frequency[k]).powi(2)).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    Study {
+        peak_acceleration: peak,
+        fused: rms(&fused),
+        filter: rms(&filtered.poses),
+        smoother: rms(&smoothed.poses),
+    }
+}
