@@ -169,6 +169,9 @@ pub struct Rows {
 pub struct Structure {
     pub directions: Vec<Vector3<f64>>,
     pub lever_arms: Vec<Vector3<f64>>,
+    /// Where each cable's straight part starts, in F: the anchor, or the swivel pulley's
+    /// tangent point (docs/conventions.md §Swivel pulleys).
+    pub exits: Vec<Vector3<f64>>,
 }
 
 fn pose_of<const N: usize>(model: PoseModel, x: &[f64]) -> Result<Pose<f64>, CoreError> {
@@ -417,6 +420,7 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
         let p = pose_of::<N>(self.model(), pose)?;
         let mut directions = Vec::with_capacity(M);
         let mut lever_arms = Vec::with_capacity(M);
+        let mut exits = Vec::with_capacity(M);
         for i in 0..M {
             let g = self.cable(i, &p)?;
             if !g.pulley_defined() {
@@ -432,12 +436,17 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
                 });
             }
             // The straight part's direction (docs/conventions.md §Swivel pulleys).
-            directions.push(g.direction(&self.anchor_frames()[i]).unwrap_or(g.u / g.rho));
+            let d = g.direction(&self.anchor_frames()[i]).unwrap_or(g.u / g.rho);
+            // A pulley's straight part ends at the attachment `a + u` and is `free` long.
+            let a = self.anchors()[i];
+            exits.push(g.pulley.map_or(a, |w| a + g.u - d * w.free));
+            directions.push(d);
             lever_arms.push(g.s);
         }
         Ok(Structure {
             directions,
             lever_arms,
+            exits,
         })
     }
 

@@ -117,6 +117,31 @@ fn pulleys_and_platform_sensors_in_a_robot_file() {
         no_pulleys.measure(&pose).unwrap(),
     );
     assert!((z[0] - z0[0]).abs() > 1e-4, "{} vs {}", z[0], z0[0]);
+    // Where each straight part starts: on the pulley's circle, tangent to it, and the arc
+    // from the anchor to there plus the straight part is the measured length.
+    let st = robot.structure(&pose).unwrap();
+    let frames = robot.anchor_frames();
+    let p = nalgebra::Vector3::new(pose[0], pose[1], pose[2]);
+    for (i, c) in d.cables.iter().enumerate() {
+        let a = nalgebra::Vector3::from_column_slice(&c.anchor);
+        let b = p + st.lever_arms[i];
+        let v = frames[i].transpose() * (b - a);
+        let e = nalgebra::Vector3::new(0.0, v.y, v.z).normalize();
+        let centre = a + frames[i] * (e * 0.03);
+        let exit = st.exits[i];
+        assert!(((exit - centre).norm() - 0.03).abs() < 1e-12, "cable {i}");
+        assert!((b - exit).dot(&(exit - centre)).abs() < 1e-12, "cable {i}");
+        let arc = 0.03 * ((a - centre).dot(&(exit - centre)) / 0.03_f64.powi(2)).acos();
+        assert!(
+            (arc + (b - exit).norm() - z[3 * i]).abs() < 1e-12,
+            "cable {i}"
+        );
+    }
+    // Without pulleys the straight part starts at the anchor.
+    let st0 = no_pulleys.structure(&pose).unwrap();
+    for (c, exit) in d.cables.iter().zip(&st0.exits) {
+        assert_eq!(exit.as_slice(), &c.anchor[..]);
+    }
     // Round trip through TOML keeps the sensors.
     let back = RobotDescription::from_toml_str(&d.to_toml_string(), "again").unwrap();
     assert_eq!(back, d);

@@ -25,6 +25,7 @@ mod pipeline;
 mod report;
 pub mod robot;
 pub mod ros2;
+mod scene;
 mod svg;
 mod temp_output;
 mod verdict;

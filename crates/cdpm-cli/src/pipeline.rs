@@ -36,6 +36,7 @@ use crate::mcap_io::{Chunker, WriteError, WriterStopped};
 use crate::metrics::{ErrorAccumulator, Truth};
 use crate::robot;
 use crate::ros2::Time;
+use crate::scene::{self, Scene};
 
 /// Segments (and batches, and results) in flight between two threads. A few, so that a
 /// stage that is briefly slower does not stall the others; few, because each holds a batch
@@ -282,6 +283,93 @@ pub struct OutputStage {
     evaluated: u64,
     /// Samples matched to a ground-truth pose.
     pub matched: u64,
+    /// The scene and transforms at a display rate, when written.
+    pub scene: Option<SceneChannels>,
+}
+
+/// The robot's scene ([`crate::scene`]) and each estimator's `foxglove.FrameTransform`,
+/// written for the samples on a grid of the display rate (in log time).
+pub struct SceneChannels {
+    robot: DynRobot,
+    scene: Scene,
+    scene_id: u16,
+    /// Per estimator (in `states` order): its transform's channel and child frame.
+    transforms: Vec<(u16, String)>,
+    /// The estimator the scene shows (index into `states`).
+    shown: usize,
+    period_ns: u64,
+    /// When the next scene is due.
+    next: Option<u64>,
+}
+
+impl SceneChannels {
+    pub fn new(
+        robot: &DynRobot,
+        frame: &str,
+        scene_id: u16,
+        transforms: Vec<(u16, String)>,
+        shown: usize,
+        period_ns: u64,
+    ) -> Self {
+        SceneChannels {
+            robot: robot.clone(),
+            scene: Scene::new(robot, frame),
+            scene_id,
+            transforms,
+            shown,
+            period_ns,
+            next: None,
+        }
+    }
+
+    /// Writes the scene and transforms of sample `k` (at `times`: stamp, log time) when it is
+    /// due; `usable`: which estimators' outputs hold the batch.
+    fn write(
+        &mut self,
+        outs: &[Solved],
+        usable: &[bool],
+        k: usize,
+        times: (u64, u64),
+        buf: &mut Vec<u8>,
+        w: &mut Chunker<'_>,
+    ) -> Result<(), CliError> {
+        let (t, log_time) = times;
+        let period = self.period_ns;
+        // Due on the rate's grid (30 Hz of 100 Hz samples: 30 scenes a second, not 25); a
+        // log whose time jumps back starts the grid again.
+        self.next = match self.next {
+            Some(next) if t < next && next - t <= 2 * period => return Ok(()),
+            Some(next) if t >= next && t - next < period => Some(next + period),
+            _ => Some(t.saturating_add(period)),
+        };
+        let n = self.robot.dof();
+        let model = self.robot.model();
+        let estimate = |j: usize| {
+            let out = &outs[j].out;
+            let x = &out.poses[k * n..(k + 1) * n];
+            (usable[j] && out.errors[k].is_none() && x.iter().all(|v| v.is_finite())).then_some(out)
+        };
+        for (j, (id, child)) in self.transforms.iter().enumerate() {
+            let Some(out) = estimate(j) else { continue };
+            let (p, q) = robot::to_position_quaternion(model, &out.poses[k * n..(k + 1) * n]);
+            let tf = scene::frame_transform(self.scene.frame(), child, t, p, q);
+            foxglove::encode(&tf, buf).map_err(encode_error)?;
+            w.write_raw(*id, log_time, log_time, buf).map_err(stopped)?;
+        }
+        if let Some(out) = estimate(self.shown) {
+            let m = self.robot.cables();
+            let e = scene::Estimate {
+                pose: &out.poses[k * n..(k + 1) * n],
+                residuals: &out.residuals[k * 3 * m..(k + 1) * 3 * m],
+                covariance: &out.covariance[k * n * n..(k + 1) * n * n],
+            };
+            let update = self.scene.update(&self.robot, t, &e);
+            foxglove::encode(&update, buf).map_err(encode_error)?;
+            w.write_raw(self.scene_id, log_time, log_time, buf)
+                .map_err(stopped)?;
+        }
+        Ok(())
+    }
 }
 
 impl OutputStage {
@@ -312,6 +400,7 @@ impl OutputStage {
             pending: VecDeque::new(),
             evaluated: 0,
             matched: 0,
+            scene: None,
         }
     }
 
@@ -391,6 +480,9 @@ impl OutputStage {
             fast_encode::diag_end(buf);
             w.write_raw(self.diag_id, log_time, log_time, buf)
                 .map_err(stopped)?;
+            if let Some(sc) = &mut self.scene {
+                sc.write(outs, &usable, k, (t, log_time), buf, w)?;
+            }
             self.pending.push_back((t, positions));
         }
         Ok(())

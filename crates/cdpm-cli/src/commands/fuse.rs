@@ -13,17 +13,17 @@ use clap::{Args, ValueEnum};
 use crate::channels::MessageChannels as _;
 use crate::copy_through::CopyThrough;
 use crate::error::{CliError, Stage, print_stdout};
-use crate::foxglove::PoseInFrame;
+use crate::foxglove::{FrameTransform, PoseInFrame, SceneUpdate};
 use crate::input::Partial;
 use crate::joint_names::JointPatternArgs;
 use crate::log_input::{LogInput, OpenedLog, open_log};
 use crate::mcap_io::{
-    ChunkCompression, ChunkOptions, CopyIds, Finished, McapEvent, McapFile, McapFileWriter,
-    ReadError, WriterStopped, summary_max_ids, with_chunk_writer,
+    ChunkCompression, ChunkOptions, Chunker, CopyIds, Finished, McapEvent, McapFile,
+    McapFileWriter, ReadError, WriterStopped, summary_max_ids, with_chunk_writer,
 };
 use crate::pipeline::{
-    self, Batch, EstimatorState, FIT_PROBABILITY, OUTLIER_THRESHOLD, OutputStage, Segment,
-    SolveStage, Submit,
+    self, Batch, EstimatorState, FIT_PROBABILITY, OUTLIER_THRESHOLD, OutputStage, SceneChannels,
+    Segment, SolveStage, Submit,
 };
 use crate::ros2::PoseWithCovarianceStamped;
 use crate::{outputs, robot, verdict};
@@ -41,7 +41,10 @@ Output: every input message, attachment and metadata record copied through (unle
 --no-copy), and per estimator \
 /cdpm/<estimator> (geometry_msgs/msg/PoseWithCovarianceStamped, cdr), \
 /cdpm/<estimator>/foxglove (foxglove.PoseInFrame, protobuf), and /cdpm/diagnostics (json: \
-converged, iterations, cost, fits, outlier per estimator). The output is written to a \
+converged, iterations, cost, fits, outlier per estimator); at --scene-rate (30 Hz of log time by \
+default) the robot's 3-D scene /cdpm/scene (foxglove.SceneUpdate: anchors, cables coloured by \
+their normalised residual, platform, 3-sigma position ellipsoid of the fused estimate) and \
+/cdpm/<estimator>/transform (foxglove.FrameTransform, world frame to cdpm_<estimator>). The output is written to a \
 temporary file next to it and renamed when complete. The input's chunks are copied as they are stored (still \
 compressed) when its channels can keep their IDs, which is the usual case; otherwise, and for \
 a damaged chunk, message by message. The poses get chunks of their own.
@@ -195,6 +198,11 @@ pub struct FuseArgs {
     /// beyond what the robot's σ explain in most samples. Without it, that is a warning.
     #[arg(long)]
     pub strict: bool,
+    /// Display rate of the robot's 3-D scene (`/cdpm/scene`, foxglove.SceneUpdate) and of
+    /// each estimator's transform (`/cdpm/<estimator>/transform`, foxglove.FrameTransform),
+    /// in Hz of log time; 0 writes neither.
+    #[arg(long, value_name = "HZ", default_value_t = 30.0)]
+    pub scene_rate: f64,
     /// Print nothing on stdout but the final summary line.
     #[arg(short, long)]
     pub quiet: bool,
@@ -229,6 +237,8 @@ struct Plan {
     x_init: Vec<f64>,
     chunk_options: ChunkOptions,
     pose_compression: ChunkCompression,
+    /// The time between two scenes \[ns\]; `None`: no scene.
+    scene_period_ns: Option<u64>,
 }
 
 impl Plan {
@@ -265,6 +275,13 @@ impl Plan {
                 )));
             }
         }
+        let rate = args.scene_rate;
+        if !(rate.is_finite() && (0.0..=1e6).contains(&rate)) {
+            return Err(CliError::Usage(format!(
+                "--scene-rate {rate}: a rate from 0 (no scene) to 1e6 Hz"
+            )));
+        }
+        let scene_period_ns = (rate > 0.0).then(|| ((1e9 / rate).round() as u64).max(1));
         let compression = |level| match args.compression {
             OutputCompression::Zstd => ChunkCompression::Zstd(level),
             OutputCompression::Lz4 => ChunkCompression::Lz4,
@@ -274,6 +291,7 @@ impl Plan {
             estimators,
             x_init,
             pose_compression: compression(args.pose_compression_level),
+            scene_period_ns,
             chunk_options: ChunkOptions {
                 compression: compression(args.compression_level),
                 chunk_size: args.chunk_size.clamp(1 << 10, 1 << 28),
@@ -357,9 +375,14 @@ fn run_stages(
             ));
         }
         let diag_id = w.add_json_channel("/cdpm/diagnostics", "cdpm.Diagnostics", DIAG_SCHEMA)?;
-        let copy = (!args.no_copy).then(|| CopyThrough::new(CopyIds::new(w.ids())));
         let frame = &robot.description().log.frame_id;
+        let scene = match plan.scene_period_ns {
+            Some(period) => Some(scene_channels(w, robot, frame, &plan.estimators, period)?),
+            None => None,
+        };
+        let copy = (!args.no_copy).then(|| CopyThrough::new(CopyIds::new(w.ids())));
         let mut output = OutputStage::new(robot, frame, states, diag_id, tol);
+        output.scene = scene;
         let (read, looped) = pipeline::run(parallel, solvers, &mut output, w, |submit| {
             read_segments(file, input, batch, copy, &progress, submit)
         });
@@ -375,6 +398,31 @@ fn run_stages(
         read,
         output,
     })
+}
+
+/// The scene's channel and each estimator's transform channel; the scene shows the fused
+/// estimate (the first estimator's without fusion).
+fn scene_channels(
+    w: &mut Chunker<'_>,
+    robot: &DynRobot,
+    frame: &str,
+    estimators: &[Method],
+    period_ns: u64,
+) -> Result<SceneChannels, WriterStopped> {
+    let scene_id = w.add_foxglove_channel::<SceneUpdate>("/cdpm/scene")?;
+    let mut transforms = Vec::new();
+    for est in estimators {
+        let id =
+            w.add_foxglove_channel::<FrameTransform>(&format!("/cdpm/{}/transform", est.name()))?;
+        transforms.push((id, format!("cdpm_{}", est.name())));
+    }
+    let shown = estimators
+        .iter()
+        .position(|&m| m == Method::Fusion)
+        .unwrap_or(0);
+    Ok(SceneChannels::new(
+        robot, frame, scene_id, transforms, shown, period_ns,
+    ))
 }
 
 /// One estimator's report from its final state.
