@@ -51,8 +51,8 @@ a damaged chunk, message by message. The poses get chunks of their own.
 
 Speed and size: the reader, each estimator, the chunk compressors and the file writer run on \
 their own threads; --sequential runs them in turn on one thread and writes the same bytes. \
-After the solver, compression is most of the work: the defaults are zstd level 1 for JSON \
-chunks and -3 for pose chunks; higher levels give smaller files for more work, lower levels \
+After the solver, compression is most of the work: the defaults are zstd level 1 for the \
+chunks of Foxglove messages and diagnostics and -3 for pose chunks; higher levels give smaller files for more work, lower levels \
 and --compression none the opposite, lz4 is larger for about as much work (measured: \
 docs/performance.md in the repository).
 
@@ -162,7 +162,7 @@ pub struct FuseArgs {
     /// Output chunk compression.
     #[arg(long, value_enum, default_value_t = OutputCompression::Zstd)]
     pub compression: OutputCompression,
-    /// zstd level of the chunks of JSON messages (Foxglove poses, diagnostics) and of input
+    /// zstd level of the chunks of Foxglove messages and diagnostics and of input
     /// messages copied one by one: higher is smaller and slower, negative levels are zstd's
     /// fast modes (see the README for sizes and times).
     #[arg(
