@@ -354,5 +354,12 @@ def test_demo(run_cdpm, tmp_path):
     for est in ["lengths", "angles", "fusion"]:
         assert a[est] < 0.6 * b[est], (est, a[est], b[est])
         assert a[est] < 0.6, (est, a[est])
+    # Each figure also as PNG, twice the SVG's width (read from the PNG's own header).
+    for stem in ["trajectory", "trajectory-calibrated"]:
+        png = (d / f"{stem}.png").read_bytes()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and png[12:16] == b"IHDR"
+        svg = (d / f"{stem}.svg").read_text()
+        width = float(svg.split('width="', 1)[1].split('"', 1)[0])
+        assert int.from_bytes(png[16:20], "big") == math.ceil(2 * width)
     cal = (d / "calibrated.toml").read_text()
     assert "length_offset" in cal and "phi_offset" in cal

@@ -22,6 +22,7 @@ pub mod mcap_io;
 mod metrics;
 mod outputs;
 mod pipeline;
+mod png;
 mod report;
 pub mod robot;
 pub mod ros2;

@@ -85,9 +85,21 @@ fn reproduction_numbers_within_tolerances() {
     ] {
         let text = std::fs::read_to_string(dir.path().join(f)).unwrap();
         assert!(!text.is_empty(), "{f}");
+        // Every figure also as PNG, at twice the SVG's size (decoded by the png crate
+        // through tiny-skia, not by the renderer that wrote it).
+        if let Some(stem) = f.strip_suffix(".svg") {
+            let width: f64 = text
+                .split_once("width=\"")
+                .and_then(|(_, rest)| rest.split_once('"'))
+                .and_then(|(w, _)| w.parse().ok())
+                .expect("the SVG states its width");
+            let bytes = std::fs::read(dir.path().join(format!("{stem}.png"))).unwrap();
+            let png = resvg::tiny_skia::Pixmap::decode_png(&bytes).expect("a PNG");
+            assert_eq!(f64::from(png.width()), (2.0 * width).ceil(), "{f}");
+        }
     }
     let md = reproduce::readme(&r, &args);
-    assert!(md.contains("](fig5_regions.svg)") && md.contains("| fusion |"));
+    assert!(md.contains("](fig5_regions.png)") && md.contains("| fusion |"));
 }
 
 #[test]

@@ -20,7 +20,8 @@ pub const AFTER_HELP: &str = "\
 Writes DIR/sim.mcap (the simulated log: JointState lengths and angles with the paper's error \
 sources, ground truth), DIR/fused.mcap (the log plus the three estimators' poses), \
 DIR/report.json (the error tables and counts), DIR/trajectory.svg (x and y over time: truth and \
-the three estimators, raw and aligned, like the paper's Figs. 7 and 8), DIR/robot.toml, \
+the three estimators, raw and aligned, like the paper's Figs. 7 and 8, and their errors; \
+every figure also as PNG), DIR/robot.toml, \
 DIR/calibrated.toml (the sensor offsets self-calibrated from the log, as `cdpm calibrate` \
 finds them), DIR/fused-calibrated.mcap, DIR/report-calibrated.json and \
 DIR/trajectory-calibrated.svg (the log fused again with the calibrated robot).
@@ -67,10 +68,7 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
     let report = fuse_once(&sim, &robot_path, &fused, &report_path)?;
     let figure = path("trajectory.svg");
     let title = "cdpm demo: pose of the end-effector, ground truth and the three estimators";
-    write_atomic(
-        &figure,
-        crate::figures::trajectory_svg(&fused, title)?.as_bytes(),
-    )?;
+    crate::png::write_figure(&figure, &crate::figures::trajectory_svg(&fused, title)?)?;
 
     // 2. Self-calibration from the same log (readings only, no ground truth).
     let calibrated = path("calibrated.toml");
@@ -86,9 +84,9 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
     let after = fuse_once(&sim, &calibrated, &fused_cal, &report_cal)?;
     let figure_cal = path("trajectory-calibrated.svg");
     let title = "cdpm demo, after self-calibration: ground truth and the three estimators";
-    write_atomic(
+    crate::png::write_figure(
         &figure_cal,
-        crate::figures::trajectory_svg(&fused_cal, title)?.as_bytes(),
+        &crate::figures::trajectory_svg(&fused_cal, title)?,
     )?;
 
     let mut text = format!(
@@ -107,7 +105,7 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
     text.push_str(&format!(
         "\nwrote, in {}:\n  sim.mcap  simulated log\n  fused.mcap  log + estimates \
          (open in Foxglove: /cdpm/<estimator>/foxglove)\n  report.json  error tables and \
-         counts\n  {}  x and y over time (like the paper's Figs. 7-8)\n  robot.toml  the \
+         counts\n  {}  x and y over time (like the paper's Figs. 7-8; also as PNG)\n  robot.toml  the \
          robot description\n  calibrated.toml  the self-calibrated robot description\n  \
          fused-calibrated.mcap, report-calibrated.json, trajectory-calibrated.svg  the log \
          fused with it\n",

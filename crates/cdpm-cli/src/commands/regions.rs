@@ -258,10 +258,10 @@ pub fn compute(args: &RegionsArgs) -> Result<RegionsReport, CliError> {
         let scale = args.scale.unwrap_or_else(|| auto_scale(args, &grid));
         figure_scale = Some(scale);
         let svg = fig5_svg(&robot, args, &grid, scale);
-        files.push(write(&args.out, "fig5_regions.svg", &svg)?);
+        files.extend(figure(&args.out, "fig5_regions.svg", &svg)?);
         let c = regions_at(&robot, std::slice::from_ref(&args.closeup), lb, ab)?.remove(0);
         let svg = fig6_svg(args, &c);
-        files.push(write(&args.out, "fig6_closeup.svg", &svg)?);
+        files.extend(figure(&args.out, "fig6_closeup.svg", &svg)?);
         closeup = Some(c);
     }
     let mut report = RegionsReport {
@@ -287,11 +287,14 @@ pub fn compute(args: &RegionsArgs) -> Result<RegionsReport, CliError> {
 
 fn write(dir: &Path, name: &str, text: &str) -> Result<String, CliError> {
     let p = dir.join(name);
-    std::fs::write(&p, text).map_err(|source| CliError::WriteFile {
-        path: p.clone(),
-        source,
-    })?;
+    crate::outputs::write_atomic(&p, text.as_bytes())?;
     Ok(p.display().to_string())
+}
+
+/// A figure as SVG and PNG; the paths written.
+fn figure(dir: &Path, name: &str, svg: &str) -> Result<Vec<String>, CliError> {
+    let files = crate::png::write_figure(&dir.join(name), svg)?;
+    Ok(files.iter().map(|p| p.display().to_string()).collect())
 }
 
 fn fmt_opt(v: Option<f64>, mul: f64, prec: usize) -> String {
@@ -394,7 +397,13 @@ pub fn summary_text(report: &RegionsReport) -> String {
 
 /// Runs `cdpm regions`.
 pub fn run(args: &RegionsArgs) -> Result<(), CliError> {
-    let files = ["fig5_regions.svg", "fig6_closeup.svg", "regions.json"];
+    let files = [
+        "fig5_regions.svg",
+        "fig5_regions.png",
+        "fig6_closeup.svg",
+        "fig6_closeup.png",
+        "regions.json",
+    ];
     crate::outputs::check_output_folder(&args.out, &files, &[("--robot file", &args.robot)])?;
     let report = compute(args)?;
     print_stdout(&summary_text(&report))
@@ -404,10 +413,21 @@ pub fn run(args: &RegionsArgs) -> Result<(), CliError> {
 // Figures
 // ---------------------------------------------------------------------------------------
 
-const COLOURS: [(&str, &str); 3] = [
-    ("lengths only", "#1f77b4"),
-    ("angles only", "#2ca02c"),
-    ("fusion (intersection)", "#d62728"),
+/// Label, stroke colour and fill of each region. The fused region is the intersection of
+/// the other two, drawn last with an opaque fill: a translucent one would blend with the
+/// blue and green beneath it into a colour unlike its legend.
+const COLOURS: [(&str, &str, &str); 3] = [
+    (
+        "lengths only",
+        "#1f77b4",
+        "fill=\"#1f77b4\" fill-opacity=\"0.25\"",
+    ),
+    (
+        "angles only",
+        "#2ca02c",
+        "fill=\"#2ca02c\" fill-opacity=\"0.25\"",
+    ),
+    ("fusion (intersection)", "#d62728", "fill=\"#f4b4b4\""),
 ];
 
 fn nice(v: f64) -> f64 {
@@ -472,11 +492,11 @@ fn poly_points(poly: &[[f64; 2]], map: impl Fn(f64, f64) -> (f64, f64)) -> Strin
 }
 
 fn legend(s: &mut String, x: f64, y: f64) {
-    for (k, (label, colour)) in COLOURS.iter().enumerate() {
+    for (k, (label, colour, fill)) in COLOURS.iter().enumerate() {
         let ly = y + 18.0 * k as f64;
         s.push_str(&format!(
-            "<rect x=\"{x}\" y=\"{}\" width=\"14\" height=\"10\" fill=\"{colour}\" \
-             fill-opacity=\"0.3\" stroke=\"{colour}\"/><text x=\"{}\" y=\"{}\">{label}</text>\n",
+            "<rect x=\"{x}\" y=\"{}\" width=\"14\" height=\"10\" {fill} \
+             stroke=\"{colour}\"/><text x=\"{}\" y=\"{}\">{label}</text>\n",
             ly - 9.0,
             x + 20.0,
             ly
@@ -485,11 +505,10 @@ fn legend(s: &mut String, x: f64, y: f64) {
 }
 
 fn draw_regions(s: &mut String, p: &PoseRegions, map: &dyn Fn(f64, f64) -> (f64, f64)) {
-    for (r, (_, colour)) in [&p.lengths, &p.angles, &p.fusion].iter().zip(COLOURS) {
+    for (r, (_, colour, fill)) in [&p.lengths, &p.angles, &p.fusion].iter().zip(COLOURS) {
         if let Some(poly) = &r.polygon {
             s.push_str(&format!(
-                "<polygon points=\"{}\" fill=\"{colour}\" fill-opacity=\"0.25\" \
-                 stroke=\"{colour}\" stroke-width=\"1.2\"/>\n",
+                "<polygon points=\"{}\" {fill} stroke=\"{colour}\" stroke-width=\"1.2\"/>\n",
                 poly_points(poly, map)
             ));
         }
@@ -647,6 +666,7 @@ fn fig5_svg(robot: &DynRobot, args: &RegionsArgs, grid: &[PoseRegions], scale: f
     s.push_str("</g>\n");
     let lx = ml + px + 15.0;
     legend(&mut s, lx, mt + 20.0);
+    let (bar_m, bar_px) = scale_bar(scale * k);
     s.push_str(&format!(
         "<text x=\"{lx}\" y=\"{:.1}\">■ anchors, • true poses</text>\n\
          <text x=\"{lx}\" y=\"{:.1}\">regions ×{scale}:</text>\n\
@@ -654,14 +674,21 @@ fn fig5_svg(robot: &DynRobot, args: &RegionsArgs, grid: &[PoseRegions], scale: f
          <text x=\"{lx}\" y=\"{:.1}\">= {} mm of error</text>\n",
         mt + 85.0,
         mt + 110.0,
-        lx + 0.01 * scale * k,
+        lx + bar_px,
         mt + 122.0,
         mt + 122.0,
         mt + 140.0,
-        10
+        trim(1e3 * bar_m)
     ));
     s.push_str("</svg>\n");
     s
+}
+
+/// A scale bar of a round error length [m] and its length in pixels, 50–100 px whatever
+/// the magnification (`px_per_m`: pixels per metre of error, the magnification included).
+fn scale_bar(px_per_m: f64) -> (f64, f64) {
+    let m = nice(100.0 / px_per_m);
+    (m, m * px_per_m)
 }
 
 /// Fig. 6: the regions at one pose, true size (mm).
@@ -755,6 +782,22 @@ fn trim(v: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn scale_bars_are_visible_and_round() {
+        for px_per_m in [3.0, 70.0, 700.0, 7e3, 1.3e4, 7e5] {
+            let (m, px) = scale_bar(px_per_m);
+            assert!(
+                (50.0 - 1e-9..=100.0 + 1e-9).contains(&px),
+                "{px_per_m}: {px} px"
+            );
+            let mantissa = m / 10f64.powf(m.log10().floor());
+            assert!(
+                [1.0, 2.0, 5.0].iter().any(|r| (mantissa - r).abs() < 1e-9),
+                "{m}"
+            );
+        }
+    }
 
     #[test]
     fn paper_grid_fusion_never_larger() {

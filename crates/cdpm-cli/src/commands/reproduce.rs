@@ -23,7 +23,7 @@ use cdpm_core::Method as Estimator;
 pub const AFTER_HELP: &str = "\
 Writes into DIR: fig5_regions.svg, fig6_closeup.svg, regions.json (Figs. 5-6), \
 fig7_8_trajectory.svg (Figs. 7-8, seed --seed), README.md (what is simulated, the tables, \
-links to the figures) and results.json (every number). The simulated logs go to a temporary \
+links to the figures) and results.json (every number); every figure also as PNG. The simulated logs go to a temporary \
 folder and are not kept.
 
 Exit codes:
@@ -251,7 +251,7 @@ fn experiment(args: &ReproduceArgs) -> Result<Experiment, CliError> {
         &fused,
         "Figs. 7-8 reproduced: pose of the end-effector, ground truth and the three estimators",
     )?;
-    write(&args.out, "fig7_8_trajectory.svg", &svg)?;
+    crate::png::write_figure(&args.out.join("fig7_8_trajectory.svg"), &svg)?;
     let mut sums = vec![[0.0f64; 4]; 3];
     let (mut beats_raw, mut beats_aligned) = (0, 0);
     for k in 0..args.seeds {
@@ -416,10 +416,7 @@ fn catenary_check(step: f64) -> Result<CatenaryCheck, CliError> {
 
 fn write(dir: &Path, name: &str, text: &str) -> Result<PathBuf, CliError> {
     let p = dir.join(name);
-    std::fs::write(&p, text).map_err(|source| CliError::WriteFile {
-        path: p.clone(),
-        source,
-    })?;
+    crate::outputs::write_atomic(&p, text.as_bytes())?;
     Ok(p)
 }
 
@@ -494,8 +491,8 @@ pub fn readme(r: &Results, args: &ReproduceArgs) -> String {
     s.push_str(
         "\n## Files\n\n\
          - [fig5_regions.svg](fig5_regions.svg), [fig6_closeup.svg](fig6_closeup.svg), \
-         [regions.json](regions.json): Figs. 5–6\n\
-         - [fig7_8_trajectory.svg](fig7_8_trajectory.svg): Figs. 7–8\n\
+         [regions.json](regions.json): Figs. 5–6 (PNG copies beside the SVGs)\n\
+         - [fig7_8_trajectory.svg](fig7_8_trajectory.svg): Figs. 7–8 (and .png)\n\
          - [results.json](results.json): every number above\n",
     );
     s
@@ -541,7 +538,7 @@ fn readme_regions(s: &mut String, g: &RegionsReport) {
          Bounds ±{} m on lengths, ±{}° on angles; {} poses on a grid over x ∈ [0.1, 0.9] m, \
          y ∈ [−0.9, −0.1] m. Regions are drawn around their true pose, magnified ×{} (Fig. 5) \
          and true size in mm (Fig. 6). The fused region is the intersection of the other two.\n\n\
-         ![Fig. 5](fig5_regions.svg)\n\n![Fig. 6](fig6_closeup.svg)\n\n",
+         ![Fig. 5](fig5_regions.png)\n\n![Fig. 6](fig6_closeup.png)\n\n",
         g.length_bound_m,
         g.angle_bound_deg,
         g.grid.len(),
@@ -646,7 +643,7 @@ fn readme_experiment(s: &mut String, e: &Experiment) {
     s.push_str(
         "\nThe raw numbers are dominated by the random initialisation offsets (one draw per \
          seed), so they vary from seed to seed; that is why the spread over seeds is shown.\n\n\
-         ![Figs. 7 and 8](fig7_8_trajectory.svg)\n\n",
+         ![Figs. 7 and 8](fig7_8_trajectory.png)\n\n",
     );
 }
 
