@@ -104,7 +104,8 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
     text.push_str(&fuse::error_table(&after, false));
     text.push_str(&format!(
         "\nwrote, in {}:\n  sim.mcap  simulated log\n  fused.mcap  log + estimates \
-         (open in Foxglove: /cdpm/<estimator>/foxglove)\n  report.json  error tables and \
+         (open in Foxglove: the 3-D scene /cdpm/scene, the poses \
+         /cdpm/<estimator>/foxglove)\n  report.json  error tables and \
          counts\n  {}  x and y over time (like the paper's Figs. 7-8; also as PNG)\n  robot.toml  the \
          robot description\n  calibrated.toml  the self-calibrated robot description\n  \
          fused-calibrated.mcap, report-calibrated.json, trajectory-calibrated.svg  the log \
