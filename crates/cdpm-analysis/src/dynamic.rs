@@ -15,6 +15,7 @@ mod observability;
 
 use crate::regions::{self, ErrorBounds, MapEntry, MapOptions, RegionError, RowSet};
 use crate::robot_file::{RobotDescription, RobotFileError};
+use crate::samples::measurements_at;
 use crate::statics::{self, StaticsError, StaticsParams};
 use crate::tracking::{FilterInput, FilterOutput};
 
@@ -186,33 +187,6 @@ fn sample<const M: usize, const N: usize>(
     k: usize,
 ) -> Measurements<f64, M> {
     measurements_at(robot, input.lengths, input.theta, input.phi, k)
-}
-
-/// Sample `k` of row-major `S × M` arrays as core measurements (NaN: missing).
-pub(crate) fn measurements_at<const M: usize, const N: usize>(
-    robot: &Robot<f64, M, N>,
-    lengths: Option<&[f64]>,
-    theta: Option<&[f64]>,
-    phi: Option<&[f64]>,
-    k: usize,
-) -> Measurements<f64, M> {
-    let mut z = Measurements::empty();
-    let planar = robot.model().is_planar();
-    for (arr, m) in [
-        (lengths, Measurement::Length),
-        (if planar { None } else { theta }, Measurement::Theta),
-        (phi, Measurement::Phi),
-    ] {
-        if let Some(a) = arr {
-            for i in 0..M {
-                // Cannot fail: i < M.
-                let _ = z.set(i, m, a[k * M + i]);
-            }
-        }
-    }
-    // NaN is "missing" at this boundary (conventions: Measurements; a per-sample mask drops missing values).
-    z.mask_non_finite();
-    z
 }
 
 /// Appends the `3 × M` normalised residuals of `z` at `pose` (NaN where not in use, and all

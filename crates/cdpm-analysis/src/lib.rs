@@ -11,6 +11,7 @@ pub mod catenary;
 pub mod dynamic;
 pub mod regions;
 pub mod robot_file;
+mod samples;
 pub mod statics;
 pub mod tracking;
 pub mod workspace;

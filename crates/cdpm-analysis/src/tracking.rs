@@ -6,7 +6,7 @@ mod smooth;
 
 use cdpm_core::{CoreError, Filter, FilterOptions, FilterStatus, Measurement, Pose, Robot};
 
-use crate::dynamic::measurements_at;
+use crate::samples::measurements_at;
 
 /// A batch for [`DynRobot::filter`](crate::DynRobot::filter) and
 /// [`DynRobot::smooth`](crate::DynRobot::smooth). Arrays are row-major; NaN

@@ -20,6 +20,7 @@ mod log_input;
 pub mod log_samples;
 pub mod mcap_io;
 mod metrics;
+mod outliers;
 mod outputs;
 mod pipeline;
 mod png;

@@ -84,10 +84,7 @@ pub struct Segment<'a> {
 /// core's, so that the CLI, Python and `SolveReport::consistent` agree.
 pub use cdpm_core::FIT_PROBABILITY;
 
-/// A sample's measurement is flagged (`outlier` in the diagnostics) when its normalised
-/// residual `w (z − h(x))` exceeds this in magnitude: with σ the real noise, a 5σ residual
-/// happens about once in 1.7 million measurements.
-pub const OUTLIER_THRESHOLD: f64 = 5.0;
+pub use crate::outliers::OUTLIER_THRESHOLD;
 
 /// One estimator's results of a batch, and which estimates pass the χ² test.
 #[derive(Debug, Clone, Default)]
@@ -579,7 +576,7 @@ fn encode_estimate<'o>(
         st.not_fitting += 1;
     }
     if let Some((cable, m, r)) = out.worst_residual(k, enc.m)
-        && r.abs() > OUTLIER_THRESHOLD
+        && crate::outliers::is_outlier(r)
     {
         st.flag(cable, m, enc.m);
         fields.outlier = Some(fast_encode::Outlier {

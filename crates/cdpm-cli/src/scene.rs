@@ -28,7 +28,7 @@ pub const SIGMAS: f64 = 3.0;
 
 /// The normalised residual at which a cable is drawn red: the threshold at which `fuse` flags
 /// a measurement as an outlier.
-pub const RED_RESIDUAL: f64 = crate::pipeline::OUTLIER_THRESHOLD;
+pub const RED_RESIDUAL: f64 = crate::outliers::OUTLIER_THRESHOLD;
 
 /// One estimate, as [`cdpm_analysis::BatchOutput`] holds a sample's.
 #[derive(Debug, Clone, Copy)]

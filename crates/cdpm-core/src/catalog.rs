@@ -99,7 +99,7 @@ pub fn four_cable_pulleys<T: RealField + Copy>() -> Result<Robot<T, 4, 6>> {
     Robot::spatial_rigid(cast(&FOUR_CABLE_ANCHORS), cast(&FOUR_CABLE_ATTACHMENTS))?
         .with_sensors([sensors; 4])?
         .with_pulleys([nalgebra::convert(FOUR_CABLE_PULLEY_RADIUS); 4])?
-        .with_attitude(Some(crate::platform::AttitudeSensor {
+        .with_attitude(Some(crate::platform_sensors::AttitudeSensor {
             sigma: [nalgebra::convert(0.5 * deg); 3],
             mount: nalgebra::UnitQuaternion::identity(),
         }))

@@ -46,6 +46,7 @@ mod model;
 mod normal;
 mod normal_pulley;
 mod platform;
+mod platform_sensors;
 mod pulley;
 mod residuals;
 mod robot;
@@ -64,7 +65,8 @@ pub use filter::{
 pub use jacobian::Jacobian;
 pub use kinematics::{CableGeometry, wrap_angle};
 pub use model::{Pose, PoseModel};
-pub use platform::{AttitudeSensor, PlatformRows, TiltSensor};
+pub use platform::PlatformRows;
+pub use platform_sensors::{AttitudeSensor, TiltSensor};
 pub use pulley::PulleyWrap;
 pub use residuals::Residuals;
 pub use robot::{

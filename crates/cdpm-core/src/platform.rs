@@ -10,105 +10,13 @@
 //! `a = Mᵀ Qᵀ e_Z` the up direction in sensor coordinates, `roll = atan2(a_y, a_z)` and
 //! `pitch = atan2(−a_x, √(a_y² + a_z²))` (2 rows; the z–y–x Euler angles' roll and pitch).
 
-use nalgebra::{Matrix3, RealField, Rotation3, SMatrix, SVector, UnitQuaternion, Vector3};
+use nalgebra::{RealField, SMatrix, SVector, UnitQuaternion, Vector3};
 
 use crate::error::{CoreError, PlatformSensor, Result};
 use crate::kinematics::wrap_angle;
 use crate::model::Pose;
 use crate::robot::Robot;
 use crate::sensors::Measurements;
-use crate::trig::atan2;
-
-/// An attitude sensor on the platform: σ about each of the platform's axes (radians) and
-/// the mounting rotation (sensor to platform).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AttitudeSensor<T: RealField + Copy> {
-    pub sigma: [T; 3],
-    pub mount: UnitQuaternion<T>,
-}
-
-/// A two-axis inclinometer on the platform: σ of roll and pitch (radians) and the
-/// mounting rotation (sensor to platform).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TiltSensor<T: RealField + Copy> {
-    pub sigma: [T; 2],
-    pub mount: UnitQuaternion<T>,
-}
-
-/// `[v]×`, the cross-product matrix.
-#[inline]
-fn hat<T: RealField + Copy>(v: &Vector3<T>) -> Matrix3<T> {
-    let z = T::zero();
-    Matrix3::new(z, -v.z, v.y, v.z, z, -v.x, -v.y, v.x, z)
-}
-
-/// The inverse right Jacobian of SO(3) at `e`: `log(exp(e) exp(δ)) ≈ e + J_r⁻¹(e) δ`,
-/// `J_r⁻¹ = 1 + ½[e]× + (1/θ² − (1 + cos θ)/(2θ sin θ)) [e]×²` (series below 1e-4 rad).
-fn right_jacobian_inverse<T: RealField + Copy>(e: &Vector3<T>) -> Matrix3<T> {
-    let k = hat(e);
-    let t2 = e.norm_squared();
-    let half = nalgebra::convert::<f64, T>(0.5);
-    let c = if t2 < nalgebra::convert::<f64, T>(1e-8) {
-        // The coefficient's series: 1/12 + θ²/720.
-        nalgebra::convert::<f64, T>(1.0 / 12.0) + t2 * nalgebra::convert::<f64, T>(1.0 / 720.0)
-    } else {
-        let t = t2.sqrt();
-        let (s, co) = t.sin_cos();
-        T::one() / t2 - (T::one() + co) / (t * s * (T::one() + T::one()))
-    };
-    Matrix3::identity() + k * half + k * k * c
-}
-
-impl<T: RealField + Copy> AttitudeSensor<T> {
-    /// The reading at platform orientation `q`: the rotation vector of `Q M`.
-    pub fn reading(&self, q: &UnitQuaternion<T>) -> Vector3<T> {
-        (q * self.mount).scaled_axis()
-    }
-
-    /// The measured platform orientation `R_m = R_s Mᵀ` from a reading.
-    pub fn platform_from_reading(&self, reading: &Vector3<T>) -> UnitQuaternion<T> {
-        UnitQuaternion::from_scaled_axis(*reading) * self.mount.inverse()
-    }
-
-    /// The residual `e = log(R_mᵀ Q)` and its derivative with respect to a small rotation
-    /// `δω` in F (`Q ← exp([δω]×) Q`): `J_r⁻¹(e) Qᵀ`.
-    pub fn residual(
-        &self,
-        measured: &UnitQuaternion<T>,
-        q: &UnitQuaternion<T>,
-    ) -> (Vector3<T>, Matrix3<T>) {
-        let e = (measured.inverse() * q).scaled_axis();
-        let qt = q.inverse().to_rotation_matrix().into_inner();
-        (e, right_jacobian_inverse(&e) * qt)
-    }
-}
-
-impl<T: RealField + Copy> TiltSensor<T> {
-    /// Roll and pitch of the sensor at platform orientation `q`, and their derivatives
-    /// with respect to a small rotation `δω` in F. `None` where roll is undefined (the
-    /// sensor's x axis vertical).
-    pub fn reading(&self, q: &UnitQuaternion<T>, tiny: T) -> Option<([T; 2], SMatrix<T, 2, 3>)> {
-        let r: Rotation3<T> = (q * self.mount).to_rotation_matrix();
-        let rt = r.inverse().into_inner();
-        let a: Vector3<T> = rt.column(2).into_owned();
-        let n2 = a.y * a.y + a.z * a.z;
-        if n2 <= tiny {
-            return None;
-        }
-        let n = n2.sqrt();
-        let roll = atan2(a.y, a.z);
-        let pitch = atan2(-a.x, n);
-        // da/dδω = Rᵀ [e_Z]× (Qᵀ turns by −δω: a ← Rᵀ (e_Z + e_Z × δω)).
-        let da = rt * hat(&Vector3::z());
-        let g_roll = Vector3::new(T::zero(), a.z / n2, -a.y / n2);
-        // |a| = 1: d pitch = −n da_x + a_x (a_y da_y + a_z da_z)/n.
-        let g_pitch = Vector3::new(-n, a.x * a.y / n, a.x * a.z / n);
-        let mut j = SMatrix::<T, 2, 3>::zeros();
-        j.set_row(0, &(g_roll.transpose() * da));
-        j.set_row(1, &(g_pitch.transpose() * da));
-        Some(([roll, pitch], j))
-    }
-}
 
 /// The rows of the platform sensors of one sample, in the twist's rotation coordinates:
 /// up to 3 attitude and 2 tilt rows. Row `k` has weighted residual `r[k]` (`w (z − h)`,

@@ -5,7 +5,7 @@ use nalgebra::{Matrix3, RealField, SVector, Vector3, convert};
 
 use crate::error::{CoreError, Degeneracy, Measurement, PlatformSensor, Result};
 use crate::model::{Pose, PoseModel};
-use crate::platform::{AttitudeSensor, TiltSensor};
+use crate::platform_sensors::{AttitudeSensor, TiltSensor};
 use crate::sensors::CableSensors;
 
 /// A cable robot with `M` cables whose pose has `N` degrees of freedom.
