@@ -14,10 +14,9 @@ use cdpm_analysis::calibration::{
 use clap::{Args, ValueEnum};
 
 use crate::error::{CliError, print_stdout};
-use crate::input::Partial;
 use crate::joint_names::JointPatternArgs;
-use crate::log_input::{InputCounts, OpenedLog, open_log};
-use crate::mcap_io::McapEvent;
+use crate::log_input::InputCounts;
+use crate::log_samples::{self, LogQuery};
 use crate::robot;
 
 /// Help text after the options.
@@ -174,58 +173,42 @@ pub fn decimate(len: usize, n: usize) -> Vec<usize> {
     (0..n).map(|i| i * len / n).collect()
 }
 
-/// Reads the log's samples as `fuse` does, then windows and decimates them.
+/// Reads the log's samples as `fuse` does ([`log_samples::read_samples`]), then windows and
+/// decimates them.
 pub fn read_samples(args: &CalibrateArgs, robot: &DynRobot) -> Result<CalibrationData, CliError> {
     let m = robot.cables();
     if args.max_samples == Some(0) {
         return Err(CliError::Usage("--max-samples must be at least 1".into()));
     }
-    let OpenedLog {
-        file, mut input, ..
-    } = open_log(
-        &args.input,
-        robot.description(),
-        &args.joints,
-        &args.topic,
-        None,
-        args.pairing_tolerance_ms,
-    )?;
-    let mut samples: Vec<Partial> = Vec::new();
-    for ev in file.walk() {
-        match ev {
-            Err(e) => {
-                return Err(CliError::Input {
-                    path: args.input.clone(),
-                    source: Box::new(e),
-                });
-            }
-            Ok(McapEvent::Channel(c)) => input.channel(&c),
-            Ok(McapEvent::Message(msg)) => input.message(&msg, &mut samples),
-            Ok(_) => {}
-        }
-    }
-    input.finish(&mut samples);
-    let samples_read = samples.len();
-    if let Some(w) = args.window {
-        let t0 = samples.first().map_or(0, |p| p.t);
-        samples.retain(|p| {
-            let s = p.t.saturating_sub(t0) as f64 * 1e-9;
-            s >= w.start && s < w.end
-        });
-    }
-    let samples_in_window = samples.len();
-    let keep = decimate(samples.len(), args.max_samples.unwrap_or(usize::MAX));
+    let query = LogQuery {
+        joints: args.joints.clone(),
+        topics: args.topic.clone(),
+        ground_truth: None,
+        pairing_tolerance_ms: args.pairing_tolerance_ms,
+    };
+    let log = log_samples::read_samples(&args.input, robot.description(), &query)?;
+    let t0 = log.times_ns.first().copied().unwrap_or(0);
+    let in_window: Vec<usize> = (0..log.samples())
+        .filter(|&k| {
+            args.window.is_none_or(|w| {
+                let s = log.times_ns[k].saturating_sub(t0) as f64 * 1e-9;
+                s >= w.start && s < w.end
+            })
+        })
+        .collect();
+    let keep = decimate(in_window.len(), args.max_samples.unwrap_or(usize::MAX));
     let mut d = CalibrationData {
-        counts: input.counts,
-        samples_read,
-        samples_in_window,
+        counts: log.counts.clone(),
+        samples_read: log.samples(),
+        samples_in_window: in_window.len(),
         cables: m,
         lengths: Vec::with_capacity(keep.len() * m),
         theta: Vec::with_capacity(keep.len() * m),
         phi: Vec::with_capacity(keep.len() * m),
     };
-    for &k in &keep {
-        let v = &samples[k].values;
+    for &j in &keep {
+        let k = in_window[j];
+        let v = &log.values[3 * m * k..3 * m * (k + 1)];
         for i in 0..m {
             d.lengths.push(v[3 * i]);
             d.theta.push(v[3 * i + 1]);
