@@ -9,7 +9,7 @@ use std::time::Instant;
 use cdpm_analysis::DynRobot;
 use cdpm_analysis::calibration::{
     Calibration, CalibrationError, CalibrationOptions, CalibrationReport, LogData, Loss,
-    OnUnobservable,
+    OnUnobservable, ParameterEstimate,
 };
 use clap::{Args, ValueEnum};
 
@@ -275,7 +275,6 @@ impl CalibrateArgs {
     /// at its command-line default, read from the clap definition itself (for `demo` and
     /// tests, which calibrate their own logs).
     pub fn new(input: PathBuf, robot: PathBuf, output: PathBuf) -> Self {
-        use clap::FromArgMatches;
         let argv: [std::ffi::OsString; 5] = [
             input.into_os_string(),
             "--robot".into(),
@@ -283,11 +282,7 @@ impl CalibrateArgs {
             "--output".into(),
             output.into_os_string(),
         ];
-        let matches = CalibrateArgs::augment_args(clap::Command::new("calibrate"))
-            .no_binary_name(true)
-            .try_get_matches_from(argv)
-            .expect("three paths are all `cdpm calibrate` requires");
-        CalibrateArgs::from_arg_matches(&matches).expect("clap's own defaults are valid")
+        super::args_with_defaults("calibrate", &argv)
     }
 }
 
@@ -336,6 +331,16 @@ fn num(v: f64) -> String {
     }
 }
 
+/// A parameter's standard deviation as a report cell (`fmt` formats the value), or
+/// `unobservable`.
+pub fn std_cell(p: &ParameterEstimate, fmt: impl Fn(f64) -> String) -> String {
+    if p.observable && p.std_dev.is_finite() {
+        format!("± {}", fmt(p.std_dev))
+    } else {
+        "unobservable".into()
+    }
+}
+
 /// The text report.
 pub fn report_text(r: &CalibrationReport, output: &str) -> String {
     let mut s = String::new();
@@ -377,11 +382,7 @@ pub fn report_text(r: &CalibrationReport, output: &str) -> String {
                 p.name.clone(),
                 num(p.nominal),
                 num(p.estimate),
-                if p.observable && p.std_dev.is_finite() {
-                    format!("± {}", num(p.std_dev))
-                } else {
-                    "unobservable".into()
-                },
+                std_cell(p, num),
             ]
         })
         .collect();

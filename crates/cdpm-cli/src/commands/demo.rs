@@ -159,11 +159,7 @@ fn offsets_table(r: &CalibrationReport, truth: &SensorOffsets) -> String {
                 p.name.clone(),
                 value(&p.name).map_or_else(|| "-".into(), unit),
                 unit(p.estimate),
-                if p.observable && p.std_dev.is_finite() {
-                    format!("± {}", unit(p.std_dev))
-                } else {
-                    "unobservable".into()
-                },
+                calibrate::std_cell(p, unit),
             ]
         })
         .collect();

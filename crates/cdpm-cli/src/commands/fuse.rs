@@ -213,7 +213,6 @@ impl FuseArgs {
     /// its command-line default, read from the clap definition itself (for `demo`,
     /// `reproduce` and tests, which fuse their own logs and override what they need).
     pub fn new(input: PathBuf, robot: PathBuf, output: PathBuf) -> Self {
-        use clap::FromArgMatches;
         let argv: [std::ffi::OsString; 5] = [
             input.into_os_string(),
             "--robot".into(),
@@ -221,11 +220,7 @@ impl FuseArgs {
             "--output".into(),
             output.into_os_string(),
         ];
-        let matches = FuseArgs::augment_args(clap::Command::new("fuse"))
-            .no_binary_name(true)
-            .try_get_matches_from(argv)
-            .expect("three paths are all `cdpm fuse` requires");
-        FuseArgs::from_arg_matches(&matches).expect("clap's own defaults are valid")
+        super::args_with_defaults("fuse", &argv)
     }
 }
 

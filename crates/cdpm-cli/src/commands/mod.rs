@@ -7,3 +7,17 @@ pub mod info;
 pub mod regions;
 pub mod reproduce;
 pub mod simulate;
+
+/// A command's arguments from `argv` (its required ones) with every other flag at its
+/// command-line default, read from the clap definition itself: for `demo`, `reproduce` and
+/// tests, which run commands on their own files and override what they need.
+pub(crate) fn args_with_defaults<A: clap::Args + clap::FromArgMatches>(
+    name: &'static str,
+    argv: &[std::ffi::OsString],
+) -> A {
+    let matches = A::augment_args(clap::Command::new(name))
+        .no_binary_name(true)
+        .try_get_matches_from(argv)
+        .unwrap_or_else(|e| panic!("`cdpm {name}` with its required arguments: {e}"));
+    A::from_arg_matches(&matches).expect("clap's own defaults are valid")
+}

@@ -192,18 +192,13 @@ impl SimulateArgs {
     /// default, read from the clap definition itself (for `demo`, `reproduce` and tests,
     /// which override what they need).
     pub fn new(robot: impl Into<PathBuf>, output: impl Into<PathBuf>) -> Self {
-        use clap::FromArgMatches;
         let argv: [std::ffi::OsString; 4] = [
             "--robot".into(),
             robot.into().into_os_string(),
             "--output".into(),
             output.into().into_os_string(),
         ];
-        let matches = SimulateArgs::augment_args(clap::Command::new("simulate"))
-            .no_binary_name(true)
-            .try_get_matches_from(argv)
-            .expect("two paths are all `cdpm simulate` requires");
-        SimulateArgs::from_arg_matches(&matches).expect("clap's own defaults are valid")
+        super::args_with_defaults("simulate", &argv)
     }
 }
 
