@@ -11,6 +11,8 @@ import json
 import math
 import os
 import subprocess
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -41,6 +43,21 @@ POSE_STAMPED = (
 
 # The first stamp of the test logs [ns].
 T0 = 1_700_000_000_000_000_000
+
+
+def assert_releases_gil(call):
+    """Runs `call()` on a thread and asserts that the main thread kept running meanwhile:
+    with the GIL held it would be frozen for the whole call."""
+    ticks = 0
+    t = threading.Thread(target=call)
+    t.start()
+    start = time.perf_counter()
+    while t.is_alive():
+        ticks += 1
+        time.sleep(0)
+    t.join()
+    elapsed = time.perf_counter() - start
+    assert elapsed < 1e-3 or ticks > 10, (ticks, elapsed)
 
 
 def stamp(t):

@@ -5,8 +5,6 @@ round trips of the robot description, and GIL release."""
 from __future__ import annotations
 
 import pickle
-import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +23,8 @@ from test_py_reference import (
     robots,
     wrap,
 )
+
+from conftest import assert_releases_gil
 
 import cdpm
 
@@ -298,14 +298,4 @@ def test_batch_releases_the_gil() -> None:
     truth = np.tile(inside_pose("spatial_rigid", np.random.default_rng(0)), (n, 1))
     l, ang = robot.measure(truth)
     x0 = truth + 0.05  # every sample solved from a perturbed start: several iterations
-    ticks = 0
-    t = threading.Thread(target=lambda: robot.estimate(l, ang, x0=x0, warm_start=False))
-    t.start()
-    start = time.perf_counter()
-    while t.is_alive():
-        ticks += 1
-        time.sleep(0)
-    t.join()
-    elapsed = time.perf_counter() - start
-    # With the GIL held the main thread would be frozen for the whole call.
-    assert elapsed < 1e-3 or ticks > 10, (ticks, elapsed)
+    assert_releases_gil(lambda: robot.estimate(l, ang, x0=x0, warm_start=False))

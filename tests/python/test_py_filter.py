@@ -5,12 +5,12 @@ Kalman filter predicts; dropouts, an outlier flagged, typed errors, GIL release.
 
 from __future__ import annotations
 
-import threading
-import time
 
 import numpy as np
 import pytest
 from test_py_reference import PAPER, cogiro_like
+
+from conftest import assert_releases_gil
 
 import cdpm
 
@@ -141,13 +141,4 @@ def test_filter_releases_the_gil() -> None:
     truth = np.tile([0.0, 0.0, 1.5, 0.0, 0.0, 0.0], (n, 1))
     lengths, angles = simulate(robot, truth, 6)
     times = np.arange(n) * 1e-3
-    ticks = 0
-    th = threading.Thread(target=lambda: robot.filter(lengths, angles, times=times, x0=truth[0]))
-    th.start()
-    start = time.perf_counter()
-    while th.is_alive():
-        ticks += 1
-        time.sleep(0)
-    th.join()
-    elapsed = time.perf_counter() - start
-    assert elapsed < 1e-3 or ticks > 10, (ticks, elapsed)
+    assert_releases_gil(lambda: robot.filter(lengths, angles, times=times, x0=truth[0]))

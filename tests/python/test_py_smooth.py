@@ -6,13 +6,13 @@ GIL release."""
 
 from __future__ import annotations
 
-import threading
-import time
 
 import numpy as np
 import pytest
 from scipy.optimize import least_squares
 from test_py_reference import PAPER
+
+from conftest import assert_releases_gil
 
 import cdpm
 
@@ -143,13 +143,4 @@ def test_smooth_releases_the_gil() -> None:
     truth = np.tile([0.4, -0.6], (n, 1))
     lengths, angles = robot.measure(truth)
     times = np.arange(n) * 1e-3
-    ticks = 0
-    th = threading.Thread(target=lambda: robot.smooth(lengths, angles, times=times, x0=truth[0]))
-    th.start()
-    start = time.perf_counter()
-    while th.is_alive():
-        ticks += 1
-        time.sleep(0)
-    th.join()
-    elapsed = time.perf_counter() - start
-    assert elapsed < 1e-3 or ticks > 10, (ticks, elapsed)
+    assert_releases_gil(lambda: robot.smooth(lengths, angles, times=times, x0=truth[0]))
