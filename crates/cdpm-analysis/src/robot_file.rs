@@ -32,10 +32,20 @@
 //! ground_truth = "/ground_truth"    # geometry_msgs/msg/PoseStamped reference poses
 //! # frame_id = "world"          # frame_id of the estimated poses
 //! # pairing_tolerance_ns = 500000  # messages this close in time form one sample
+//!
+//! [log.csv]                     # CSV logs: the header names the columns (all optional)
+//! # time = "time"               # sample-time column; time_unit = "s" | "ms" | "us" | "ns"
+//! # length_unit = "m"           # or "mm"; angle_unit = "rad" or "deg"
+//! # ground_truth = ["truth_x", "truth_y", "truth_z"]  # reference position columns
+//! # delimiter = ","             # one ASCII character ("\t" for tabs)
+//! # measurement columns: the joint names (cable1_length, cable1_theta, … or joint_length …)
 //! ```
 
+mod csv_columns;
 mod locate;
 mod validate;
+
+pub use csv_columns::{AngleUnit, CsvColumns, LengthUnit, TimeUnit};
 
 use serde::{Deserialize, Serialize};
 
@@ -246,6 +256,9 @@ pub struct LogMapping {
     /// Two messages within this many nanoseconds form one sample.
     #[serde(default = "default_pairing")]
     pub pairing_tolerance_ns: u64,
+    /// How a CSV log's columns map to the measurements (the defaults when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub csv: Option<CsvColumns>,
 }
 
 fn default_joint_topics() -> Vec<String> {
@@ -268,6 +281,7 @@ impl Default for LogMapping {
             ground_truth: default_ground_truth(),
             frame_id: default_frame(),
             pairing_tolerance_ns: default_pairing(),
+            csv: None,
         }
     }
 }

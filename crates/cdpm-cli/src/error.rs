@@ -68,6 +68,13 @@ pub enum CliError {
     /// With `--strict`: the robot file probably does not describe the robot of the log.
     #[error("{}: the robot file probably does not match the log (--strict): {reason}", input.display())]
     RobotMismatch { input: PathBuf, reason: String },
+    /// A CSV log that cannot be read (its header, or the file itself).
+    #[error("{}{}: {message}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Csv {
+        path: PathBuf,
+        line: Option<u64>,
+        message: String,
+    },
     /// Arguments that clap accepts but that make no sense.
     #[error("{0}")]
     Usage(String),
@@ -102,6 +109,7 @@ impl CliError {
     pub fn exit_code(&self) -> u8 {
         match self {
             CliError::Input { .. }
+            | CliError::Csv { .. }
             | CliError::Output(_)
             | CliError::Stdout(_)
             | CliError::Data(_)

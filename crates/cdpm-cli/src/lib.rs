@@ -6,6 +6,7 @@ pub mod channels;
 mod cli;
 pub mod commands;
 mod copy_through;
+mod csv_log;
 pub mod error;
 mod fast_encode;
 mod fault;

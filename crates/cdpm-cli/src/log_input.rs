@@ -10,6 +10,7 @@ use mcap::{Channel, Message};
 use serde::Serialize;
 
 use crate::channels::JSON_MESSAGE_ENCODING;
+use crate::csv_log;
 use crate::error::CliError;
 use crate::input::{
     JSON_SAMPLE_SCHEMA_NAME, JointMap, JsonSample, Pairer, Partial, read_joint_state, slot,
@@ -115,6 +116,8 @@ pub struct OpenedLog {
     pub gt_topic: String,
     /// Messages this close in time form one sample \[ns\].
     pub tolerance_ns: u64,
+    /// What reading the input skipped (CSV logs), as warnings.
+    pub notes: Vec<String>,
 }
 
 /// Opens the log at `path` as `fuse` and `calibrate` read it: the measurement topics,
@@ -127,6 +130,10 @@ pub struct OpenedLog {
 /// JointState (cdr) and `cdpm.CableSample` (json) channels are used whatever their topic:
 /// those the summary lists, or, in a file without one (a cut recording), those met before any
 /// channel on a configured topic.
+///
+/// A CSV log ([`crate::csv_log`]) is read as the MCAP log of its rows; each row is one sample,
+/// so its pairing tolerance is 0 unless `pairing_tolerance_ms` sets one (rows with the same
+/// time and different columns still pair).
 pub fn open_log(
     path: &Path,
     desc: &RobotDescription,
@@ -151,12 +158,22 @@ pub fn open_log(
                 "--pairing-tolerance-ms must be ≥ 0, got {ms}"
             )));
         }
+        None if csv_log::is_csv(path) => 0,
         None => desc.log.pairing_tolerance_ns,
     };
-    let file = McapFile::open(path).map_err(|source| CliError::Input {
+    let input_error = |source| CliError::Input {
         path: path.to_path_buf(),
         source: Box::new(source),
-    })?;
+    };
+    let mut notes = Vec::new();
+    let file = if csv_log::is_csv(path) {
+        let topic = topics.first().map_or("/joint_states", String::as_str);
+        let (temp, csv) = csv_log::csv_as_mcap(path, desc, &map, (topic, &gt_topic))?;
+        notes = csv.warnings(path);
+        McapFile::from_file(path.to_path_buf(), &temp).map_err(input_error)?
+    } else {
+        McapFile::open(path).map_err(input_error)?
+    };
     let mut input = LogInput::new(map, topics, gt_topic.clone(), tolerance_ns);
     if discover {
         input.discover(summary_channels(file.bytes()).as_deref());
@@ -166,6 +183,7 @@ pub fn open_log(
         input,
         gt_topic,
         tolerance_ns,
+        notes,
     })
 }
 

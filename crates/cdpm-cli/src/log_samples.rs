@@ -63,6 +63,8 @@ pub struct LogSamples {
     /// The ground-truth topic read and the pairing tolerance used \[ns\].
     pub ground_truth_topic: String,
     pub tolerance_ns: u64,
+    /// What reading skipped (rows and cells of a CSV log).
+    pub warnings: Vec<String>,
 }
 
 impl LogSamples {
@@ -84,6 +86,7 @@ pub fn read_samples(
         mut input,
         gt_topic,
         tolerance_ns,
+        notes,
     } = open_log(
         path,
         desc,
@@ -138,5 +141,6 @@ pub fn read_samples(
         truth_positions: truth_read.into_iter().map(|s| s.1).collect(),
         ground_truth_topic: gt_topic,
         tolerance_ns,
+        warnings: notes,
     })
 }

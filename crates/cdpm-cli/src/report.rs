@@ -69,6 +69,8 @@ pub struct FuseReport {
     pub seconds: f64,
     /// Where reading stopped, if the input is damaged.
     pub read_error: Option<String>,
+    /// What reading the input skipped (rows and cells of a CSV log).
+    pub input_warnings: Vec<String>,
 }
 
 /// Serialises an estimator as its name.

@@ -35,6 +35,7 @@ pub(crate) fn line_of(text: &str, section: Section<'_>, key: Option<&str>) -> Op
                 "attitude" => Section::Table("attitude"),
                 "tilt" => Section::Table("tilt"),
                 "log" => Section::Table("log"),
+                "log.csv" => Section::Table("log.csv"),
                 _ => Section::Table(""),
             };
         } else {

@@ -107,7 +107,31 @@ impl RobotDescription {
         for i in 0..m {
             self.validate_cable(i)?;
         }
-        self.validate_joint_names()
+        self.validate_joint_names()?;
+        self.validate_csv()
+    }
+
+    fn validate_csv(&self) -> Result<(), RobotFileError> {
+        let Some(csv) = &self.log.csv else {
+            return Ok(());
+        };
+        let at = Section::Table("log.csv");
+        if csv.delimiter_byte().is_none() {
+            return Err(self.invalid(
+                at,
+                Some("delimiter"),
+                format!(
+                    "{:?} cannot separate fields: give one ASCII character other than a quote, digit, '.', '-' or a line end",
+                    csv.delimiter
+                ),
+            ));
+        }
+        let names = std::iter::once(&csv.time).chain(&csv.ground_truth);
+        if let Some(empty) = names.clone().position(|n| n.trim().is_empty()) {
+            let key = if empty == 0 { "time" } else { "ground_truth" };
+            return Err(self.invalid(at, Some(key), "column names must not be empty".into()));
+        }
+        Ok(())
     }
 
     fn validate_top(&self) -> Result<(), RobotFileError> {

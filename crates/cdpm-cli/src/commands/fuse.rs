@@ -461,6 +461,7 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
         input,
         gt_topic,
         tolerance_ns,
+        notes,
     } = open_log(
         &args.input,
         robot.description(),
@@ -528,6 +529,7 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
         mismatch,
         seconds: started.elapsed().as_secs_f64(),
         read_error: read_error.map(|e| e.to_string()),
+        input_warnings: notes,
     })
 }
 
@@ -871,6 +873,9 @@ pub fn write_report(path: &Path, r: &FuseReport) -> Result<(), CliError> {
 /// The warnings of a finished run, for stderr.
 pub fn warnings(r: &FuseReport) -> String {
     let mut s = String::new();
+    for w in &r.input_warnings {
+        s.push_str(&format!("cdpm: warning: {w}\n"));
+    }
     if !r.mismatch.is_empty() {
         s.push_str("cdpm: warning: the robot file probably does not match the log (--strict makes this an error):\n");
         for m in &r.mismatch {

@@ -22,6 +22,16 @@ use mcap::{Channel, MAGIC, Message, Schema, parse_record};
 use super::decompress::{decompress, split_record};
 use super::error::{ReadError, ReadErrorKind, chain, opcode_name};
 
+fn io_error(e: std::io::Error) -> ReadError {
+    ReadError {
+        offset: 0,
+        kind: ReadErrorKind::Io(e),
+        messages_read: 0,
+        last_log_time: None,
+        in_summary: false,
+    }
+}
+
 /// An MCAP file mapped into memory (pages are read on demand by the OS).
 pub struct McapFile {
     path: PathBuf,
@@ -32,23 +42,21 @@ impl McapFile {
     /// Opens and maps `path`. The file must not be modified while it is open.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, ReadError> {
         let path = path.as_ref().to_path_buf();
-        let io_err = |e: std::io::Error| ReadError {
-            offset: 0,
-            kind: ReadErrorKind::Io(e),
-            messages_read: 0,
-            last_log_time: None,
-            in_summary: false,
-        };
-        let file = File::open(&path).map_err(io_err)?;
+        let file = File::open(&path).map_err(io_error)?;
         crate::fault::watch(&path);
-        let len = file.metadata().map_err(io_err)?.len();
+        Self::from_file(path, &file)
+    }
+
+    /// Maps an open file (e.g. an unnamed temporary one); `path` names it in messages.
+    pub fn from_file(path: PathBuf, file: &File) -> Result<Self, ReadError> {
+        let len = file.metadata().map_err(io_error)?.len();
         let map = if len == 0 {
             None
         } else {
             // SAFETY: the map is read-only and private to this process; like every mmap-based
             // reader (the official MCAP CLI included) we rely on the file not being truncated
             // while it is open.
-            Some(unsafe { memmap2::Mmap::map(&file) }.map_err(io_err)?)
+            Some(unsafe { memmap2::Mmap::map(file) }.map_err(io_error)?)
         };
         Ok(Self { path, map })
     }
