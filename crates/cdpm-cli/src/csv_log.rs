@@ -307,15 +307,23 @@ pub fn csv_as_mcap(
     let cols = desc.log.csv.clone().unwrap_or_default();
     let delimiter = cols.delimiter_byte().unwrap_or(b',');
     let source = File::open(path).map_err(|e| csv_error(path, None, e.to_string()))?;
+    let io = |e: std::io::Error| csv_error(path, None, e.to_string());
+    let mapped = match source.metadata().map_err(io)?.len() {
+        0 => None,
+        // SAFETY: read-only and private, as the MCAP reader's map (mcap_io/read.rs).
+        _ => Some(unsafe { memmap2::Mmap::map(&source) }.map_err(io)?),
+    };
+    let bytes: &[u8] = mapped.as_deref().unwrap_or(&[]);
     let mut reader = csv::ReaderBuilder::new()
         .delimiter(delimiter)
         .flexible(true)
         .comment(Some(b'#'))
-        .from_reader(std::io::BufReader::with_capacity(1 << 20, source));
+        .from_reader(bytes);
     let header = reader
         .byte_headers()
         .map_err(|e| csv_error(path, Some(1), e.to_string()))?
         .clone();
+    let mut lines = Lines::default();
     let layout = Layout::new(path, &header, &cols, map)?;
     let temp = tempfile::tempfile().map_err(|e| temp_error(path, e))?;
     let mcap_error = |e: mcap::McapError| temp_error(path, std::io::Error::other(e));
@@ -327,18 +335,19 @@ pub fn csv_as_mcap(
     let mut record = csv::ByteRecord::new();
     let mut msg = JointState::default();
     loop {
-        let line = reader.position().line();
+        let at = reader.position().byte();
         match reader.read_byte_record(&mut record) {
             Ok(false) => break,
             Ok(true) => {}
             Err(e) => {
                 notes.rows += 1;
+                let line = lines.of_record(bytes, at);
                 skip(&mut notes, line, e.to_string());
                 continue;
             }
         }
         notes.rows += 1;
-        let line = record.position().map_or(line, |p| p.line());
+        let line = lines.of_record(bytes, record.position().map_or(at, |p| p.byte()));
         if record.len() != header.len() {
             let why = format!("{} fields, the header has {}", record.len(), header.len());
             skip(&mut notes, line, why);
@@ -379,6 +388,50 @@ pub fn csv_as_mcap(
         .map_err(|e| temp_error(path, e.into_error()))?;
     file.rewind().map_err(|e| temp_error(path, e))?;
     Ok((file, notes))
+}
+
+/// Line numbers of records. The csv reader's own positions point at the end of the previous
+/// record (CRLF files) or at comment lines before the record, so the record's first line is
+/// found from there: past line ends, blank lines and comments.
+#[derive(Debug, Default)]
+struct Lines {
+    /// A byte offset and the number of line ends before it.
+    at: usize,
+    ends: u64,
+}
+
+impl Lines {
+    fn of_record(&mut self, bytes: &[u8], from: u64) -> u64 {
+        let from = (from as usize).min(bytes.len());
+        if from < self.at {
+            *self = Lines::default();
+        }
+        self.ends += bytes[self.at..from].iter().filter(|&&b| b == b'\n').count() as u64;
+        self.at = from;
+        let (mut i, mut ends) = (from, self.ends);
+        let line_start = |i: usize| i == 0 || bytes[i - 1] == b'\n';
+        while i < bytes.len() {
+            match bytes[i] {
+                b'\r' => i += 1,
+                b'\n' => {
+                    i += 1;
+                    ends += 1;
+                }
+                b'#' if line_start(i) => {
+                    let rest = &bytes[i..];
+                    match rest.iter().position(|&b| b == b'\n') {
+                        Some(n) => {
+                            i += n + 1;
+                            ends += 1;
+                        }
+                        None => i = bytes.len(),
+                    }
+                }
+                _ => break,
+            }
+        }
+        ends + 1
+    }
 }
 
 fn skip(notes: &mut CsvNotes, line: u64, why: String) {

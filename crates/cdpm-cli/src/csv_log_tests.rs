@@ -238,3 +238,84 @@ fn a_header_without_what_is_needed_is_a_clear_error() {
         .unwrap();
     assert!(matches!(e, CliError::Csv { line: None, .. }), "{e}");
 }
+
+#[test]
+fn fuse_writes_csv_with_the_poses_of_the_mcap_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, read) = simulated(dir.path(), 120);
+    let csv = dir.path().join("log.csv");
+    write_csv(&csv, &read, [1.0, 1.0], ',');
+    let robot = robot::load(Path::new("builtin:cogiro")).unwrap();
+    let run = |name: &str| {
+        let args = FuseArgs {
+            quiet: true,
+            ..FuseArgs::new(csv.clone(), "builtin:cogiro".into(), dir.path().join(name))
+        };
+        fuse(&args, &robot).unwrap()
+    };
+    let a = run("fused.mcap");
+    let b = run("fused.csv");
+    assert_eq!(b.output, dir.path().join("fused.csv").display().to_string());
+    assert_eq!(a.estimators.len(), b.estimators.len());
+    // Nothing else is left in the folder: no MCAP beside the CSV, no temporary.
+    let mut names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["fused.csv", "fused.mcap", "log.csv", "sim.mcap"]);
+
+    // The MCAP's poses, read with the official reader and decoded as ROS 2 messages.
+    let bytes = std::fs::read(dir.path().join("fused.mcap")).unwrap();
+    let mut mcap_poses: std::collections::HashMap<String, Vec<(u64, [f64; 7], f64)>> =
+        Default::default();
+    for msg in mcap::MessageStream::new(&bytes).unwrap() {
+        let msg = msg.unwrap();
+        let topic = &msg.channel.topic;
+        if msg.channel.message_encoding != "cdr" || topic.matches('/').count() != 2 {
+            continue;
+        }
+        let Some(est) = topic.strip_prefix("/cdpm/") else {
+            continue;
+        };
+        let p: crate::ros2::PoseWithCovarianceStamped = crate::ros2::decode(&msg.data).unwrap();
+        let (pos, q) = (p.pose.pose.position, p.pose.pose.orientation);
+        let t = p.header.stamp.to_nanos().unwrap();
+        let row = [pos.x, pos.y, pos.z, q.x, q.y, q.z, q.w];
+        let sd_x = p.pose.covariance[0].sqrt();
+        mcap_poses
+            .entry(est.to_string())
+            .or_default()
+            .push((t, row, sd_x));
+    }
+    let mut reader = csv::Reader::from_path(dir.path().join("fused.csv")).unwrap();
+    let header = reader.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let rows: Vec<csv::StringRecord> = reader.records().map(|r| r.unwrap()).collect();
+    assert_eq!(rows.len() as u64, b.input_counts.samples);
+    assert_eq!(header.len(), 1 + 16 * b.estimators.len());
+    for e in &b.estimators {
+        let name = e.estimator.name();
+        let poses = &mcap_poses[name];
+        let written: Vec<&csv::StringRecord> = rows
+            .iter()
+            .filter(|r| !r[col(&format!("{name}_x"))].is_empty())
+            .collect();
+        assert_eq!(written.len(), poses.len(), "{name}");
+        for (r, (t, pose, sd_x)) in written.iter().zip(poses) {
+            let time = super::parse_time(r[0].as_bytes(), TimeUnit::S).unwrap();
+            assert_eq!(time, *t);
+            for (c, v) in ["x", "y", "z", "qx", "qy", "qz", "qw"].iter().zip(pose) {
+                let got: f64 = r[col(&format!("{name}_{c}"))].parse().unwrap();
+                assert_eq!(got, *v, "{name}_{c}");
+            }
+            let got: f64 = r[col(&format!("{name}_sd_x"))].parse().unwrap();
+            assert_eq!(got, *sd_x);
+        }
+        let converged = rows
+            .iter()
+            .filter(|r| &r[col(&format!("{name}_converged"))] == "1")
+            .count();
+        assert_eq!(converged as u64, e.converged, "{name}");
+    }
+}

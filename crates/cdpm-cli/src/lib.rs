@@ -7,6 +7,7 @@ mod cli;
 pub mod commands;
 mod copy_through;
 mod csv_log;
+mod csv_out;
 pub mod error;
 mod fast_encode;
 mod fault;

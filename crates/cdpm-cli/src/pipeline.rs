@@ -28,6 +28,7 @@ use cdpm_core::{Measurement, Method, PoseModel, SolverOptions};
 use serde::Serialize;
 
 use crate::copy_through::Copy;
+use crate::csv_out::{CsvEstimate, CsvOut};
 use crate::error::{CliError, Stage};
 use crate::fast_encode;
 use crate::foxglove;
@@ -282,6 +283,8 @@ pub struct OutputStage {
     pub matched: u64,
     /// The scene and transforms at a display rate, when written.
     pub scene: Option<SceneChannels>,
+    /// The CSV output (`-o out.csv`), when written.
+    pub csv: Option<CsvOut>,
 }
 
 /// The robot's scene ([`crate::scene`]) and each estimator's `foxglove.FrameTransform`,
@@ -398,6 +401,7 @@ impl OutputStage {
             evaluated: 0,
             matched: 0,
             scene: None,
+            csv: None,
         }
     }
 
@@ -455,18 +459,29 @@ impl OutputStage {
             let mut positions = [[f64::NAN; 3]; 3];
             // Entries in name order, as the diagnostics message lists them.
             let mut diag: [Option<(usize, fast_encode::DiagFields)>; 3] = [None; 3];
+            let mut poses: [Option<EncodedPose>; 3] = [None; 3];
             for (j, (st, solved)) in self.states.iter_mut().zip(outs).enumerate() {
                 if !usable[j] {
                     continue;
                 }
-                let (fields, p) = encode_estimate(&mut enc, st, solved, k, (t, log_time), buf, w)?;
-                positions[j] = p;
+                let (fields, pose) =
+                    encode_estimate(&mut enc, st, solved, k, (t, log_time), buf, w)?;
+                if let Some(pose) = &pose
+                    && fields.converged
+                {
+                    positions[j] = pose.position;
+                }
+                poses[j] = pose;
                 let rank = match st.estimator {
                     Method::Angles => 0,
                     Method::Fusion => 1,
                     Method::Lengths => 2,
                 };
                 diag[rank] = Some((j, fields));
+            }
+            if let Some(csv) = &mut self.csv {
+                let rows = csv_entries(&poses, &diag, outs, k, self.states.len());
+                csv.row(t, &rows)?;
             }
             fast_encode::diag_start(buf, t);
             for (j, mut fields) in diag.into_iter().flatten() {
@@ -529,9 +544,46 @@ impl OutputStage {
     }
 }
 
+/// An estimate as written: position, quaternion (x, y, z, w), ROS covariance.
+#[derive(Debug, Clone, Copy)]
+struct EncodedPose {
+    position: [f64; 3],
+    quaternion: [f64; 4],
+    covariance: [f64; 36],
+}
+
+/// The CSV entries of sample `k`, in `states` order: the pose written, else why there is none.
+fn csv_entries<'p>(
+    poses: &'p [Option<EncodedPose>; 3],
+    diag: &[Option<(usize, fast_encode::DiagFields)>; 3],
+    outs: &[Solved],
+    k: usize,
+    estimators: usize,
+) -> Vec<Result<CsvEstimate<'p>, String>> {
+    (0..estimators)
+        .map(|j| {
+            let fields = diag.iter().flatten().find(|(i, _)| *i == j).map(|d| &d.1);
+            match (&poses[j], fields) {
+                (Some(p), Some(f)) => Ok(CsvEstimate {
+                    position: p.position,
+                    quaternion: p.quaternion,
+                    covariance: &p.covariance,
+                    converged: f.converged,
+                    fits: f.fits == Some(true),
+                }),
+                _ => Err(match outs[j].out.errors.get(k).copied().flatten() {
+                    Some(e) => e.to_string(),
+                    None if fields.is_none() => "the solver rejected the batch".into(),
+                    None => "the estimate is not finite".into(),
+                }),
+            }
+        })
+        .collect()
+}
+
 /// Encodes one estimator's estimate of sample `k` (at `times`: stamp, log time) and counts
-/// it; returns its diagnostics entry (without the error text) and its position for the
-/// ground-truth comparison (NaN when it did not converge).
+/// it; returns its diagnostics entry (without the error text) and the pose written (none
+/// when the sample has no finite estimate).
 fn encode_estimate<'o>(
     enc: &mut Encoding<'_>,
     st: &mut EstimatorState,
@@ -540,7 +592,7 @@ fn encode_estimate<'o>(
     times: (u64, u64),
     buf: &mut Vec<u8>,
     w: &mut Chunker<'_>,
-) -> Result<(fast_encode::DiagFields<'o>, [f64; 3]), CliError> {
+) -> Result<(fast_encode::DiagFields<'o>, Option<EncodedPose>), CliError> {
     let (t, log_time) = times;
     let (n, out) = (enc.n, &solved.out);
     let x = &out.poses[k * n..(k + 1) * n];
@@ -553,14 +605,13 @@ fn encode_estimate<'o>(
         fits: None,
         outlier: None,
     };
-    let mut position = [f64::NAN; 3];
     if let Some(e) = out.errors[k] {
         st.fail(1, e.to_string());
-        return Ok((fields, position));
+        return Ok((fields, None));
     }
     if !x.iter().all(|v| v.is_finite()) {
         st.fail(1, "the estimate is not finite".into());
-        return Ok((fields, position));
+        return Ok((fields, None));
     }
     if conv {
         st.converged += 1;
@@ -587,9 +638,6 @@ fn encode_estimate<'o>(
         });
     }
     let (p, quat) = robot::to_position_quaternion(enc.model, x);
-    if conv {
-        position = p;
-    }
     let cov = ros_covariance(enc, &out.covariance[k * n * n..(k + 1) * n * n]);
     fast_encode::pose_with_covariance_stamped(buf, Time::from_nanos(t), enc.frame, p, quat, &cov);
     w.write_raw(st.pose_id, log_time, log_time, buf)
@@ -599,7 +647,12 @@ fn encode_estimate<'o>(
     foxglove::encode(&*enc.pose_msg, buf).map_err(encode_error)?;
     w.write_raw(st.fox_id, log_time, log_time, buf)
         .map_err(stopped)?;
-    Ok((fields, position))
+    let pose = EncodedPose {
+        position: p,
+        quaternion: quat,
+        covariance: cov,
+    };
+    Ok((fields, Some(pose)))
 }
 
 /// The ROS 6×6 covariance of a pose's `N × N` one (unknown: `-1` in `[0]`).

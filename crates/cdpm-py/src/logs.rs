@@ -141,6 +141,9 @@ pub fn read_log<'py>(
     let s = py
         .detach(|| read_samples(&path, r.description(), &q))
         .map_err(Error::cli)?;
+    if !s.warnings.is_empty() {
+        user_warning(py, &s.warnings.join("\n"))?;
+    }
     samples_dict(py, s, r.model().is_planar())
 }
 
@@ -209,13 +212,14 @@ pub fn fuse_log<'py>(
     }
     let warn = fuse::warnings(&report);
     if !warn.is_empty() {
-        py.import("warnings")?.call_method1(
-            "warn",
-            (
-                warn.trim_end(),
-                py.get_type::<pyo3::exceptions::PyUserWarning>(),
-            ),
-        )?;
+        user_warning(py, warn.trim_end())?;
     }
     to_python(py, &report)
+}
+
+fn user_warning(py: Python<'_>, text: &str) -> PyResult<()> {
+    let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
+    py.import("warnings")?
+        .call_method1("warn", (text, category))
+        .map(drop)
 }

@@ -87,8 +87,9 @@ impl std::str::FromStr for Window {
 /// Arguments of `cdpm calibrate`.
 #[derive(Debug, Clone, Args)]
 pub struct CalibrateArgs {
-    /// The log (a ROS 2 bag's .mcap, a Foxglove recording, `cdpm simulate`'s output).
-    #[arg(value_name = "INPUT.mcap")]
+    /// The log: a ROS 2 bag's .mcap, a Foxglove recording, `cdpm simulate`'s output, or a
+    /// CSV log (.csv, .tsv; columns as the robot file's [log.csv] section says).
+    #[arg(value_name = "INPUT.mcap|INPUT.csv")]
     pub input: PathBuf,
     #[arg(long, value_name = "ROBOT.toml", help = robot::ROBOT_HELP)]
     pub robot: PathBuf,
@@ -157,6 +158,8 @@ pub struct CalibrationData {
     pub lengths: Vec<f64>,
     pub theta: Vec<f64>,
     pub phi: Vec<f64>,
+    /// What reading skipped (rows and cells of a CSV log).
+    pub warnings: Vec<String>,
 }
 
 impl CalibrationData {
@@ -205,6 +208,7 @@ pub fn read_samples(args: &CalibrateArgs, robot: &DynRobot) -> Result<Calibratio
         lengths: Vec::with_capacity(keep.len() * m),
         theta: Vec::with_capacity(keep.len() * m),
         phi: Vec::with_capacity(keep.len() * m),
+        warnings: log.warnings.clone(),
     };
     for &j in &keep {
         let k = in_window[j];
@@ -463,6 +467,9 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     }
     for t in &c.missing_topics {
         eprintln!("  note: topic {t} is not in the log");
+    }
+    for w in &data.warnings {
+        eprintln!("  warning: {w}");
     }
     crate::outputs::write_atomic(&target, cal.robot.to_toml_string().as_bytes())?;
     eprintln!(

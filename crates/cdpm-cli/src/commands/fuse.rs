@@ -12,6 +12,7 @@ use clap::{Args, ValueEnum};
 
 use crate::channels::MessageChannels as _;
 use crate::copy_through::CopyThrough;
+use crate::csv_out::{self, CsvOut};
 use crate::error::{CliError, Stage, print_stdout};
 use crate::foxglove::{FrameTransform, PoseInFrame, SceneUpdate};
 use crate::input::Partial;
@@ -114,13 +115,16 @@ pub enum OutputCompression {
 /// Arguments of `cdpm fuse`.
 #[derive(Debug, Clone, Args)]
 pub struct FuseArgs {
-    /// The log (a ROS 2 bag's .mcap, a Foxglove recording, `cdpm simulate`'s output).
-    #[arg(value_name = "INPUT.mcap")]
+    /// The log: a ROS 2 bag's .mcap, a Foxglove recording, `cdpm simulate`'s output, or a
+    /// CSV log (.csv, .tsv: a header row, one sample per row, columns as the robot file's
+    /// [log.csv] section says).
+    #[arg(value_name = "INPUT.mcap|INPUT.csv")]
     pub input: PathBuf,
     #[arg(long, value_name = "ROBOT.toml", help = robot::ROBOT_HELP)]
     pub robot: PathBuf,
-    /// The output MCAP file.
-    #[arg(short, long, value_name = "OUT.mcap")]
+    /// The output: an MCAP file (the input's messages and the estimates), or, for a name
+    /// ending in .csv or .tsv, a CSV file of the estimates (one row per sample).
+    #[arg(short, long, value_name = "OUT.mcap|OUT.csv")]
     pub output: PathBuf,
     /// Estimators to run, comma-separated.
     #[arg(
@@ -343,6 +347,11 @@ fn run_stages(
     let parallel = !args.sequential;
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get().min(8));
     let opts = &plan.chunk_options;
+    // A CSV output is written beside the MCAP one, which is then left unwritten.
+    let csv = match csv_out::is_csv(target) {
+        true => Some(CsvOut::create(target, &plan.estimators)?),
+        false => None,
+    };
     let out_file = McapFileWriter::create(target, opts)?;
     let progress = progress_bar(file.bytes().len() as u64);
     let file = &file;
@@ -378,6 +387,7 @@ fn run_stages(
         let copy = (!args.no_copy).then(|| CopyThrough::new(CopyIds::new(w.ids())));
         let mut output = OutputStage::new(robot, frame, states, diag_id, tol);
         output.scene = scene;
+        output.csv = csv;
         let (read, looped) = pipeline::run(parallel, solvers, &mut output, w, |submit| {
             read_segments(file, input, batch, copy, &progress, submit)
         });
@@ -492,6 +502,7 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
         states,
         truth,
         matched,
+        csv,
         ..
     } = ran.output;
     let has_truth = truth.seen() > 0;
@@ -509,7 +520,10 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
             reason: mismatch.join("; "),
         });
     }
-    let out = ran.finished.persist()?;
+    let out = match csv {
+        Some(csv) => csv.finish()?,
+        None => ran.finished.persist()?,
+    };
     Ok(FuseReport {
         input: args.input.display().to_string(),
         output: out.display().to_string(),

@@ -318,7 +318,7 @@ def read_log(
     theta_joint: Optional[str] = None,
     phi_joint: Optional[str] = None,
 ) -> dict[str, Any]:
-    """A log's samples as `cdpm fuse` reads them: times, lengths, angles, ground truth, counts."""
+    """An MCAP or CSV log's samples as `cdpm fuse` reads them: times, lengths, angles, ground truth, counts."""
 
 def fuse_log(
     input: _Path,
