@@ -1,7 +1,8 @@
 //! Latency of one fusion step and of one warm-started solve, for the paper's
 //! planar robot (2 cables, 2 DOF), an 8-cable 6-DOF robot and a 4-cable 6-DOF robot with
 //! swivel pulleys and an attitude sensor; lengths, angles, fusion; f64 and f32. Each warm-started solve starts from the previous sample's estimate along a
-//! periodic 1 kHz trajectory with sensor noise at the paper's σ. `filter_update` is one
+//! periodic 1 kHz trajectory with sensor noise of the paper's amplitudes (the four-cable
+//! robot: of its sensors' σ). `filter_update` is one
 //! update of the tracking filter (CoGiRo, fused).
 //!
 //! `planar_2cable_f64/warm_solve_hand_specialised/fusion` is not cdpm's solver: it is the
@@ -32,9 +33,25 @@ impl Noise {
     }
 }
 
+/// Uniform noise amplitudes: lengths [m], cable angles and attitude [rad].
+#[derive(Clone, Copy)]
+struct Amplitudes {
+    length: f64,
+    angle: f64,
+    attitude: f64,
+}
+
+/// The amplitudes of the paper's and CoGiRo's benchmarks.
+const PAPER_NOISE: Amplitudes = Amplitudes {
+    length: 0.005,
+    angle: 0.01,
+    attitude: 0.01,
+};
+
 fn trajectory<T: RealField + Copy, const M: usize, const N: usize>(
     robot: &Robot<T, M, N>,
     pose_at: impl Fn(f64) -> Pose<T>,
+    noise_at: Amplitudes,
 ) -> Vec<Measurements<T, M>> {
     let mut noise = Noise(0x9E37_79B9_7F4A_7C15);
     (0..SAMPLES)
@@ -44,13 +61,13 @@ fn trajectory<T: RealField + Copy, const M: usize, const N: usize>(
                 .measure(&pose_at(t))
                 .expect("trajectory inside the workspace");
             for i in 0..M {
-                z.length[i] += convert::<f64, T>(0.005 * noise.next());
-                z.theta[i] += convert::<f64, T>(0.01 * noise.next());
-                z.phi[i] += convert::<f64, T>(0.01 * noise.next());
+                z.length[i] += convert::<f64, T>(noise_at.length * noise.next());
+                z.theta[i] += convert::<f64, T>(noise_at.angle * noise.next());
+                z.phi[i] += convert::<f64, T>(noise_at.angle * noise.next());
             }
             if z.mask.attitude {
                 for a in z.attitude.iter_mut() {
-                    *a += convert::<f64, T>(0.01 * noise.next());
+                    *a += convert::<f64, T>(noise_at.attitude * noise.next());
                 }
             }
             z
@@ -64,8 +81,9 @@ fn bench_robot<T: RealField + Copy, const M: usize, const N: usize>(
     robot: Robot<T, M, N>,
     methods: &[Method],
     pose_at: impl Fn(f64) -> Pose<T>,
+    noise_at: Amplitudes,
 ) {
-    let zs = trajectory(&robot, &pose_at);
+    let zs = trajectory(&robot, &pose_at, noise_at);
     let start = pose_at(0.0);
     let mut group = c.benchmark_group(name);
     for &method in methods {
@@ -116,7 +134,7 @@ fn bench_filter<T: RealField + Copy, const M: usize, const N: usize>(
     robot: Robot<T, M, N>,
     pose_at: impl Fn(f64) -> Pose<T>,
 ) {
-    let zs = trajectory(&robot, |t| pose_at(t / 20.0));
+    let zs = trajectory(&robot, |t| pose_at(t / 20.0), PAPER_NOISE);
     let sample = |k: usize| {
         let j = k % (2 * SAMPLES);
         &zs[if j < SAMPLES { j } else { 2 * SAMPLES - 1 - j }]
@@ -160,7 +178,7 @@ fn planar_pose<T: RealField + Copy>(t: f64) -> Pose<T> {
 
 fn planar<T: RealField + Copy>(c: &mut Criterion, name: &str) {
     let robot = catalog::paper_planar::<T>(convert(1.0)).expect("valid robot");
-    bench_robot(c, name, robot, &Method::ALL, planar_pose::<T>);
+    bench_robot(c, name, robot, &Method::ALL, planar_pose::<T>, PAPER_NOISE);
 }
 
 /// The paper's planar robot as the hand-specialised solve needs it: per cable the anchor,
@@ -222,7 +240,7 @@ fn hand_planar_solve(r: &HandPlanar, z: &Measurements<f64, 2>, start: [f64; 2]) 
 
 fn planar_hand_specialised(c: &mut Criterion) {
     let robot = catalog::paper_planar::<f64>(1.0).expect("valid robot");
-    let zs = trajectory(&robot, planar_pose::<f64>);
+    let zs = trajectory(&robot, planar_pose::<f64>, PAPER_NOISE);
     let weight = |i, m| {
         robot
             .weight(i, m)
@@ -287,7 +305,7 @@ fn cogiro_pose<T: RealField + Copy>(t: f64) -> Pose<T> {
 
 fn spatial<T: RealField + Copy>(c: &mut Criterion, name: &str) {
     let robot = catalog::cogiro::<T>().expect("valid robot");
-    bench_robot(c, name, robot, &Method::ALL, cogiro_pose);
+    bench_robot(c, name, robot, &Method::ALL, cogiro_pose, PAPER_NOISE);
     bench_filter(c, name, robot, cogiro_pose);
 }
 
@@ -297,20 +315,32 @@ fn four_cable<T: RealField + Copy>(c: &mut Criterion, name: &str) {
     let robot = catalog::four_cable_pulleys::<T>().expect("valid robot");
     // Angles only (8 angles and the attitude) meets a singular normal matrix along this
     // trajectory; the lengths-and-attitude and fused solves are the ones a user runs.
-    bench_robot(c, name, robot, &[Method::Lengths, Method::Fusion], |t| {
-        Pose {
-            position: Vector3::new(
-                convert(0.5 * t.sin()),
-                convert(0.4 * t.cos()),
-                convert(0.8 + 0.2 * t.sin()),
-            ),
-            orientation: UnitQuaternion::from_euler_angles(
-                convert(0.03 * t.sin()),
-                convert(0.03 * t.cos()),
-                convert(0.1 * t.sin()),
-            ),
-        }
-    });
+    // Uniform noise with the standard deviation of the robot's sensors (amplitude √3 σ):
+    // 1 mm, 0.1° swivel, 0.5° attitude. The paper's amplitudes are about 3 σ here, and
+    // costs that far above the σ make the solver restart most samples.
+    let deg = std::f64::consts::PI / 180.0;
+    let at_sigma = Amplitudes {
+        length: 3f64.sqrt() * 0.001,
+        angle: 3f64.sqrt() * 0.1 * deg,
+        attitude: 3f64.sqrt() * 0.5 * deg,
+    };
+    let methods = [Method::Lengths, Method::Fusion];
+    bench_robot(c, name, robot, &methods, four_cable_pose, at_sigma);
+}
+
+fn four_cable_pose<T: RealField + Copy>(t: f64) -> Pose<T> {
+    Pose {
+        position: Vector3::new(
+            convert(0.5 * t.sin()),
+            convert(0.4 * t.cos()),
+            convert(0.8 + 0.2 * t.sin()),
+        ),
+        orientation: UnitQuaternion::from_euler_angles(
+            convert(0.03 * t.sin()),
+            convert(0.03 * t.cos()),
+            convert(0.1 * t.sin()),
+        ),
+    }
 }
 
 fn benches(c: &mut Criterion) {
