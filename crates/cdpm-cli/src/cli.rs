@@ -59,6 +59,11 @@ pub enum Command {
     /// from a log, and write the calibrated robot file.
     #[command(after_help = commands::calibrate::AFTER_HELP)]
     Calibrate(commands::calibrate::CalibrateArgs),
+    /// Estimate poses of measurements as they come (JSON lines on stdin or UDP) and serve
+    /// them, with the robot's 3-D scene, over the Foxglove WebSocket protocol; optionally
+    /// record them to MCAP.
+    #[command(after_help = commands::live::AFTER_HELP)]
+    Live(commands::live::LiveArgs),
 }
 
 impl Command {
@@ -72,6 +77,7 @@ impl Command {
             Command::Regions(args) => commands::regions::run(&args),
             Command::Reproduce(args) => commands::reproduce::run(&args),
             Command::Calibrate(args) => commands::calibrate::run(&args),
+            Command::Live(args) => commands::live::run(&args),
         }
     }
 }

@@ -62,6 +62,46 @@ pub struct JsonSample {
     pub phi: Option<Vec<Option<f64>>>,
 }
 
+/// What [`JsonSample::to_partial`] found wrong in a message, short of failing it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct JsonSampleIssues {
+    /// Arrays (`lengths`, `theta`, `phi`) whose length is not the robot's cable count:
+    /// extra entries are ignored, missing ones are missing measurements.
+    pub wrong_lengths: u8,
+    /// Values that are not finite (kept as missing).
+    pub nan_values: u64,
+}
+
+impl JsonSample {
+    /// The sample's values for a robot of `m` cables (time: `timestamp_ns`, else
+    /// `log_time`), and what was wrong in it.
+    pub fn to_partial(&self, log_time: u64, m: usize) -> (Partial, JsonSampleIssues) {
+        let mut p = Partial::new(self.timestamp_ns.unwrap_or(log_time), log_time, m);
+        let mut issues = JsonSampleIssues::default();
+        for (arr, meas) in [
+            (&self.lengths, Measurement::Length),
+            (&self.theta, Measurement::Theta),
+            (&self.phi, Measurement::Phi),
+        ] {
+            let Some(a) = arr else { continue };
+            if a.len() != m {
+                issues.wrong_lengths += 1;
+            }
+            for (i, v) in a.iter().enumerate().take(m) {
+                let Some(v) = v else { continue };
+                let s = slot(i, meas);
+                p.given[s] = true;
+                if v.is_finite() {
+                    p.values[s] = *v;
+                } else {
+                    issues.nan_values += 1;
+                }
+            }
+        }
+        (p, issues)
+    }
+}
+
 /// Why a JointState message could not be read.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum JointStateError {

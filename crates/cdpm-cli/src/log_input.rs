@@ -13,7 +13,7 @@ use crate::channels::JSON_MESSAGE_ENCODING;
 use crate::csv_log;
 use crate::error::CliError;
 use crate::input::{
-    JSON_SAMPLE_SCHEMA_NAME, JointMap, JsonSample, Pairer, Partial, read_joint_state, slot,
+    JSON_SAMPLE_SCHEMA_NAME, JointMap, JsonSample, Pairer, Partial, read_joint_state,
 };
 use crate::joint_names::JointPatternArgs;
 use crate::mcap_io::{McapFile, SummaryChannel, summary_channels};
@@ -466,29 +466,9 @@ impl LogInput {
                     }
                 };
                 counts.measurement_messages += 1;
-                let mut p = Partial::new(j.timestamp_ns.unwrap_or(msg.log_time), msg.log_time, m);
-                for (arr, meas) in [
-                    (&j.lengths, cdpm_core::Measurement::Length),
-                    (&j.theta, cdpm_core::Measurement::Theta),
-                    (&j.phi, cdpm_core::Measurement::Phi),
-                ] {
-                    if let Some(a) = arr {
-                        if a.len() != m {
-                            counts.joint_count_mismatches += 1;
-                        }
-                        for (i, v) in a.iter().enumerate().take(m) {
-                            if let Some(v) = v {
-                                let s = slot(i, meas);
-                                p.given[s] = true;
-                                if v.is_finite() {
-                                    p.values[s] = *v;
-                                } else {
-                                    counts.nan_values += 1;
-                                }
-                            }
-                        }
-                    }
-                }
+                let (p, issues) = j.to_partial(msg.log_time, m);
+                counts.joint_count_mismatches += u64::from(issues.wrong_lengths);
+                counts.nan_values += issues.nan_values;
                 self.pairer.push(p, &mut self.ready);
             }
         }

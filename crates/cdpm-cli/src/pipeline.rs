@@ -94,6 +94,21 @@ pub struct Solved {
     pub fits: Vec<bool>,
 }
 
+/// Where the [`OutputStage`] writes its encoded messages: the chunks of `cdpm fuse`'s MCAP
+/// output, or `cdpm live`'s WebSocket server and recording.
+pub trait MessageSink {
+    /// Writes `data` on `channel` (an ID the sink gave when the channel was added) at
+    /// `log_time` \[ns\].
+    fn message(&mut self, channel: u16, log_time: u64, data: &[u8]) -> Result<(), CliError>;
+}
+
+impl MessageSink for Chunker<'_> {
+    fn message(&mut self, channel: u16, log_time: u64, data: &[u8]) -> Result<(), CliError> {
+        self.write_raw(channel, log_time, log_time, data)
+            .map_err(stopped)
+    }
+}
+
 /// One estimator's warm-started sequence of batches.
 pub struct SolveStage<'r> {
     robot: &'r DynRobot,
@@ -331,7 +346,7 @@ impl SceneChannels {
         k: usize,
         times: (u64, u64),
         buf: &mut Vec<u8>,
-        w: &mut Chunker<'_>,
+        w: &mut dyn MessageSink,
     ) -> Result<(), CliError> {
         let (t, log_time) = times;
         let period = self.period_ns;
@@ -354,7 +369,7 @@ impl SceneChannels {
             let (p, q) = robot::to_position_quaternion(model, &out.poses[k * n..(k + 1) * n]);
             let tf = scene::frame_transform(self.scene.frame(), child, t, p, q);
             foxglove::encode(&tf, buf).map_err(encode_error)?;
-            w.write_raw(*id, log_time, log_time, buf).map_err(stopped)?;
+            w.message(*id, log_time, buf)?;
         }
         if let Some(out) = estimate(self.shown) {
             let m = self.robot.cables();
@@ -365,8 +380,7 @@ impl SceneChannels {
             };
             let update = self.scene.update(&self.robot, t, &e);
             foxglove::encode(&update, buf).map_err(encode_error)?;
-            w.write_raw(self.scene_id, log_time, log_time, buf)
-                .map_err(stopped)?;
+            w.message(self.scene_id, log_time, buf)?;
         }
         Ok(())
     }
@@ -434,7 +448,14 @@ impl OutputStage {
         Ok(())
     }
 
-    fn encode(&mut self, b: &Batch, outs: &[Solved], w: &mut Chunker<'_>) -> Result<(), CliError> {
+    /// Encodes, writes and counts a batch's estimates (`outs`: one per estimator, in
+    /// `states` order), and keeps their positions for the ground-truth comparison.
+    pub fn encode(
+        &mut self,
+        b: &Batch,
+        outs: &[Solved],
+        w: &mut dyn MessageSink,
+    ) -> Result<(), CliError> {
         let (s, n) = (b.len(), self.n);
         if s == 0 {
             return Ok(());
@@ -490,8 +511,7 @@ impl OutputStage {
                 fast_encode::diag_entry(buf, self.states[j].estimator.name(), &fields);
             }
             fast_encode::diag_end(buf);
-            w.write_raw(self.diag_id, log_time, log_time, buf)
-                .map_err(stopped)?;
+            w.message(self.diag_id, log_time, buf)?;
             if let Some(sc) = &mut self.scene {
                 sc.write(outs, &usable, k, (t, log_time), buf, w)?;
             }
@@ -591,7 +611,7 @@ fn encode_estimate<'o>(
     k: usize,
     times: (u64, u64),
     buf: &mut Vec<u8>,
-    w: &mut Chunker<'_>,
+    w: &mut dyn MessageSink,
 ) -> Result<(fast_encode::DiagFields<'o>, Option<EncodedPose>), CliError> {
     let (t, log_time) = times;
     let (n, out) = (enc.n, &solved.out);
@@ -640,13 +660,11 @@ fn encode_estimate<'o>(
     let (p, quat) = robot::to_position_quaternion(enc.model, x);
     let cov = ros_covariance(enc, &out.covariance[k * n * n..(k + 1) * n * n]);
     fast_encode::pose_with_covariance_stamped(buf, Time::from_nanos(t), enc.frame, p, quat, &cov);
-    w.write_raw(st.pose_id, log_time, log_time, buf)
-        .map_err(stopped)?;
+    w.message(st.pose_id, log_time, buf)?;
     enc.pose_msg.timestamp = Some(foxglove::timestamp(t));
     enc.pose_msg.pose = Some(foxglove::pose(p, quat));
     foxglove::encode(&*enc.pose_msg, buf).map_err(encode_error)?;
-    w.write_raw(st.fox_id, log_time, log_time, buf)
-        .map_err(stopped)?;
+    w.message(st.fox_id, log_time, buf)?;
     let pose = EncodedPose {
         position: p,
         quaternion: quat,

@@ -11,7 +11,8 @@
 use std::ffi::OsString;
 use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 
 use tempfile::NamedTempFile;
 
@@ -181,9 +182,40 @@ pub fn remove_stale(target: &Path) -> usize {
     removed
 }
 
+/// Set by the first stop signal instead of ending the process, while a command that
+/// finishes its outputs on a stop ([`stop_gracefully`]) runs.
+static GRACEFUL: Mutex<Option<Arc<AtomicBool>>> = Mutex::new(None);
+
+/// Until the guard drops, the first SIGINT, SIGTERM or SIGHUP sets `stop` (the command
+/// finishes its outputs and returns) instead of ending the process; a second one ends it as
+/// usual. For commands that run until they are stopped (`cdpm live`).
+pub fn stop_gracefully(stop: Arc<AtomicBool>) -> GracefulStop {
+    *GRACEFUL.lock().unwrap_or_else(|e| e.into_inner()) = Some(stop);
+    GracefulStop(())
+}
+
+/// See [`stop_gracefully`].
+#[derive(Debug)]
+pub struct GracefulStop(());
+
+impl Drop for GracefulStop {
+    fn drop(&mut self) {
+        *GRACEFUL.lock().unwrap_or_else(|e| e.into_inner()) = None;
+    }
+}
+
+/// Whether a signal was taken as a graceful stop (it was the first one).
+fn graceful_stop() -> bool {
+    match &*GRACEFUL.lock().unwrap_or_else(|e| e.into_inner()) {
+        Some(flag) => !flag.swap(true, Ordering::SeqCst),
+        None => false,
+    }
+}
+
 /// Removes this process's temporaries when it is asked to stop (SIGINT, SIGTERM, SIGHUP),
-/// then ends it by that signal as it would have ended without the handler. On platforms
-/// without Unix signals, nothing.
+/// then ends it by that signal as it would have ended without the handler (unless a command
+/// asked for a graceful stop, [`stop_gracefully`]). On platforms without Unix signals,
+/// nothing.
 pub fn install_signal_cleanup() {
     #[cfg(unix)]
     {
@@ -194,7 +226,10 @@ pub fn install_signal_cleanup() {
         let spawned = std::thread::Builder::new()
             .name("cdpm-signals".into())
             .spawn(move || {
-                if let Some(sig) = signals.forever().next() {
+                for sig in signals.forever() {
+                    if graceful_stop() {
+                        continue;
+                    }
                     let live = live();
                     for p in live.iter() {
                         let _ = std::fs::remove_file(p);

@@ -10,23 +10,21 @@ use cdpm_core::{Method, SolverOptions};
 use clap::builder::TypedValueParser;
 use clap::{Args, ValueEnum};
 
-use crate::channels::MessageChannels as _;
 use crate::copy_through::CopyThrough;
 use crate::csv_out::{self, CsvOut};
 use crate::error::{CliError, Stage, print_stdout};
-use crate::foxglove::{FrameTransform, PoseInFrame, SceneUpdate};
 use crate::input::Partial;
 use crate::joint_names::JointPatternArgs;
 use crate::log_input::{LogInput, OpenedLog, open_log};
 use crate::mcap_io::{
-    ChunkCompression, ChunkOptions, Chunker, CopyIds, Finished, McapEvent, McapFile,
-    McapFileWriter, ReadError, WriterStopped, summary_max_ids, with_chunk_writer,
+    ChunkCompression, ChunkOptions, CopyIds, Finished, McapEvent, McapFile, McapFileWriter,
+    ReadError, WriterStopped, summary_max_ids, with_chunk_writer,
 };
+use crate::output_channels::{OutputPlan, output_stage};
 use crate::pipeline::{
-    self, Batch, EstimatorState, FIT_PROBABILITY, OUTLIER_THRESHOLD, OutputStage, SceneChannels,
-    Segment, SolveStage, Submit,
+    self, Batch, EstimatorState, FIT_PROBABILITY, OUTLIER_THRESHOLD, OutputStage, Segment,
+    SolveStage, Submit,
 };
-use crate::ros2::PoseWithCovarianceStamped;
 use crate::{outputs, robot, verdict};
 
 /// Help text after the options.
@@ -95,7 +93,7 @@ impl PaperResults for Method {
 }
 
 /// Parses an estimator name (`lengths`, `angles`, `fusion`) for clap.
-fn method_parser() -> impl TypedValueParser<Value = Method> {
+pub(crate) fn method_parser() -> impl TypedValueParser<Value = Method> {
     clap::builder::PossibleValuesParser::new(Method::ALL.map(Method::name)).map(|s| {
         Method::ALL
             .into_iter()
@@ -242,25 +240,8 @@ struct Plan {
 
 impl Plan {
     fn new(args: &FuseArgs, robot: &DynRobot) -> Result<Self, CliError> {
-        let n = robot.dof();
-        let mut estimators = args.estimators.clone();
-        // The paper's order, each once.
-        estimators.sort_by_key(|m| Method::ALL.iter().position(|a| a == m));
-        estimators.dedup();
-        if estimators.is_empty() {
-            return Err(CliError::Usage("no estimator selected".into()));
-        }
-        let x_init = match &args.initial {
-            Some(x) if x.len() == n && x.iter().all(|v| v.is_finite()) => x.clone(),
-            Some(x) => {
-                return Err(CliError::Usage(format!(
-                    "--initial: the {} model has {n} coordinates, got {} (finite values)",
-                    robot.model().name(),
-                    x.len()
-                )));
-            }
-            None => robot::workspace_centre(robot),
-        };
+        let estimators = estimator_order(&args.estimators)?;
+        let x_init = initial_pose(robot, args.initial.as_deref())?;
         let levels = zstd::compression_level_range();
         for (flag, level) in [
             ("--compression-level", args.compression_level),
@@ -274,13 +255,7 @@ impl Plan {
                 )));
             }
         }
-        let rate = args.scene_rate;
-        if !(rate.is_finite() && (0.0..=1e6).contains(&rate)) {
-            return Err(CliError::Usage(format!(
-                "--scene-rate {rate}: a rate from 0 (no scene) to 1e6 Hz"
-            )));
-        }
-        let scene_period_ns = (rate > 0.0).then(|| ((1e9 / rate).round() as u64).max(1));
+        let scene_period_ns = scene_period(args.scene_rate)?;
         let compression = |level| match args.compression {
             OutputCompression::Zstd => ChunkCompression::Zstd(level),
             OutputCompression::Lz4 => ChunkCompression::Lz4,
@@ -298,6 +273,58 @@ impl Plan {
             },
         })
     }
+}
+
+/// The estimators in the paper's order, each once (`--estimators`).
+pub(crate) fn estimator_order(list: &[Method]) -> Result<Vec<Method>, CliError> {
+    let mut estimators = list.to_vec();
+    estimators.sort_by_key(|m| Method::ALL.iter().position(|a| a == m));
+    estimators.dedup();
+    if estimators.is_empty() {
+        return Err(CliError::Usage("no estimator selected".into()));
+    }
+    Ok(estimators)
+}
+
+/// The estimators' start pose: `--initial`, checked, else below the anchors' centroid.
+pub(crate) fn initial_pose(
+    robot: &DynRobot,
+    initial: Option<&[f64]>,
+) -> Result<Vec<f64>, CliError> {
+    let n = robot.dof();
+    match initial {
+        Some(x) if x.len() == n && x.iter().all(|v| v.is_finite()) => Ok(x.to_vec()),
+        Some(x) => Err(CliError::Usage(format!(
+            "--initial: the {} model has {n} coordinates, got {} (finite values)",
+            robot.model().name(),
+            x.len()
+        ))),
+        None => Ok(robot::workspace_centre(robot)),
+    }
+}
+
+/// The time between two scenes \[ns\] at `--scene-rate` `rate` \[Hz\]; `None` at 0.
+pub(crate) fn scene_period(rate: f64) -> Result<Option<u64>, CliError> {
+    if !(rate.is_finite() && (0.0..=1e6).contains(&rate)) {
+        return Err(CliError::Usage(format!(
+            "--scene-rate {rate}: a rate from 0 (no scene) to 1e6 Hz"
+        )));
+    }
+    Ok((rate > 0.0).then(|| ((1e9 / rate).round() as u64).max(1)))
+}
+
+/// One estimator's warm-started solver over a run (`--gauss-newton`: no Newton steps).
+pub(crate) fn solve_stage<'r>(
+    robot: &'r DynRobot,
+    estimator: Method,
+    gauss_newton: bool,
+    x0: &[f64],
+) -> SolveStage<'r> {
+    let options = SolverOptions {
+        newton: !gauss_newton,
+        ..SolverOptions::default()
+    };
+    SolveStage::new(robot, estimator, options, x0.to_vec())
 }
 
 /// Checks the output and report paths against the inputs and each other, before any work;
@@ -336,13 +363,7 @@ fn run_stages(
     let solvers = plan
         .estimators
         .iter()
-        .map(|&est| {
-            let options = SolverOptions {
-                newton: !args.gauss_newton,
-                ..SolverOptions::default()
-            };
-            SolveStage::new(robot, est, options, plan.x_init.clone())
-        })
+        .map(|&est| solve_stage(robot, est, args.gauss_newton, &plan.x_init))
         .collect();
     let parallel = !args.sequential;
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get().min(8));
@@ -364,29 +385,16 @@ fn run_stages(
             // be copied whole.
             w.first_ids(schema + 1, channel + 1);
         }
-        let mut states = Vec::new();
         let poses = w.add_group(plan.pose_compression);
-        for &est in &plan.estimators {
-            let base = format!("/cdpm/{}", est.name());
-            let pose_id = w.add_ros2_channel::<PoseWithCovarianceStamped>(&base)?;
-            w.set_group(pose_id, poses);
-            let fox_id = w.add_foxglove_channel::<PoseInFrame>(&format!("{base}/foxglove"))?;
-            states.push(EstimatorState::new(
-                est,
-                pose_id,
-                fox_id,
-                args.align_samples,
-            ));
-        }
-        let diag_id = w.add_json_channel("/cdpm/diagnostics", "cdpm.Diagnostics", DIAG_SCHEMA)?;
-        let frame = &robot.description().log.frame_id;
-        let scene = match plan.scene_period_ns {
-            Some(period) => Some(scene_channels(w, robot, frame, &plan.estimators, period)?),
-            None => None,
+        let channels = OutputPlan {
+            estimators: &plan.estimators,
+            align_samples: args.align_samples,
+            tolerance_ns: tol,
+            scene_period_ns: plan.scene_period_ns,
         };
+        // The poses are mostly covariance, which compresses little: chunks of their own.
+        let mut output = output_stage(w, robot, &channels, |w, id| w.set_group(id, poses))?;
         let copy = (!args.no_copy).then(|| CopyThrough::new(CopyIds::new(w.ids())));
-        let mut output = OutputStage::new(robot, frame, states, diag_id, tol);
-        output.scene = scene;
         output.csv = csv;
         let (read, looped) = pipeline::run(parallel, solvers, &mut output, w, |submit| {
             read_segments(file, input, batch, copy, &progress, submit)
@@ -403,31 +411,6 @@ fn run_stages(
         read,
         output,
     })
-}
-
-/// The scene's channel and each estimator's transform channel; the scene shows the fused
-/// estimate (the first estimator's without fusion).
-fn scene_channels(
-    w: &mut Chunker<'_>,
-    robot: &DynRobot,
-    frame: &str,
-    estimators: &[Method],
-    period_ns: u64,
-) -> Result<SceneChannels, WriterStopped> {
-    let scene_id = w.add_foxglove_channel::<SceneUpdate>("/cdpm/scene")?;
-    let mut transforms = Vec::new();
-    for est in estimators {
-        let id =
-            w.add_foxglove_channel::<FrameTransform>(&format!("/cdpm/{}/transform", est.name()))?;
-        transforms.push((id, format!("cdpm_{}", est.name())));
-    }
-    let shown = estimators
-        .iter()
-        .position(|&m| m == Method::Fusion)
-        .unwrap_or(0);
-    Ok(SceneChannels::new(
-        robot, frame, scene_id, transforms, shown, period_ns,
-    ))
 }
 
 /// One estimator's report from its final state.
@@ -546,48 +529,6 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
         input_warnings: notes,
     })
 }
-
-const DIAG_SCHEMA: &str = r##"{
-  "title": "cdpm.Diagnostics",
-  "description": "Solver outcome of each estimator for one sample",
-  "type": "object",
-  "properties": {
-    "timestamp_ns": {"type": "integer"},
-    "lengths": {"$ref": "#/$defs/entry"},
-    "angles": {"$ref": "#/$defs/entry"},
-    "fusion": {"$ref": "#/$defs/entry"}
-  },
-  "$defs": {
-    "entry": {
-      "type": "object",
-      "properties": {
-        "converged": {"type": "boolean"},
-        "iterations": {"type": "integer"},
-        "cost": {"type": ["number", "null"], "description": "weighted least-squares cost at the estimate"},
-        "error": {"type": "string", "description": "why no estimate (absent when there is one)"},
-        "fits": {"type": "boolean", "description": "the cost is what the robot's sigma explain (chi-squared test at p = 0.999; absent without an estimate)"},
-        "outlier": {
-          "type": "object",
-          "description": "the measurement whose normalised residual w (z - h(x)) is largest, when it exceeds 5 in magnitude (absent otherwise)",
-          "properties": {
-            "cable": {"type": "integer", "description": "cable number, from 1"},
-            "sensor": {"enum": ["length", "theta", "phi"]},
-            "residual": {"type": "number"},
-            "residuals": {
-              "type": "object",
-              "description": "every normalised residual of the sample, per cable (null: not in use)",
-              "properties": {
-                "length": {"type": "array", "items": {"type": ["number", "null"]}},
-                "theta": {"type": "array", "items": {"type": ["number", "null"]}},
-                "phi": {"type": "array", "items": {"type": ["number", "null"]}}
-              }
-            }
-          }
-        }
-      }
-    }
-  }
-}"##;
 
 /// What reading left: the reader (its counts), where reading stopped if the input is
 /// damaged, and how the input was copied.

@@ -4,6 +4,7 @@ pub mod calibrate;
 pub mod demo;
 pub mod fuse;
 pub mod info;
+pub mod live;
 pub mod regions;
 pub mod reproduce;
 pub mod simulate;
