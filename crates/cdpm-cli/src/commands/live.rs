@@ -4,7 +4,7 @@
 //! Each sample is estimated as `cdpm fuse` estimates it — the same solvers, warm-started
 //! from the previous converged pose, the same χ² test and outlier rule — and its messages
 //! are the ones `cdpm fuse` writes, on the same topics with the same schemas
-//! ([`crate::output_channels`]).
+//! (`output_channels.rs`).
 
 use std::io::BufRead;
 use std::net::{SocketAddr, UdpSocket};
