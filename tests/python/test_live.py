@@ -282,3 +282,15 @@ def test_only_bad_lines_is_an_error_and_records_nothing(cdpm_bin, robot, tmp_pat
     assert "line 2: no measurement in it" in r.stderr
     assert "no sample estimated (2 lines skipped)" in r.stderr
     assert not rec.exists() and list(tmp_path.iterdir()) == [robot]
+
+
+def test_an_address_in_use_is_a_usage_error(cdpm_bin, robot):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        r = subprocess.run([str(cdpm_bin), "live", "--robot", str(robot), "--bind",
+                            f"127.0.0.1:{port}"], input="", capture_output=True, text=True,
+                           timeout=TIMEOUT)
+    assert r.returncode == 2, r.stderr
+    assert f"--bind 127.0.0.1:{port}: cannot serve" in r.stderr, r.stderr

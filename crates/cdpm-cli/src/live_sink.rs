@@ -42,7 +42,7 @@ impl LiveSink {
             .context(&self.context)
             .bind(bind.ip().to_string(), bind.port())
             .start_blocking()
-            .map_err(|e| CliError::Data(format!("cannot serve on {bind}: {e}")))?;
+            .map_err(|e| CliError::Usage(format!("--bind {bind}: cannot serve: {e}")))?;
         let addr = SocketAddr::new(bind.ip(), handle.port());
         Ok((handle, addr))
     }

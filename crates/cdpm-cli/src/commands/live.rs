@@ -142,7 +142,8 @@ pub fn run(args: &LiveArgs) -> Result<(), CliError> {
         "cdpm live: listening on ws://{addr} (Foxglove: Open connection, Foxglove WebSocket)"
     );
     let stop = Arc::new(AtomicBool::new(false));
-    let graceful = temp_output::stop_gracefully(stop.clone());
+    // Held to the end: a stop signal while the recording is finished does not remove it.
+    let _graceful = temp_output::stop_gracefully(stop.clone());
     let input = spawn_input(input)?;
     let mut solvers: Vec<SolveStage<'_>> = estimators
         .iter()
@@ -152,14 +153,18 @@ pub fn run(args: &LiveArgs) -> Result<(), CliError> {
     let ended = live_loop(&input, &stop, &mut counts, |line| {
         estimate_line(line, &robot, &mut solvers, &mut output, &mut sink)
     });
-    drop(graceful);
     server.stop().wait_blocking();
     eprint!("{}", summary(&counts, &output, stop.load(Ordering::SeqCst)));
     // A failed write to the recording: the error, and no recording.
     let input_failed = ended?;
     if counts.samples == 0 {
+        let recorded = if args.record.is_some() {
+            ": nothing recorded"
+        } else {
+            ""
+        };
         return Err(CliError::Data(format!(
-            "no sample estimated ({} lines skipped): nothing recorded",
+            "no sample estimated ({} lines skipped){recorded}",
             counts.bad_lines
         )));
     }
