@@ -4,7 +4,6 @@
 //! ~1 cm (encoder initialisation, backlash), angles by ~2° (initialisation), plus encoder
 //! quantisation, white noise, dropouts, and a vision-like ground truth with ~1 mm noise.
 
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use cdpm_analysis::DynRobot;
@@ -337,34 +336,13 @@ fn step_offset(steps: &[(f64, Vec<f64>)], t: f64) -> [f64; 3] {
 
 /// Writes a simulated log.
 pub fn simulate(args: &SimulateArgs, robot: &DynRobot) -> Result<SimulateReport, CliError> {
-    args.errors.check()?;
-    if !(args.rate.is_finite() && args.rate > 0.0 && args.rate <= 1e6) {
-        return Err(CliError::Usage(format!(
-            "--rate must be in (0, 1e6] Hz, got {}",
-            args.rate
-        )));
-    }
-    if !(args.period.is_finite() && args.period > 0.0) {
-        return Err(CliError::Usage("--period must be > 0".into()));
-    }
+    let amp = check(args, robot)?;
     let e = &args.errors;
     let model = robot.model();
     let m = robot.cables();
-    let planar = model.is_planar();
     let centre = robot::workspace_centre(robot);
-    let amp = args
-        .amplitude
-        .unwrap_or_else(|| robot::workspace_scale(robot));
-    if !(amp.is_finite() && amp >= 0.0) {
-        return Err(CliError::Usage("--amplitude must be ≥ 0".into()));
-    }
     let mut rng = Rng::new(args.seed);
-    let sensors: Vec<_> = (0..m)
-        .map(|i| robot.description().cable_sensors(i))
-        .collect();
-    let length_offset: Vec<f64> = (0..m).map(|_| e.length_offset * rng.normal()).collect();
-    let theta_offset: Vec<f64> = (0..m).map(|_| e.angle_offset * rng.normal()).collect();
-    let phi_offset: Vec<f64> = (0..m).map(|_| e.angle_offset * rng.normal()).collect();
+    let mut sensors = SimulatedSensors::new(robot, e, &mut rng);
     let duration = args.samples as f64 / args.rate;
     let steps: Vec<(f64, Vec<f64>)> = (0..(duration / 3.0).ceil() as usize + 2)
         .map(|k| {
@@ -376,41 +354,10 @@ pub fn simulate(args: &SimulateArgs, robot: &DynRobot) -> Result<SimulateReport,
             (k as f64 * 3.0, v)
         })
         .collect();
-    let names: Vec<[String; 3]> = (0..m)
-        .map(|i| {
-            let d = robot.description();
-            [
-                d.joint_name(i, cdpm_core::Measurement::Length),
-                d.joint_name(i, cdpm_core::Measurement::Theta),
-                d.joint_name(i, cdpm_core::Measurement::Phi),
-            ]
-        })
-        .collect();
-
     let mut w = AtomicMcapWriter::create(&args.output)?;
-    let mut topics = Vec::new();
-    let (main_id, angle_id) = if args.json {
-        let id = w.add_json_channel(
-            "/cable_samples",
-            JSON_SAMPLE_SCHEMA_NAME,
-            &json_sample_schema(),
-        )?;
-        topics.push("/cable_samples".to_string());
-        (id, None)
-    } else if args.split_topics {
-        let a = w.add_ros2_channel::<JointState>("/joint_states/lengths")?;
-        let b = w.add_ros2_channel::<JointState>("/joint_states/angles")?;
-        topics.push("/joint_states/lengths".into());
-        topics.push("/joint_states/angles".into());
-        (a, Some(b))
-    } else {
-        topics.push("/joint_states".into());
-        (w.add_ros2_channel::<JointState>("/joint_states")?, None)
-    };
-    let gt_id = w.add_ros2_channel::<PoseStamped>("/ground_truth")?;
-    topics.push("/ground_truth".into());
+    let (channels, topics) = Channels::open(&mut w, args, model.is_planar())?;
+    let names = joint_names(robot);
     let frame = robot.description().log.frame_id.clone();
-
     let mut report = SimulateReport {
         output: args.output.display().to_string(),
         samples: args.samples,
@@ -419,15 +366,9 @@ pub fn simulate(args: &SimulateArgs, robot: &DynRobot) -> Result<SimulateReport,
         dropped_joints: 0,
         topics,
         duration_s: duration,
-        offsets: SensorOffsets {
-            length: length_offset.clone(),
-            theta: theta_offset.clone(),
-            phi: phi_offset.clone(),
-        },
+        offsets: sensors.offsets.clone(),
     };
     let dt_ns = 1e9 / args.rate;
-    let mut prev_len: Option<Vec<f64>> = None;
-    let mut direction = vec![1.0f64; m];
     for k in 0..args.samples {
         let t_s = k as f64 / args.rate;
         let t_ns = args.start_ns + (k as f64 * dt_ns).round() as u64;
@@ -443,49 +384,7 @@ pub fn simulate(args: &SimulateArgs, robot: &DynRobot) -> Result<SimulateReport,
         let h = robot.measure(&x).map_err(|err| {
             CliError::Data(format!("the trajectory leaves the robot's model: {err}"))
         })?;
-        // Backlash: the reading lags by half the dead band in the direction of motion.
-        let lens: Vec<f64> = (0..m).map(|i| h[3 * i]).collect();
-        if let Some(p) = &prev_len {
-            for i in 0..m {
-                let d = lens[i] - p[i];
-                if d.abs() > 1e-9 {
-                    direction[i] = d.signum();
-                }
-            }
-        }
-        prev_len = Some(lens);
-        let mut length = vec![None; m];
-        let mut theta = vec![None; m];
-        let mut phi = vec![None; m];
-        for i in 0..m {
-            let mut drop = || rng.uniform() < e.joint_dropout;
-            let (dl, dth, dph) = (drop(), drop(), drop());
-            if sensors[i].length.is_some() {
-                if dl {
-                    report.dropped_joints += 1;
-                } else {
-                    let v = h[3 * i] + length_offset[i] - 0.5 * e.backlash * direction[i]
-                        + e.length_noise * rng.normal();
-                    length[i] = Some(quantise(v, e.length_resolution));
-                }
-            }
-            if sensors[i].theta.is_some() && !planar {
-                if dth {
-                    report.dropped_joints += 1;
-                } else {
-                    let v = h[3 * i + 1] + theta_offset[i] + e.angle_noise * rng.normal();
-                    theta[i] = Some(quantise(v, e.angle_resolution));
-                }
-            }
-            if sensors[i].phi.is_some() {
-                if dph {
-                    report.dropped_joints += 1;
-                } else {
-                    let v = h[3 * i + 2] + phi_offset[i] + e.angle_noise * rng.normal();
-                    phi[i] = Some(quantise(v, e.angle_resolution));
-                }
-            }
-        }
+        let reading = sensors.read(&h, &mut rng, &mut report);
         let lost = rng.uniform() < e.message_dropout;
         let jitter = if args.split_topics {
             (rng.uniform() * args.split_jitter_ms.max(0.0) * 1e6) as u64
@@ -494,91 +393,286 @@ pub fn simulate(args: &SimulateArgs, robot: &DynRobot) -> Result<SimulateReport,
         };
         if lost {
             report.dropped_messages += 1;
-        } else if args.json {
-            let j = JsonSample {
-                timestamp_ns: Some(t_ns),
-                lengths: Some(length.clone()),
-                theta: (!planar).then(|| theta.clone()),
-                phi: Some(phi.clone()),
-            };
-            let data = serde_json::to_vec(&j).unwrap_or_default();
-            w.write_raw(main_id, t_ns, t_ns, &data)?;
-            report.messages += 1;
         } else {
-            let mk = |with_len: bool, with_ang: bool, stamp: u64| {
-                let mut js = JointState {
-                    header: Header {
-                        stamp: Time::from_nanos(stamp),
-                        frame_id: String::new(),
-                    },
-                    ..Default::default()
-                };
-                for i in 0..m {
-                    let mut add = |name: &str, v: Option<f64>| {
-                        if let Some(v) = v {
-                            js.name.push(name.to_string());
-                            js.position.push(v);
-                        }
-                    };
-                    if with_len {
-                        add(&names[i][0], length[i]);
-                    }
-                    if with_ang {
-                        add(&names[i][1], theta[i]);
-                        add(&names[i][2], phi[i]);
-                    }
-                }
-                js
-            };
-            match angle_id {
-                None => {
-                    w.write_ros2(main_id, t_ns, &mk(true, true, t_ns))?;
-                    report.messages += 1;
-                }
-                Some(aid) => {
-                    w.write_ros2(main_id, t_ns, &mk(true, false, t_ns))?;
-                    let ta = t_ns + jitter;
-                    w.write_ros2(aid, ta, &mk(false, true, ta))?;
-                    report.messages += 2;
-                }
-            }
+            report.messages += channels.write(&mut w, &names, &reading, (t_ns, jitter), m)?;
         }
         // Ground truth: every sample, vision-like noise.
         let (p, q) = robot::to_position_quaternion(model, &x);
         let mut pn = [0.0; 3];
         for (j, v) in pn.iter_mut().enumerate() {
             *v = p[j]
-                + if planar && j == 2 {
+                + if model.is_planar() && j == 2 {
                     0.0
                 } else {
                     e.truth_noise * rng.normal()
                 };
         }
-        let gt = PoseStamped {
-            header: Header {
-                stamp: Time::from_nanos(t_ns),
-                frame_id: frame.clone(),
-            },
-            pose: Pose {
-                position: Point {
-                    x: pn[0],
-                    y: pn[1],
-                    z: pn[2],
-                },
-                orientation: Quaternion {
-                    x: q[0],
-                    y: q[1],
-                    z: q[2],
-                    w: q[3],
-                },
-            },
-        };
-        w.write_ros2(gt_id, t_ns, &gt)?;
+        w.write_ros2(channels.truth, t_ns, &truth_message(t_ns, &frame, pn, q))?;
         report.messages += 1;
     }
-    let _ = BTreeMap::<u8, u8>::new();
     w.finish()?;
     Ok(report)
+}
+
+/// Checks the arguments; returns the trajectory's amplitude [m].
+fn check(args: &SimulateArgs, robot: &DynRobot) -> Result<f64, CliError> {
+    args.errors.check()?;
+    if !(args.rate.is_finite() && args.rate > 0.0 && args.rate <= 1e6) {
+        return Err(CliError::Usage(format!(
+            "--rate must be in (0, 1e6] Hz, got {}",
+            args.rate
+        )));
+    }
+    if !(args.period.is_finite() && args.period > 0.0) {
+        return Err(CliError::Usage("--period must be > 0".into()));
+    }
+    let amp = args
+        .amplitude
+        .unwrap_or_else(|| robot::workspace_scale(robot));
+    if !(amp.is_finite() && amp >= 0.0) {
+        return Err(CliError::Usage("--amplitude must be ≥ 0".into()));
+    }
+    Ok(amp)
+}
+
+/// Each cable's joint names: length, θ, φ.
+fn joint_names(robot: &DynRobot) -> Vec<[String; 3]> {
+    let d = robot.description();
+    (0..robot.cables())
+        .map(|i| {
+            [
+                d.joint_name(i, cdpm_core::Measurement::Length),
+                d.joint_name(i, cdpm_core::Measurement::Theta),
+                d.joint_name(i, cdpm_core::Measurement::Phi),
+            ]
+        })
+        .collect()
+}
+
+/// One sample's simulated readings per cable (none: no sensor, or dropped).
+struct Reading {
+    length: Vec<Option<f64>>,
+    theta: Vec<Option<f64>>,
+    phi: Vec<Option<f64>>,
+}
+
+/// The simulated sensors' state: the robot's sensors, the error model, the constant
+/// offsets drawn at the start, and the backlash's direction of motion per cable.
+struct SimulatedSensors<'a> {
+    sensors: Vec<cdpm_core::CableSensors<f64>>,
+    errors: &'a ErrorModel,
+    planar: bool,
+    offsets: SensorOffsets,
+    prev_len: Option<Vec<f64>>,
+    direction: Vec<f64>,
+}
+
+impl<'a> SimulatedSensors<'a> {
+    fn new(robot: &DynRobot, errors: &'a ErrorModel, rng: &mut Rng) -> Self {
+        let m = robot.cables();
+        let mut draw = |sd: f64| -> Vec<f64> { (0..m).map(|_| sd * rng.normal()).collect() };
+        let offsets = SensorOffsets {
+            length: draw(errors.length_offset),
+            theta: draw(errors.angle_offset),
+            phi: draw(errors.angle_offset),
+        };
+        SimulatedSensors {
+            sensors: (0..m)
+                .map(|i| robot.description().cable_sensors(i))
+                .collect(),
+            errors,
+            planar: robot.model().is_planar(),
+            offsets,
+            prev_len: None,
+            direction: vec![1.0; m],
+        }
+    }
+
+    /// The readings of the true measurements `h` (`[length, θ, φ]` per cable): offsets,
+    /// backlash, noise, quantisation, dropped joints (counted in `report`).
+    fn read(&mut self, h: &[f64], rng: &mut Rng, report: &mut SimulateReport) -> Reading {
+        let (e, m) = (self.errors, self.sensors.len());
+        // Backlash: the reading lags by half the dead band in the direction of motion.
+        let lens: Vec<f64> = (0..m).map(|i| h[3 * i]).collect();
+        if let Some(p) = &self.prev_len {
+            for i in 0..m {
+                let d = lens[i] - p[i];
+                if d.abs() > 1e-9 {
+                    self.direction[i] = d.signum();
+                }
+            }
+        }
+        self.prev_len = Some(lens);
+        let mut r = Reading {
+            length: vec![None; m],
+            theta: vec![None; m],
+            phi: vec![None; m],
+        };
+        let o = &self.offsets;
+        for i in 0..m {
+            let mut drop = || rng.uniform() < e.joint_dropout;
+            let (dl, dth, dph) = (drop(), drop(), drop());
+            let s = &self.sensors[i];
+            if s.length.is_some() {
+                if dl {
+                    report.dropped_joints += 1;
+                } else {
+                    let v = h[3 * i] + o.length[i] - 0.5 * e.backlash * self.direction[i]
+                        + e.length_noise * rng.normal();
+                    r.length[i] = Some(quantise(v, e.length_resolution));
+                }
+            }
+            if s.theta.is_some() && !self.planar {
+                if dth {
+                    report.dropped_joints += 1;
+                } else {
+                    let v = h[3 * i + 1] + o.theta[i] + e.angle_noise * rng.normal();
+                    r.theta[i] = Some(quantise(v, e.angle_resolution));
+                }
+            }
+            if s.phi.is_some() {
+                if dph {
+                    report.dropped_joints += 1;
+                } else {
+                    let v = h[3 * i + 2] + o.phi[i] + e.angle_noise * rng.normal();
+                    r.phi[i] = Some(quantise(v, e.angle_resolution));
+                }
+            }
+        }
+        r
+    }
+}
+
+/// The log's channels: the measurements (JSON, one JointState topic, or lengths and
+/// angles apart) and the ground truth.
+struct Channels {
+    main: u16,
+    /// The angles' topic with `--split-topics`.
+    angles: Option<u16>,
+    json: bool,
+    planar: bool,
+    truth: u16,
+}
+
+impl Channels {
+    fn open(
+        w: &mut AtomicMcapWriter,
+        args: &SimulateArgs,
+        planar: bool,
+    ) -> Result<(Self, Vec<String>), CliError> {
+        let mut topics = Vec::new();
+        let (main, angles) = if args.json {
+            let schema = json_sample_schema();
+            let id = w.add_json_channel("/cable_samples", JSON_SAMPLE_SCHEMA_NAME, &schema)?;
+            topics.push("/cable_samples".to_string());
+            (id, None)
+        } else if args.split_topics {
+            let a = w.add_ros2_channel::<JointState>("/joint_states/lengths")?;
+            let b = w.add_ros2_channel::<JointState>("/joint_states/angles")?;
+            topics.push("/joint_states/lengths".into());
+            topics.push("/joint_states/angles".into());
+            (a, Some(b))
+        } else {
+            topics.push("/joint_states".into());
+            (w.add_ros2_channel::<JointState>("/joint_states")?, None)
+        };
+        let truth = w.add_ros2_channel::<PoseStamped>("/ground_truth")?;
+        topics.push("/ground_truth".into());
+        Ok((
+            Channels {
+                main,
+                angles,
+                json: args.json,
+                planar,
+                truth,
+            },
+            topics,
+        ))
+    }
+
+    /// Writes a sample's readings at `times` (stamp, the angles' jitter with split topics);
+    /// returns the number of messages written.
+    fn write(
+        &self,
+        w: &mut AtomicMcapWriter,
+        names: &[[String; 3]],
+        r: &Reading,
+        times: (u64, u64),
+        m: usize,
+    ) -> Result<u64, CliError> {
+        let (t_ns, jitter) = times;
+        if self.json {
+            let j = JsonSample {
+                timestamp_ns: Some(t_ns),
+                lengths: Some(r.length.clone()),
+                theta: (!self.planar).then(|| r.theta.clone()),
+                phi: Some(r.phi.clone()),
+            };
+            let data = serde_json::to_vec(&j).unwrap_or_default();
+            w.write_raw(self.main, t_ns, t_ns, &data)?;
+            return Ok(1);
+        }
+        let joint_state = |with_len: bool, with_ang: bool, stamp: u64| {
+            let mut js = JointState {
+                header: Header {
+                    stamp: Time::from_nanos(stamp),
+                    frame_id: String::new(),
+                },
+                ..Default::default()
+            };
+            for (i, n) in names.iter().enumerate().take(m) {
+                let mut add = |name: &str, v: Option<f64>| {
+                    if let Some(v) = v {
+                        js.name.push(name.to_string());
+                        js.position.push(v);
+                    }
+                };
+                if with_len {
+                    add(&n[0], r.length[i]);
+                }
+                if with_ang {
+                    add(&n[1], r.theta[i]);
+                    add(&n[2], r.phi[i]);
+                }
+            }
+            js
+        };
+        match self.angles {
+            None => {
+                w.write_ros2(self.main, t_ns, &joint_state(true, true, t_ns))?;
+                Ok(1)
+            }
+            Some(angles) => {
+                w.write_ros2(self.main, t_ns, &joint_state(true, false, t_ns))?;
+                let ta = t_ns + jitter;
+                w.write_ros2(angles, ta, &joint_state(false, true, ta))?;
+                Ok(2)
+            }
+        }
+    }
+}
+
+/// The ground-truth message of a position and quaternion (x, y, z, w).
+fn truth_message(t_ns: u64, frame: &str, p: [f64; 3], q: [f64; 4]) -> PoseStamped {
+    PoseStamped {
+        header: Header {
+            stamp: Time::from_nanos(t_ns),
+            frame_id: frame.to_string(),
+        },
+        pose: Pose {
+            position: Point {
+                x: p[0],
+                y: p[1],
+                z: p[2],
+            },
+            orientation: Quaternion {
+                x: q[0],
+                y: q[1],
+                z: q[2],
+                w: q[3],
+            },
+        },
+    }
 }
 
 /// Runs `cdpm simulate`.
