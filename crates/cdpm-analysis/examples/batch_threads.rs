@@ -85,6 +85,8 @@ fn main() {
         lengths: Some(&lengths),
         theta: Some(&theta),
         phi: Some(&phi),
+        attitude: None,
+        tilt: None,
         x0: &x0,
         warm_start: false,
         method: Method::Fusion,

@@ -12,10 +12,13 @@ use cdpm_core::{
 };
 
 mod observability;
+mod platform;
+
+pub use platform::PlatformReadings;
 
 use crate::regions::{self, ErrorBounds, MapEntry, MapOptions, RegionError, RowSet};
 use crate::robot_file::{RobotDescription, RobotFileError};
-use crate::samples::measurements_at;
+use crate::samples::{PlatformArrays, measurements_at};
 use crate::statics::{self, StaticsError, StaticsParams};
 use crate::tracking::{FilterInput, FilterOutput};
 
@@ -33,6 +36,15 @@ pub struct BatchInput<'a> {
     pub theta: Option<&'a [f64]>,
     /// `S × M` angles φ, or none.
     pub phi: Option<&'a [f64]>,
+    /// `S × 3` attitude readings, or none: rotation vectors of the attitude sensor's frame
+    /// in F, the platform's measured orientation for the default (identity) mount
+    /// (docs/conventions.md §Attitude and tilt). A robot without an attitude sensor is
+    /// given one with the default σ ([`crate::robot_file::DEFAULT_SIGMA_ATTITUDE`]) and
+    /// the identity mount; spatial rigid bodies only.
+    pub attitude: Option<&'a [f64]>,
+    /// `S × 2` inclinometer readings (roll, pitch), or none; as `attitude`, with
+    /// [`crate::robot_file::DEFAULT_SIGMA_TILT`].
+    pub tilt: Option<&'a [f64]>,
     /// Initial pose: `N` values (one start for all) or `S × N` (one per sample).
     pub x0: &'a [f64],
     /// Start each sample from the previous converged estimate (the first from `x0`).
@@ -57,6 +69,11 @@ pub struct BatchOutput {
     /// (`[length, θ, φ]` per cable, as [`DynRobot::measure`]); NaN for a measurement not in
     /// use and for every measurement of a failed sample.
     pub residuals: Vec<f64>,
+    /// `S × 3` normalised attitude residuals (about the platform's x, y, z axes), NaN
+    /// where the sample has no attitude reading in use or failed.
+    pub attitude_residuals: Vec<f64>,
+    /// `S × 2` normalised tilt residuals (roll, pitch), NaN as `attitude_residuals`.
+    pub tilt_residuals: Vec<f64>,
 }
 
 impl BatchOutput {
@@ -112,6 +129,7 @@ pub struct ShapeError {
 /// The operations the front ends need, implemented once for every `Robot<f64, M, N>`.
 trait RobotOps: Send + Sync {
     fn measure(&self, pose: &[f64], out: &mut [f64]) -> Result<(), CoreError>;
+    fn measure_platform(&self, pose: &[f64]) -> Result<PlatformReadings, CoreError>;
     fn jacobian_rows(&self, pose: &[f64], method: Method) -> Result<Rows, CoreError>;
     fn estimate(&self, input: &BatchInput, out: &mut BatchOutput);
     fn filter(
@@ -186,27 +204,40 @@ fn sample<const M: usize, const N: usize>(
     input: &BatchInput,
     k: usize,
 ) -> Measurements<f64, M> {
-    measurements_at(robot, input.lengths, input.theta, input.phi, k)
+    let platform = PlatformArrays {
+        attitude: input.attitude,
+        tilt: input.tilt,
+    };
+    measurements_at(robot, input.lengths, input.theta, input.phi, platform, k)
 }
 
 /// Appends the `3 × M` normalised residuals of `z` at `pose` (NaN where not in use, and all
-/// NaN where they cannot be computed).
+/// NaN where they cannot be computed), and returns the platform's (attitude, then tilt; NaN
+/// where not in use).
 fn push_residuals<const M: usize, const N: usize>(
     robot: &Robot<f64, M, N>,
     z: &Measurements<f64, M>,
     method: Method,
     pose: &Pose<f64>,
     out: &mut Vec<f64>,
-) {
+) -> [f64; 5] {
     let Ok(r) = robot.residuals(z, method, pose) else {
         out.extend(std::iter::repeat_n(f64::NAN, 3 * M));
-        return;
+        return [f64::NAN; 5];
     };
     for i in 0..M {
         for m in Measurement::ALL {
             out.push(r.get(i, m).unwrap_or(f64::NAN));
         }
     }
+    let mut platform = [f64::NAN; 5];
+    if r.mask.attitude {
+        platform[..3].copy_from_slice(&r.attitude);
+    }
+    if r.mask.tilt {
+        platform[3..].copy_from_slice(&r.tilt);
+    }
+    platform
 }
 
 /// Samples per rayon task of an independent batch: below this, splitting costs more than
@@ -218,6 +249,7 @@ struct Solved<const M: usize, const N: usize> {
     result: Result<(Pose<f64>, cdpm_core::SolveReport<f64, N>), CoreError>,
     coordinates: SVector<f64, N>,
     residuals: Vec<f64>,
+    platform_residuals: [f64; 5],
 }
 
 /// Solves sample `k` of `input` from `start`.
@@ -230,9 +262,10 @@ fn solve_sample<const M: usize, const N: usize>(
     let z = sample(robot, input, k);
     let result = start.and_then(|s| robot.solve(&z, input.method, &s, &input.options));
     let mut residuals = Vec::with_capacity(3 * M);
+    let mut platform_residuals = [f64::NAN; 5];
     let coordinates = match &result {
         Ok((pose, _)) => {
-            push_residuals(robot, &z, input.method, pose, &mut residuals);
+            platform_residuals = push_residuals(robot, &z, input.method, pose, &mut residuals);
             robot.coordinates(pose)
         }
         Err(_) => {
@@ -244,12 +277,16 @@ fn solve_sample<const M: usize, const N: usize>(
         result,
         coordinates,
         residuals,
+        platform_residuals,
     }
 }
 
 /// Appends one solved sample to `out`.
 fn push_solved<const M: usize, const N: usize>(out: &mut BatchOutput, s: Solved<M, N>) {
     out.residuals.extend(s.residuals);
+    out.attitude_residuals
+        .extend_from_slice(&s.platform_residuals[..3]);
+    out.tilt_residuals.extend_from_slice(&s.platform_residuals[3..]);
     out.poses.extend(s.coordinates.iter());
     match s.result {
         Ok((_, report)) => {
@@ -294,6 +331,10 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
             out[3 * i + 2] = a[i][1];
         }
         Ok(())
+    }
+
+    fn measure_platform(&self, pose: &[f64]) -> Result<PlatformReadings, CoreError> {
+        platform::readings(self, &pose_of::<N>(self.model(), pose)?)
     }
 
     fn jacobian_rows(&self, pose: &[f64], method: Method) -> Result<Rows, CoreError> {
@@ -800,6 +841,10 @@ impl DynRobot {
                 message: format!("expected {n} or {s} × {n} values, got {}", input.x0.len()),
             });
         }
+        let with_sensors = self.for_platform_arrays(s, input.attitude, input.tilt)?;
+        if let Some(robot) = &with_sensors {
+            return robot.estimate(input);
+        }
         // The sensor model of the description (offsets, scale): solve with corrected readings.
         let corrected;
         let input = if self.desc.has_sensor_corrections() {
@@ -822,6 +867,8 @@ impl DynRobot {
             errors: Vec::with_capacity(s),
             measurements: Vec::with_capacity(s),
             residuals: Vec::with_capacity(s * 3 * m),
+            attitude_residuals: Vec::with_capacity(s * 3),
+            tilt_residuals: Vec::with_capacity(s * 2),
         };
         self.ops.estimate(input, &mut out);
         Ok(out)
@@ -854,6 +901,9 @@ impl DynRobot {
             .into());
         }
         self.check_pose(input.x0, "x0")?;
+        if let Some(robot) = self.for_platform_arrays(s, input.attitude, input.tilt)? {
+            return robot.track(input, smoothed);
+        }
         let corrected;
         let input = if self.desc.has_sensor_corrections() {
             corrected = self.correct_measurements(input.lengths, input.theta, input.phi);

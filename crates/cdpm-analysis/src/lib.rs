@@ -17,7 +17,8 @@ pub mod tracking;
 pub mod workspace;
 
 pub use dynamic::{
-    AnyError, BatchInput, BatchOutput, Corrected, DynRobot, Geometry, Rows, ShapeError,
+    AnyError, BatchInput, BatchOutput, Corrected, DynRobot, Geometry, PlatformReadings, Rows,
+    ShapeError,
 };
 pub use robot_file::{RobotDescription, RobotFileError};
 pub use tracking::{FilterInput, FilterOutput};

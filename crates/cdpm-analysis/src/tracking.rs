@@ -6,7 +6,7 @@ mod smooth;
 
 use cdpm_core::{CoreError, Filter, FilterOptions, FilterStatus, Measurement, Pose, Robot};
 
-use crate::samples::measurements_at;
+use crate::samples::{PlatformArrays, measurements_at};
 
 /// A batch for [`DynRobot::filter`](crate::DynRobot::filter) and
 /// [`DynRobot::smooth`](crate::DynRobot::smooth). Arrays are row-major; NaN
@@ -21,6 +21,11 @@ pub struct FilterInput<'a> {
     pub theta: Option<&'a [f64]>,
     /// `S × M` angles φ, or none.
     pub phi: Option<&'a [f64]>,
+    /// `S × 3` attitude readings (rotation vectors, docs/conventions.md §Attitude and tilt),
+    /// or none.
+    pub attitude: Option<&'a [f64]>,
+    /// `S × 2` inclinometer readings (roll, pitch), or none.
+    pub tilt: Option<&'a [f64]>,
     /// `S` sample times, seconds, not decreasing.
     pub times: &'a [f64],
     /// The start of the fused solve that initialises the filter: `N` values.
@@ -45,6 +50,10 @@ pub struct FilterOutput {
     pub used: Vec<u32>,
     /// `S × M × 3` (`[length, θ, φ]` per cable): the measurements the gate rejected.
     pub rejected: Vec<bool>,
+    /// `S`: the gate rejected the sample's attitude reading.
+    pub rejected_attitude: Vec<bool>,
+    /// `S`: the gate rejected the sample's tilt reading.
+    pub rejected_tilt: Vec<bool>,
     pub errors: Vec<Option<CoreError>>,
 }
 
@@ -75,7 +84,11 @@ pub(crate) fn run<const M: usize, const N: usize>(
     out.covariance.reserve(s * 4 * N * N);
     let mut kept = Vec::with_capacity(if smoothed { s } else { 0 });
     for k in 0..s {
-        let z = measurements_at(robot, input.lengths, input.theta, input.phi, k);
+        let platform = PlatformArrays {
+            attitude: input.attitude,
+            tilt: input.tilt,
+        };
+        let z = measurements_at(robot, input.lengths, input.theta, input.phi, platform, k);
         match filter.update(&z, input.times[k]) {
             Ok(r) => {
                 if smoothed {
@@ -103,6 +116,8 @@ pub(crate) fn run<const M: usize, const N: usize>(
                         out.rejected.push(r.rejected.get(i, m));
                     }
                 }
+                out.rejected_attitude.push(r.rejected.attitude);
+                out.rejected_tilt.push(r.rejected.tilt);
                 out.errors.push(None);
             }
             Err(e) => {
@@ -116,6 +131,8 @@ pub(crate) fn run<const M: usize, const N: usize>(
                 out.status.push(None);
                 out.used.push(0);
                 out.rejected.extend(std::iter::repeat_n(false, 3 * M));
+                out.rejected_attitude.push(false);
+                out.rejected_tilt.push(false);
                 out.errors.push(Some(e));
             }
         }

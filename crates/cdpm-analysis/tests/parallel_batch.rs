@@ -97,6 +97,8 @@ fn input<'a>(d: &'a Data, warm_start: bool, per_sample_x0: bool) -> BatchInput<'
         lengths: Some(&d.lengths),
         theta: Some(&d.theta),
         phi: Some(&d.phi),
+        attitude: None,
+        tilt: None,
         x0: if per_sample_x0 { &d.x0 } else { &d.x0[..6] },
         warm_start,
         method: Method::Fusion,
@@ -157,6 +159,8 @@ fn concat(parts: Vec<BatchOutput>) -> BatchOutput {
         out.errors.extend(p.errors);
         out.measurements.extend(p.measurements);
         out.residuals.extend(p.residuals);
+        out.attitude_residuals.extend(p.attitude_residuals);
+        out.tilt_residuals.extend(p.tilt_residuals);
     }
     out
 }

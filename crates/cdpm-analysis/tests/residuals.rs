@@ -41,6 +41,8 @@ fn residuals_name_the_measurement_that_does_not_fit() {
         lengths: Some(&both),
         theta: None,
         phi: Some(&phis),
+        attitude: None,
+        tilt: None,
         x0: &[0.5, -0.5],
         warm_start: false,
         method: Method::Fusion,

@@ -37,6 +37,8 @@ fn fused_sigma(robot: &DynRobot, x: &[f64]) -> Vec<f64> {
         lengths: Some(&l),
         theta: Some(&th),
         phi: Some(&ph),
+        attitude: None,
+        tilt: None,
         x0: x,
         warm_start: false,
         method: Method::Fusion,

@@ -156,6 +156,8 @@ impl<'r> SolveStage<'r> {
             lengths: Some(&b.lengths),
             theta: (!planar).then_some(&b.theta[..]),
             phi: Some(&b.phi),
+            attitude: None,
+            tilt: None,
             x0: &self.x0,
             warm_start: true,
             method: self.estimator,

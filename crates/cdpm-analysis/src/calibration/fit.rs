@@ -46,6 +46,8 @@ pub(super) fn calibrate_n<const N: usize>(
         lengths: data.lengths,
         theta: arrays[1],
         phi: data.phi,
+        attitude: None,
+        tilt: None,
         x0: &x0,
         warm_start: true,
         method: Method::Fusion,

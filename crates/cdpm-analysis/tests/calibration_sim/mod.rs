@@ -187,6 +187,8 @@ pub fn fused_error(robot: &RobotDescription, log: &SimLog) -> (f64, f64, usize) 
             lengths: Some(&log.lengths),
             theta: log.theta.as_deref(),
             phi: Some(&log.phi),
+            attitude: None,
+            tilt: None,
             x0: &log.truth[..n],
             warm_start: true,
             method: Method::Fusion,
