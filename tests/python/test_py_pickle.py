@@ -124,10 +124,14 @@ def _robots(tmp_path):
 
 
 def _behaviour(robot, pose):
-    """What the robot computes at `pose`: its measurements and an estimate from them."""
-    lengths, angles = robot.measure(pose)
-    est = robot.estimate(lengths, angles, x0=np.asarray(pose) + 0.01)
-    return np.concatenate([lengths.ravel(), angles.ravel(), est.poses.ravel()])
+    """What the robot computes at `pose`: its measurements (platform sensors' too) and an
+    estimate from them."""
+    lengths, angles, *platform = robot.measure(pose)
+    est = robot.estimate(
+        lengths, angles, x0=np.asarray(pose) + 0.01, **dict(zip(["attitude", "tilt"], platform))
+    )
+    return np.concatenate([lengths.ravel(), angles.ravel(), *(p.ravel() for p in platform),
+                           est.poses.ravel()])
 
 
 def test_pulleys_change_the_lengths():

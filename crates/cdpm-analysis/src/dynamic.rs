@@ -286,7 +286,8 @@ fn push_solved<const M: usize, const N: usize>(out: &mut BatchOutput, s: Solved<
     out.residuals.extend(s.residuals);
     out.attitude_residuals
         .extend_from_slice(&s.platform_residuals[..3]);
-    out.tilt_residuals.extend_from_slice(&s.platform_residuals[3..]);
+    out.tilt_residuals
+        .extend_from_slice(&s.platform_residuals[3..]);
     out.poses.extend(s.coordinates.iter());
     match s.result {
         Ok((_, report)) => {

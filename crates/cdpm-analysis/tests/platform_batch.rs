@@ -150,7 +150,11 @@ fn attitude_batch_matches_the_core_robot() {
         for j in 0..3 {
             assert!((out.attitude_residuals[3 * k + j] - r.attitude[j]).abs() < 1e-8);
         }
-        assert!(out.tilt_residuals[2 * k..2 * k + 2].iter().all(|v| v.is_nan()));
+        assert!(
+            out.tilt_residuals[2 * k..2 * k + 2]
+                .iter()
+                .all(|v| v.is_nan())
+        );
         // The attitude constrains the orientation to about its σ (0.5°) from the truth.
         let err = pose.orientation.angle_to(&b.truth[k].orientation);
         assert!(err < 2.5 * DEG, "sample {k}: {} deg", err / DEG);
@@ -178,8 +182,13 @@ fn a_robot_without_the_sensor_gets_the_default_one() {
     let sigma = 2.0 * cdpm_analysis::robot_file::DEFAULT_SIGMA_ATTITUDE;
     let wide = without.with_platform_sigmas(Some(&[sigma]), None).unwrap();
     assert!(wide.has_attitude() && !wide.has_tilt());
-    let file = robot_file(&format!("attitude = {{ sigma = [{sigma}, {sigma}, {sigma}] }}"));
-    let (w, f) = (wide.estimate(&given).unwrap(), file.estimate(&given).unwrap());
+    let file = robot_file(&format!(
+        "attitude = {{ sigma = [{sigma}, {sigma}, {sigma}] }}"
+    ));
+    let (w, f) = (
+        wide.estimate(&given).unwrap(),
+        file.estimate(&given).unwrap(),
+    );
     assert!(same(&w.poses, &f.poses) && same(&w.attitude_residuals, &f.attitude_residuals));
     // … and it is in use: wider σ, smaller normalised residuals, another estimate.
     assert!(!same(&w.poses, &a.poses));
@@ -232,7 +241,9 @@ fn bad_shapes_and_models_without_orientation_are_shape_errors() {
         .unwrap_err();
     assert_eq!(e.argument, "tilt");
     assert!(e.message.contains("2 samples × 2 values"), "{e}");
-    let e = robot.with_platform_sigmas(Some(&[0.01, 0.01]), None).unwrap_err();
+    let e = robot
+        .with_platform_sigmas(Some(&[0.01, 0.01]), None)
+        .unwrap_err();
     assert!(e.to_string().contains("attitude"), "{e}");
 
     let planar = DynRobot::new(
@@ -279,7 +290,10 @@ fn measure_platform_reads_what_the_core_sensors_read() {
     }
     let (roll, pitch, _) = q.euler_angles();
     let t = r.tilt.unwrap();
-    assert!((t[0] - roll).abs() < 1e-12 && (t[1] - pitch).abs() < 1e-12, "{t:?}");
+    assert!(
+        (t[0] - roll).abs() < 1e-12 && (t[1] - pitch).abs() < 1e-12,
+        "{t:?}"
+    );
 
     let poses = [x, [0.0, 0.0, 0.7, 0.0, 0.0, 0.0]].concat();
     let (att, tilt) = robot.measure_platform_batch(&poses).unwrap();

@@ -66,6 +66,37 @@ pub(crate) fn frames(
     ))
 }
 
+/// `pulley_radius`: one radius for every cable or one per cable, each finite and ≥ 0.
+fn pulley_radii(obj: Option<&Bound<'_, PyAny>>, m: usize) -> PyResult<Option<Vec<f64>>> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else {
+        return Ok(None);
+    };
+    let a = read(obj, "pulley_radius")?;
+    let r = match a.shape.as_slice() {
+        [n] if *n == m => a.data,
+        // numpy reads a scalar as shape (1,).
+        [] | [1] => vec![a.data[0]; m],
+        _ => {
+            return Err(Error::shape(format!(
+                "pulley_radius: expected one value or ({m},), one per cable, got shape {}",
+                fmt_shape(&a.shape)
+            ))
+            .into());
+        }
+    };
+    if let Some((i, v)) = r
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !(v.is_finite() && **v >= 0.0))
+    {
+        return Err(Error::value(format!(
+            "pulley_radius[{i}]: must be finite and >= 0 [m], got {v}"
+        ))
+        .into());
+    }
+    Ok(Some(r))
+}
+
 impl Robot {
     /// The robot of `desc`; what the load-time check found degenerate for some estimators
     /// is raised as a `UserWarning` (an error under `warnings.simplefilter("error")`).
@@ -93,6 +124,7 @@ impl Robot {
         sigma_length: f64,
         sigma_angle: f64,
         name: Option<String>,
+        pulley_radius: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let dim = if PoseModel::from(model).is_planar() {
             2
@@ -111,6 +143,11 @@ impl Robot {
         let mut desc = RobotDescription::from_arrays(model, a, r, f, sigma_length, sigma_angle)
             .map_err(Error::from)?;
         desc.name = name;
+        if let Some(r) = pulley_radii(pulley_radius, m)? {
+            for (c, r) in desc.cables.iter_mut().zip(r) {
+                c.pulley_radius = Some(r);
+            }
+        }
         Self::from_description(desc)
     }
 }

@@ -42,6 +42,13 @@ pub struct Estimate {
     /// cable; NaN for a measurement not in use and for a failed sample.
     #[pyo3(get)]
     residuals: Py<PyAny>,
+    /// (N, 3) normalised attitude residuals (about the platform's x, y, z axes); NaN where
+    /// a sample had no attitude reading in use or failed.
+    #[pyo3(get)]
+    attitude_residuals: Py<PyAny>,
+    /// (N, 2) normalised tilt residuals (roll, pitch); NaN as `attitude_residuals`.
+    #[pyo3(get)]
+    tilt_residuals: Py<PyAny>,
     /// The estimator used.
     #[pyo3(get)]
     method: &'static str,
@@ -132,6 +139,37 @@ pub(crate) struct Samples {
     pub lengths: Option<Vec<f64>>,
     pub theta: Option<Vec<f64>>,
     pub phi: Option<Vec<f64>>,
+    /// `S × 3` attitude and `S × 2` tilt readings.
+    pub attitude: Option<Vec<f64>>,
+    pub tilt: Option<Vec<f64>>,
+}
+
+/// The platform-sensor arguments every estimator takes: readings and σ overrides.
+#[derive(Clone, Copy, Default)]
+pub(crate) struct PlatformArgs<'a, 'py> {
+    pub attitude: Option<&'a Bound<'py, PyAny>>,
+    pub tilt: Option<&'a Bound<'py, PyAny>>,
+    pub sigma_attitude: Option<&'a Bound<'py, PyAny>>,
+    pub sigma_tilt: Option<&'a Bound<'py, PyAny>>,
+}
+
+/// A σ argument: one value or `k` (`[rad]`), each finite and > 0.
+fn sigmas(obj: Option<&Bound<'_, PyAny>>, name: &str, k: usize) -> PyResult<Option<Vec<f64>>> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else {
+        return Ok(None);
+    };
+    let a = read(obj, name)?;
+    if !(a.shape.is_empty() || a.shape == [1] || a.shape == [k]) {
+        return Err(Error::shape(format!(
+            "{name}: expected one value or {k}, got shape {}",
+            crate::arrays::fmt_shape(&a.shape)
+        ))
+        .into());
+    }
+    for v in &a.data {
+        require_positive(*v, name)?;
+    }
+    Ok(Some(a.data))
 }
 
 /// The measurement arguments every estimator takes (`estimate`, `filter`, `smooth`),
@@ -153,6 +191,7 @@ impl Robot {
         method: &str,
         sigma_length: Option<f64>,
         sigma_angle: Option<f64>,
+        platform: PlatformArgs<'_, '_>,
     ) -> PyResult<MeasurementArgs<'_>> {
         let method = parse_method(method)?;
         let lengths = lengths.filter(|o| !o.is_none());
@@ -166,8 +205,10 @@ impl Robot {
             }
             _ => {}
         }
-        let samples = self.samples(lengths, angles)?;
-        let robot = if sigma_length.is_some() || sigma_angle.is_some() {
+        self.check_platform_model(&platform)?;
+        let mut samples = self.samples(lengths, angles)?;
+        self.platform_samples(&platform, &mut samples)?;
+        let mut robot = if sigma_length.is_some() || sigma_angle.is_some() {
             for (name, v) in [("sigma_length", sigma_length), ("sigma_angle", sigma_angle)] {
                 if let Some(v) = v {
                     require_positive(v, name)?;
@@ -181,6 +222,15 @@ impl Robot {
         } else {
             Cow::Borrowed(&self.inner)
         };
+        let sa = sigmas(platform.sigma_attitude, "sigma_attitude", 3)?;
+        let st = sigmas(platform.sigma_tilt, "sigma_tilt", 2)?;
+        if sa.is_some() || st.is_some() {
+            robot = Cow::Owned(
+                robot
+                    .with_platform_sigmas(sa.as_deref(), st.as_deref())
+                    .map_err(|e| Error::value(e.to_string()))?,
+            );
+        }
         let names = match (lengths.is_some(), angles.is_some()) {
             (true, true) => "lengths, angles",
             (true, false) => "lengths",
@@ -229,6 +279,8 @@ impl Robot {
             lengths: None,
             theta: None,
             phi: None,
+            attitude: None,
+            tilt: None,
         };
         if let Some(obj) = lengths {
             let a = read(obj, "lengths")?;
@@ -268,6 +320,65 @@ impl Robot {
         out.n = n;
         out.single = single;
         Ok(out)
+    }
+
+    /// Platform readings and σ need a body with an orientation in space.
+    fn check_platform_model(&self, p: &PlatformArgs<'_, '_>) -> Result<()> {
+        let model = self.inner.model();
+        if model == PoseModel::SpatialRigid {
+            return Ok(());
+        }
+        let given = [
+            ("attitude", p.attitude),
+            ("tilt", p.tilt),
+            ("sigma_attitude", p.sigma_attitude),
+            ("sigma_tilt", p.sigma_tilt),
+        ];
+        match given.iter().find(|(_, o)| o.is_some_and(|o| !o.is_none())) {
+            Some((name, _)) => Err(Error::value(format!(
+                "{name}: a {} robot has no orientation in space; platform attitude and tilt \
+                 sensors need a spatial_rigid robot (Robot.spatial with attachments)",
+                model.name()
+            ))),
+            None => Ok(()),
+        }
+    }
+
+    /// The `(N, 3)` attitude and `(N, 2)` tilt readings (NaN: missing), with as many
+    /// samples as the cable arrays.
+    fn platform_samples(&self, p: &PlatformArgs<'_, '_>, out: &mut Samples) -> PyResult<()> {
+        for (obj, name, k, what) in [
+            (p.attitude, "attitude", 3, "a rotation vector per sample"),
+            (p.tilt, "tilt", 2, "roll, pitch per sample"),
+        ] {
+            let Some(obj) = obj.filter(|o| !o.is_none()) else {
+                continue;
+            };
+            let a = read(obj, name)?;
+            let (n, single) = batch(&a, &[k], name, what)?;
+            reject_inf(&a, name)?;
+            if n != out.n || single != out.single {
+                let count = |n: usize, single: bool| {
+                    if single {
+                        "a single sample".to_string()
+                    } else {
+                        format!("{n} samples")
+                    }
+                };
+                return Err(Error::shape(format!(
+                    "{name}: {} given but the cable arrays have {}",
+                    count(n, single),
+                    count(out.n, out.single)
+                ))
+                .into());
+            }
+            if k == 3 {
+                out.attitude = Some(a.data);
+            } else {
+                out.tilt = Some(a.data);
+            }
+        }
+        Ok(())
     }
 
     /// `x0` as `dof` or `S × dof` values (None: the robot's default start).
@@ -318,9 +429,11 @@ impl Robot {
         newton: bool,
         warm_start: bool,
         on_error: &str,
+        platform: PlatformArgs<'_, '_>,
     ) -> PyResult<Estimate> {
         let raise = raises(on_error)?;
-        let args = self.measurement_args(lengths, angles, method, sigma_length, sigma_angle)?;
+        let args =
+            self.measurement_args(lengths, angles, method, sigma_length, sigma_angle, platform)?;
         let (method_name, s) = (args.method, &args.samples);
         let x0 = self.start(x0, s.n)?;
         let defaults = SolverOptions::<f64>::default();
@@ -345,6 +458,8 @@ impl Robot {
             lengths: s.lengths.as_deref(),
             theta: s.theta.as_deref(),
             phi: s.phi.as_deref(),
+            attitude: s.attitude.as_deref(),
+            tilt: s.tilt.as_deref(),
             x0: &x0,
             warm_start,
             method: method_name,
@@ -368,6 +483,8 @@ impl Robot {
             covariance: to_numpy(py, out.covariance, &with(&[dof, dof]))?.unbind(),
             consistent: to_numpy_of(py, consistent, &with(&[]))?.unbind(),
             residuals: to_numpy(py, out.residuals, &with(&[m, 3]))?.unbind(),
+            attitude_residuals: to_numpy(py, out.attitude_residuals, &with(&[3]))?.unbind(),
+            tilt_residuals: to_numpy(py, out.tilt_residuals, &with(&[2]))?.unbind(),
             method: method_name.name(),
             termination: out.termination,
             errors: out.errors,

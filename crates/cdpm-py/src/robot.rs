@@ -12,7 +12,7 @@ use pyo3::types::{PyDict, PyTuple};
 use crate::arrays::{F64Array, batch, batch_shape, fmt_shape, read, require_finite, to_numpy};
 use crate::describe::{json, parse_method};
 use crate::errors::Error;
-use crate::estimate::Estimate;
+use crate::estimate::{Estimate, PlatformArgs};
 use cdpm_analysis::statics::STANDARD_GRAVITY;
 
 /// The paper's bounds (±0.02 m, ±1.8°) where none is given.
@@ -59,10 +59,30 @@ impl Robot {
         py: Python<'_>,
         obj: &Bound<'_, PyAny>,
     ) -> PyResult<(Vec<f64>, usize, bool)> {
+        let (h, _, n, single) = self.measure_with_platform(py, obj, false)?;
+        Ok((h, n, single))
+    }
+
+    /// `h(x)` of every pose (`S × M × 3`) and, with `platform`, the platform sensors'
+    /// readings (`S × 3` attitude, `S × 2` tilt, for the sensors the robot has).
+    #[allow(clippy::type_complexity)]
+    fn measure_with_platform(
+        &self,
+        py: Python<'_>,
+        obj: &Bound<'_, PyAny>,
+        platform: bool,
+    ) -> PyResult<(Vec<f64>, (Option<Vec<f64>>, Option<Vec<f64>>), usize, bool)> {
         let (a, n, single) = self.poses(obj, "poses")?;
         let mut out = vec![0.0; n * 3 * self.inner.cables()];
-        let res = py.detach(|| self.inner.measure_batch(&a.data, &mut out));
-        res.map_err(|(k, e)| {
+        let res = py.detach(|| {
+            self.inner.measure_batch(&a.data, &mut out)?;
+            if platform {
+                self.inner.measure_platform_batch(&a.data)
+            } else {
+                Ok((None, None))
+            }
+        });
+        let readings = res.map_err(|(k, e)| {
             let at = if single {
                 "poses".to_string()
             } else {
@@ -70,7 +90,7 @@ impl Robot {
             };
             Error::any(e, &at)
         })?;
-        Ok((out, n, single))
+        Ok((out, readings, n, single))
     }
 
     fn lengths_of<'py>(
@@ -130,6 +150,7 @@ impl Robot {
             sigma_length,
             sigma_angle,
             name,
+            None,
         )
     }
 
@@ -153,13 +174,17 @@ impl Robot {
             sigma_length,
             sigma_angle,
             name,
+            None,
         )
     }
 
     /// A spatial robot: `anchors` is (m, 3). Without `attachments` a point robot (pose
     /// x, y, z); with (m, 3) `attachments` a 6-DOF rigid body (position, rotation vector).
+    /// `pulley_radius` [m], one value or one per cable: swivel pulleys at the anchors
+    /// (docs/conventions.md §Swivel pulleys; 0 is a point anchor).
     #[staticmethod]
-    #[pyo3(signature = (anchors, attachments=None, anchor_frames=None, sigma_length=DEFAULT_SIGMA_LENGTH, sigma_angle=DEFAULT_SIGMA_ANGLE, name=None))]
+    #[pyo3(signature = (anchors, attachments=None, anchor_frames=None, sigma_length=DEFAULT_SIGMA_LENGTH, sigma_angle=DEFAULT_SIGMA_ANGLE, name=None, *, pulley_radius=None))]
+    #[allow(clippy::too_many_arguments)]
     fn spatial(
         anchors: &Bound<'_, PyAny>,
         attachments: Option<&Bound<'_, PyAny>>,
@@ -167,6 +192,7 @@ impl Robot {
         sigma_length: f64,
         sigma_angle: f64,
         name: Option<String>,
+        pulley_radius: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let model = if attachments.is_some() {
             ModelName::SpatialRigid
@@ -181,6 +207,7 @@ impl Robot {
             sigma_length,
             sigma_angle,
             name,
+            pulley_radius,
         )
     }
 
@@ -301,6 +328,23 @@ impl Robot {
             .collect();
         to_numpy(py, data, &[f.len(), 3, 3])
     }
+    /// (m,) swivel-pulley radius of every cable [m] (0: a point anchor).
+    #[getter]
+    fn pulley_radius<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let c = &self.inner.description().cables;
+        let r = c.iter().map(|c| c.pulley_radius.unwrap_or(0.0)).collect();
+        to_numpy(py, r, &[c.len()])
+    }
+    /// The robot file has an attitude sensor (`measure` then returns its readings).
+    #[getter]
+    fn has_attitude(&self) -> bool {
+        self.inner.has_attitude()
+    }
+    /// The robot file has an inclinometer (`measure` then returns its readings).
+    #[getter]
+    fn has_tilt(&self) -> bool {
+        self.inner.has_tilt()
+    }
     /// The start `estimate` uses when no `x0` is given.
     #[getter]
     fn default_x0<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
@@ -327,16 +371,29 @@ impl Robot {
         self.angles_of(py, &h, n, single)
     }
 
-    /// `(lengths(poses), angles(poses))` in one pass.
+    /// `(lengths(poses), angles(poses))` in one pass. A robot with platform sensors
+    /// (`has_attitude`, `has_tilt`) returns `(lengths, angles, attitude, tilt)`: attitude
+    /// (N, 3) rotation vectors of the sensor's frame, tilt (N, 2) roll and pitch, NaN
+    /// (missing) for the sensor it does not have. `estimate(lengths, angles, attitude=…,
+    /// tilt=…)` takes them back.
     fn measure<'py>(
         &self,
         py: Python<'py>,
         poses: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let (h, n, single) = self.measure_all(py, poses)?;
+        let platform = self.inner.has_attitude() || self.inner.has_tilt();
+        let (h, (att, tilt), n, single) = self.measure_with_platform(py, poses, platform)?;
         let l = self.lengths_of(py, &h, n, single)?;
         let a = self.angles_of(py, &h, n, single)?;
-        PyTuple::new(py, [l, a])
+        if !platform {
+            return PyTuple::new(py, [l, a]);
+        }
+        // NaN, the convention for a missing reading, keeps every element an array.
+        let opt = |v: Option<Vec<f64>>, k: usize| {
+            let v = v.unwrap_or_else(|| vec![f64::NAN; n * k]);
+            to_numpy(py, v, &batch_shape(n, single, &[k]))
+        };
+        PyTuple::new(py, [l, a, opt(att, 3)?, opt(tilt, 2)?])
     }
 
     /// `A` of eq. (22) at one pose: one row per measurement the robot has and `method`
@@ -376,17 +433,28 @@ impl Robot {
     /// (NaN = missing), Gauss–Newton with Levenberg–Marquardt damping, and Newton steps
     /// where Gauss–Newton converges slowly (`newton=False`: plain Gauss–Newton). Returns
     /// an `Estimate`.
-    #[pyo3(signature = (lengths=None, angles=None, *, x0=None, method="fusion", sigma_length=None, sigma_angle=None, max_iter=50, tol=None, cost_tol=None, newton=true, warm_start=true, on_error="raise"))]
+    ///
+    /// `attitude` (N, 3): the attitude sensor's readings, rotation vectors of its frame in
+    /// F (the platform's measured orientation for the default mount); `tilt` (N, 2): the
+    /// inclinometer's roll and pitch [rad]. NaN marks a missing reading. A robot whose file
+    /// has no such sensor is given one with the default σ (0.5° attitude, 0.1° tilt) and
+    /// the identity mount; `sigma_attitude` (one value or 3, about the platform's x, y, z)
+    /// and `sigma_tilt` (one or 2) replace the σ [rad]. Spatial rigid bodies only.
+    #[pyo3(signature = (lengths=None, angles=None, *, attitude=None, tilt=None, x0=None, method="fusion", sigma_length=None, sigma_angle=None, sigma_attitude=None, sigma_tilt=None, max_iter=50, tol=None, cost_tol=None, newton=true, warm_start=true, on_error="raise"))]
     #[allow(clippy::too_many_arguments)]
     fn estimate(
         &self,
         py: Python<'_>,
         lengths: Option<&Bound<'_, PyAny>>,
         angles: Option<&Bound<'_, PyAny>>,
+        attitude: Option<&Bound<'_, PyAny>>,
+        tilt: Option<&Bound<'_, PyAny>>,
         x0: Option<&Bound<'_, PyAny>>,
         method: &str,
         sigma_length: Option<f64>,
         sigma_angle: Option<f64>,
+        sigma_attitude: Option<&Bound<'_, PyAny>>,
+        sigma_tilt: Option<&Bound<'_, PyAny>>,
         max_iter: usize,
         tol: Option<f64>,
         cost_tol: Option<f64>,
@@ -408,6 +476,12 @@ impl Robot {
             newton,
             warm_start,
             on_error,
+            PlatformArgs {
+                attitude,
+                tilt,
+                sigma_attitude,
+                sigma_tilt,
+            },
         )
     }
 
@@ -417,11 +491,12 @@ impl Robot {
     /// test of its innovation. `times` (N,) seconds, not decreasing; `process_noise` σ of
     /// the acceleration, a float or (m/s², rad/s²), default (1, 1). Returns a dict of
     /// `poses` (N, dof), `velocities` (N, dof), `covariances` (N, 2 dof, 2 dof) of
-    /// [pose error; velocity], `rejected` (N, M, 3) bool, `used` (N,), `status` and
-    /// `errors` (lists of N).
-    #[pyo3(signature = (lengths=None, angles=None, *, times, x0=None, method="fusion", sigma_length=None, sigma_angle=None, process_noise=None, gate_probability=Some(0.9999), reinit_after=5, on_error="raise"),
+    /// [pose error; velocity], `rejected` (N, M, 3) bool, `rejected_attitude` and
+    /// `rejected_tilt` (N,) bool, `used` (N,), `status` and `errors` (lists of N).
+    /// `attitude`, `tilt`, `sigma_attitude` and `sigma_tilt` as in `estimate`.
+    #[pyo3(signature = (lengths=None, angles=None, *, times, attitude=None, tilt=None, x0=None, method="fusion", sigma_length=None, sigma_angle=None, sigma_attitude=None, sigma_tilt=None, process_noise=None, gate_probability=Some(0.9999), reinit_after=5, on_error="raise"),
         // pyo3 renders the `Some(0.9999)` default as `...`; say the value.
-        text_signature = "(self, /, lengths=None, angles=None, *, times, x0=None, method='fusion', sigma_length=None, sigma_angle=None, process_noise=None, gate_probability=0.9999, reinit_after=5, on_error='raise')")]
+        text_signature = "(self, /, lengths=None, angles=None, *, times, attitude=None, tilt=None, x0=None, method='fusion', sigma_length=None, sigma_angle=None, sigma_attitude=None, sigma_tilt=None, process_noise=None, gate_probability=0.9999, reinit_after=5, on_error='raise')")]
     #[allow(clippy::too_many_arguments)]
     fn filter<'py>(
         &self,
@@ -429,10 +504,14 @@ impl Robot {
         lengths: Option<&Bound<'py, PyAny>>,
         angles: Option<&Bound<'py, PyAny>>,
         times: &Bound<'py, PyAny>,
+        attitude: Option<&Bound<'py, PyAny>>,
+        tilt: Option<&Bound<'py, PyAny>>,
         x0: Option<&Bound<'py, PyAny>>,
         method: &str,
         sigma_length: Option<f64>,
         sigma_angle: Option<f64>,
+        sigma_attitude: Option<&Bound<'py, PyAny>>,
+        sigma_tilt: Option<&Bound<'py, PyAny>>,
         process_noise: Option<&Bound<'py, PyAny>>,
         gate_probability: Option<f64>,
         reinit_after: usize,
@@ -452,6 +531,12 @@ impl Robot {
             reinit_after,
             on_error,
             false,
+            PlatformArgs {
+                attitude,
+                tilt,
+                sigma_attitude,
+                sigma_tilt,
+            },
         )
     }
 
@@ -460,9 +545,9 @@ impl Robot {
     /// each estimate uses every sample of its segment (a re-initialisation starts a new
     /// one). Same arguments and result as `filter`; `status`, `used` and `rejected` are the
     /// filter's.
-    #[pyo3(signature = (lengths=None, angles=None, *, times, x0=None, method="fusion", sigma_length=None, sigma_angle=None, process_noise=None, gate_probability=Some(0.9999), reinit_after=5, on_error="raise"),
+    #[pyo3(signature = (lengths=None, angles=None, *, times, attitude=None, tilt=None, x0=None, method="fusion", sigma_length=None, sigma_angle=None, sigma_attitude=None, sigma_tilt=None, process_noise=None, gate_probability=Some(0.9999), reinit_after=5, on_error="raise"),
         // pyo3 renders the `Some(0.9999)` default as `...`; say the value.
-        text_signature = "(self, /, lengths=None, angles=None, *, times, x0=None, method='fusion', sigma_length=None, sigma_angle=None, process_noise=None, gate_probability=0.9999, reinit_after=5, on_error='raise')")]
+        text_signature = "(self, /, lengths=None, angles=None, *, times, attitude=None, tilt=None, x0=None, method='fusion', sigma_length=None, sigma_angle=None, sigma_attitude=None, sigma_tilt=None, process_noise=None, gate_probability=0.9999, reinit_after=5, on_error='raise')")]
     #[allow(clippy::too_many_arguments)]
     fn smooth<'py>(
         &self,
@@ -470,10 +555,14 @@ impl Robot {
         lengths: Option<&Bound<'py, PyAny>>,
         angles: Option<&Bound<'py, PyAny>>,
         times: &Bound<'py, PyAny>,
+        attitude: Option<&Bound<'py, PyAny>>,
+        tilt: Option<&Bound<'py, PyAny>>,
         x0: Option<&Bound<'py, PyAny>>,
         method: &str,
         sigma_length: Option<f64>,
         sigma_angle: Option<f64>,
+        sigma_attitude: Option<&Bound<'py, PyAny>>,
+        sigma_tilt: Option<&Bound<'py, PyAny>>,
         process_noise: Option<&Bound<'py, PyAny>>,
         gate_probability: Option<f64>,
         reinit_after: usize,
@@ -493,6 +582,12 @@ impl Robot {
             reinit_after,
             on_error,
             true,
+            PlatformArgs {
+                attitude,
+                tilt,
+                sigma_attitude,
+                sigma_tilt,
+            },
         )
     }
 

@@ -9,7 +9,7 @@ use pyo3::types::PyDict;
 
 use crate::arrays::{batch_shape, read, require_finite, require_positive, to_numpy, to_numpy_of};
 use crate::errors::Error;
-use crate::estimate::raises;
+use crate::estimate::{PlatformArgs, raises};
 use crate::robot::Robot;
 
 /// `process_noise`: one σ for both, or `(linear m/s², angular rad/s²)`.
@@ -49,9 +49,11 @@ impl Robot {
         reinit_after: usize,
         on_error: &str,
         smoothed: bool,
+        platform: PlatformArgs<'_, 'py>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let raise = raises(on_error)?;
-        let args = self.measurement_args(lengths, angles, method, sigma_length, sigma_angle)?;
+        let args =
+            self.measurement_args(lengths, angles, method, sigma_length, sigma_angle, platform)?;
         let s = &args.samples;
         let t = read(times, "times")?;
         if t.data.len() != s.n || t.shape.len() > 1 {
@@ -85,6 +87,8 @@ impl Robot {
             lengths: s.lengths.as_deref(),
             theta: s.theta.as_deref(),
             phi: s.phi.as_deref(),
+            attitude: s.attitude.as_deref(),
+            tilt: s.tilt.as_deref(),
             times: &t.data,
             x0: &x0,
             options,
@@ -120,6 +124,14 @@ impl Robot {
             to_numpy(py, out.covariance, &with(&[2 * dof, 2 * dof]))?,
         )?;
         d.set_item("rejected", to_numpy_of(py, out.rejected, &with(&[m, 3]))?)?;
+        d.set_item(
+            "rejected_attitude",
+            to_numpy_of(py, out.rejected_attitude, &with(&[]))?,
+        )?;
+        d.set_item(
+            "rejected_tilt",
+            to_numpy_of(py, out.rejected_tilt, &with(&[]))?,
+        )?;
         d.set_item("used", to_numpy_of(py, used, &with(&[]))?)?;
         d.set_item("status", status)?;
         let errors: Vec<Option<String>> = out

@@ -89,7 +89,10 @@ impl DynRobot {
         if !poses.len().is_multiple_of(n) {
             let e = ShapeError {
                 argument: "poses",
-                message: format!("expected a multiple of {n} coordinates, got {}", poses.len()),
+                message: format!(
+                    "expected a multiple of {n} coordinates, got {}",
+                    poses.len()
+                ),
             };
             return Err((0, e.into()));
         }
@@ -124,7 +127,9 @@ impl DynRobot {
         let mut d = self.desc.clone();
         for (section, sigma) in [(&mut d.attitude, sigma_attitude), (&mut d.tilt, sigma_tilt)] {
             if let Some(sigma) = sigma.map(sigmas) {
-                section.get_or_insert_with(PlatformSensorDescription::default).sigma = Some(sigma);
+                section
+                    .get_or_insert_with(PlatformSensorDescription::default)
+                    .sigma = Some(sigma);
             }
         }
         DynRobot::new(d)
@@ -143,7 +148,11 @@ impl DynRobot {
         if attitude.is_none() && tilt.is_none() {
             return Ok(None);
         }
-        let argument = if attitude.is_some() { "attitude" } else { "tilt" };
+        let argument = if attitude.is_some() {
+            "attitude"
+        } else {
+            "tilt"
+        };
         if self.model() != PoseModel::SpatialRigid {
             return Err(ShapeError {
                 argument,

@@ -101,6 +101,12 @@ class Estimate:
     @property
     def residuals(self) -> _F64:
         """(N, M, 3) normalised residuals w (z - h(x)), [length, theta, phi] per cable; NaN if unused."""
+    @property
+    def attitude_residuals(self) -> _F64:
+        """(N, 3) normalised attitude residuals about the platform's x, y, z axes; NaN if unused."""
+    @property
+    def tilt_residuals(self) -> _F64:
+        """(N, 2) normalised tilt residuals (roll, pitch); NaN if unused."""
     def fits(self, p: float = 0.999) -> npt.NDArray[np.bool_]:
         """Cost at most the p-quantile of chi-squared with (measurements - dof) degrees of freedom."""
     @property
@@ -140,7 +146,10 @@ class Robot:
         sigma_length: float = ...,
         sigma_angle: float = ...,
         name: Optional[str] = None,
-    ) -> Robot: ...
+        *,
+        pulley_radius: Optional[_ArrayLike] = None,
+    ) -> Robot:
+        """``pulley_radius`` [m]: one value or one per cable, swivel pulleys at the anchors."""
     @staticmethod
     def from_toml(path: _Path) -> Robot: ...
     @staticmethod
@@ -172,20 +181,32 @@ class Robot:
     @property
     def anchor_frames(self) -> _F64: ...
     @property
+    def pulley_radius(self) -> _F64: ...
+    @property
+    def has_attitude(self) -> bool: ...
+    @property
+    def has_tilt(self) -> bool: ...
+    @property
     def default_x0(self) -> _F64: ...
     def lengths(self, poses: _ArrayLike) -> _F64: ...
     def angles(self, poses: _ArrayLike) -> _F64: ...
-    def measure(self, poses: _ArrayLike) -> tuple[_F64, _F64]: ...
+    def measure(self, poses: _ArrayLike) -> tuple[_F64, ...]:
+        """``(lengths, angles)``; ``(lengths, angles, attitude, tilt)`` for a robot with an
+        attitude sensor or an inclinometer (NaN for the one it does not have)."""
     def jacobian(self, pose: _ArrayLike, method: _Method = "fusion") -> _F64: ...
     def estimate(
         self,
         lengths: Optional[_ArrayLike] = None,
         angles: Optional[_ArrayLike] = None,
         *,
+        attitude: Optional[_ArrayLike] = None,
+        tilt: Optional[_ArrayLike] = None,
         x0: Optional[_ArrayLike] = None,
         method: _Method = "fusion",
         sigma_length: Optional[float] = None,
         sigma_angle: Optional[float] = None,
+        sigma_attitude: Optional[_ArrayLike] = None,
+        sigma_tilt: Optional[_ArrayLike] = None,
         max_iter: int = 50,
         tol: Optional[float] = None,
         cost_tol: Optional[float] = None,
@@ -199,10 +220,14 @@ class Robot:
         angles: Optional[_ArrayLike] = None,
         *,
         times: _ArrayLike,
+        attitude: Optional[_ArrayLike] = None,
+        tilt: Optional[_ArrayLike] = None,
         x0: Optional[_ArrayLike] = None,
         method: _Method = "fusion",
         sigma_length: Optional[float] = None,
         sigma_angle: Optional[float] = None,
+        sigma_attitude: Optional[_ArrayLike] = None,
+        sigma_tilt: Optional[_ArrayLike] = None,
         process_noise: Union[None, float, tuple[float, float]] = None,
         gate_probability: Optional[float] = 0.9999,
         reinit_after: int = 5,
@@ -210,18 +235,22 @@ class Robot:
     ) -> dict[str, Any]:
         """Tracking filter (docs/conventions.md, Tracking filter): a dict of ``poses`` (N, dof),
         ``velocities`` (N, dof), ``covariances`` (N, 2 dof, 2 dof) of [pose error; velocity],
-        ``rejected`` (N, M, 3) bool [length, theta, phi], ``used`` (N,) int64, ``status`` and
-        ``errors`` (lists of N)."""
+        ``rejected`` (N, M, 3) bool [length, theta, phi], ``rejected_attitude`` and
+        ``rejected_tilt`` (N,) bool, ``used`` (N,) int64, ``status`` and ``errors`` (lists of N)."""
     def smooth(
         self,
         lengths: Optional[_ArrayLike] = None,
         angles: Optional[_ArrayLike] = None,
         *,
         times: _ArrayLike,
+        attitude: Optional[_ArrayLike] = None,
+        tilt: Optional[_ArrayLike] = None,
         x0: Optional[_ArrayLike] = None,
         method: _Method = "fusion",
         sigma_length: Optional[float] = None,
         sigma_angle: Optional[float] = None,
+        sigma_attitude: Optional[_ArrayLike] = None,
+        sigma_tilt: Optional[_ArrayLike] = None,
         process_noise: Union[None, float, tuple[float, float]] = None,
         gate_probability: Optional[float] = 0.9999,
         reinit_after: int = 5,
