@@ -428,7 +428,8 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     }
 
     /// The same robot in another scalar type (e.g. `f32` for a microcontroller), checked
-    /// again: geometry or σ that the narrower type cannot represent are an error.
+    /// again: geometry or σ that the narrower type cannot represent are an error. Pulleys
+    /// and platform sensors are cast with the rest.
     pub fn cast<U: RealField + Copy>(&self) -> Result<Robot<U, M, N>> {
         let c = crate::model::cast_scalar::<T, U>;
         let v = |x: &[Vector3<T>; M]| x.map(|p| p.map(c));
@@ -449,7 +450,16 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         .with_alpha(
             crate::model::cast_scalar(self.alpha_length),
             crate::model::cast_scalar(self.alpha_angle),
-        )
+        )?
+        .with_pulleys(self.pulleys.map(c))?
+        .with_attitude(self.attitude.map(|a| AttitudeSensor {
+            sigma: a.sigma.map(c),
+            mount: cast_rotation(&a.mount),
+        }))?
+        .with_tilt(self.tilt.map(|t| TiltSensor {
+            sigma: t.sigma.map(c),
+            mount: cast_rotation(&t.mount),
+        }))
     }
 
     /// The pose model.
@@ -578,4 +588,12 @@ impl<T: RealField + Copy, const M: usize> Robot<T, M, 6> {
             None,
         )
     }
+}
+
+/// A unit quaternion in another scalar type, normalised again in it.
+fn cast_rotation<T: RealField + Copy, U: RealField + Copy>(
+    q: &nalgebra::UnitQuaternion<T>,
+) -> nalgebra::UnitQuaternion<U> {
+    let coords = q.coords.map(crate::model::cast_scalar::<T, U>);
+    nalgebra::UnitQuaternion::new_normalize(nalgebra::Quaternion::from(coords))
 }

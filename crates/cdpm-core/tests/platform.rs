@@ -200,3 +200,45 @@ fn missing_and_bad_platform_readings() {
         }
     );
 }
+
+#[test]
+fn cast_keeps_pulleys_and_platform_sensors() {
+    let mount = UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3);
+    let robot = four_cable()
+        .with_attitude(attitude(mount))
+        .unwrap()
+        .with_tilt(tilt(mount))
+        .unwrap();
+    let narrow: Robot<f32, 4, 6> = robot.cast().unwrap();
+    assert_eq!(narrow.pulley_radii(), &[0.03f32; 4]);
+    let a = narrow.attitude_sensor().expect("attitude kept");
+    assert_eq!(a.sigma, [0.01f32, 0.01, 0.02]);
+    assert!(a.mount.angle_to(&mount.cast::<f32>()) < 1e-6);
+    assert!(narrow.tilt_sensor().is_some());
+    // The same readings, to f32's precision, as the f64 robot's.
+    let pose = Pose {
+        position: Vector3::new(0.2, -0.1, 0.9),
+        orientation: UnitQuaternion::from_euler_angles(0.05, 0.02, -0.1),
+    };
+    let (wide, thin) = (
+        robot.measure(&pose).unwrap(),
+        narrow.measure(&pose.cast()).unwrap(),
+    );
+    for i in 0..4 {
+        assert!(
+            (wide.length[i] - f64::from(thin.length[i])).abs() < 1e-5,
+            "cable {i}"
+        );
+        assert!(
+            (wide.theta[i] - f64::from(thin.theta[i])).abs() < 1e-5,
+            "cable {i}"
+        );
+    }
+    for k in 0..3 {
+        assert!((wide.attitude[k] - f64::from(thin.attitude[k])).abs() < 1e-5);
+    }
+    assert_eq!(
+        (wide.mask.attitude, wide.mask.tilt),
+        (thin.mask.attitude, thin.mask.tilt)
+    );
+}
