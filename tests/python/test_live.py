@@ -69,6 +69,20 @@ def samples(seed=3):
     return lines, truth
 
 
+RUNNING = []
+
+
+@pytest.fixture(autouse=True)
+def no_server_left():
+    """A test that fails before its server has ended does not leave it running."""
+    yield
+    while RUNNING:
+        proc = RUNNING.pop()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(TIMEOUT)
+
+
 class Live:
     """A running `cdpm live`; its stderr is collected on a thread."""
 
@@ -76,6 +90,7 @@ class Live:
         self.proc = subprocess.Popen(
             [str(cdpm_bin), "live", "--robot", str(robot), "--bind", "127.0.0.1:0", *extra],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        RUNNING.append(self.proc)
         self.lines = []
         self._listening = threading.Event()
         self._reader = threading.Thread(target=self._read, daemon=True)
