@@ -808,7 +808,7 @@ impl DynRobot {
     }
 
     /// Each of `[lengths, theta, phi]` (row-major `samples × M`) is absent or whole.
-    fn check_cable_arrays(
+    pub(crate) fn check_cable_arrays(
         &self,
         samples: usize,
         arrays: [Option<&[f64]>; 3],

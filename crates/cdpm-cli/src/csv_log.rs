@@ -17,7 +17,7 @@ use mcap::records::MessageHeader;
 
 use crate::error::CliError;
 use crate::input::JointMap;
-use crate::ros2::{self, Header, JointState, Point, Pose, PoseStamped, Ros2Message, Time};
+use crate::ros2::{self, Header, JointState, Pose, PoseStamped, Ros2Message, Time};
 
 /// Whether `path` names a CSV log (`.csv` or `.tsv`, any case).
 pub fn is_csv(path: &Path) -> bool {
@@ -282,14 +282,7 @@ impl Sink {
                 stamp: Time::from_nanos(t),
                 frame_id: self.frame.clone(),
             },
-            pose: Pose {
-                position: Point {
-                    x: p[0],
-                    y: p[1],
-                    z: p[2],
-                },
-                ..Pose::default()
-            },
+            pose: Pose::new(p, [0.0, 0.0, 0.0, 1.0]),
         };
         let data = ros2::encode(&msg).map_err(|e| mcap::McapError::Io(std::io::Error::other(e)))?;
         self.write(self.truth, t, &data)

@@ -160,9 +160,7 @@ mod tests {
     use serde::Serialize;
 
     use super::*;
-    use crate::ros2::{
-        self, Header, Point, Pose, PoseWithCovariance, PoseWithCovarianceStamped, Quaternion, Time,
-    };
+    use crate::ros2::{self, Header, Pose, PoseWithCovariance, PoseWithCovarianceStamped, Time};
 
     #[test]
     fn integers_as_display_writes_them() {
@@ -203,19 +201,7 @@ mod tests {
                         frame_id: frame.into(),
                     },
                     pose: PoseWithCovariance {
-                        pose: Pose {
-                            position: Point {
-                                x: p[0],
-                                y: p[1],
-                                z: p[2],
-                            },
-                            orientation: Quaternion {
-                                x: q[0],
-                                y: q[1],
-                                z: q[2],
-                                w: q[3],
-                            },
-                        },
+                        pose: Pose::new(p, q),
                         covariance: cov,
                     },
                 };

@@ -253,6 +253,25 @@ pub struct Pose {
     pub position: Point,
     pub orientation: Quaternion,
 }
+
+impl Pose {
+    /// The pose of a position and a quaternion `[x, y, z, w]`.
+    pub fn new(p: [f64; 3], q: [f64; 4]) -> Self {
+        Pose {
+            position: Point {
+                x: p[0],
+                y: p[1],
+                z: p[2],
+            },
+            orientation: Quaternion {
+                x: q[0],
+                y: q[1],
+                z: q[2],
+                w: q[3],
+            },
+        }
+    }
+}
 ros2_message!(
     Pose,
     "geometry_msgs/msg/Pose",

@@ -10,7 +10,7 @@ use super::{
     FixedParameter, Layout, LogData, OnUnobservable, ParameterEstimate, ParameterKind, Params,
     Problem, Reading, analyse, check_options, default_start, write_back,
 };
-use crate::dynamic::{BatchInput, DynRobot, ShapeError};
+use crate::dynamic::{BatchInput, DynRobot};
 use crate::robot_file::RobotDescription;
 
 /// Calibrates a robot whose pose model has `N` coordinates (dispatched on `dof()`).
@@ -23,7 +23,7 @@ pub(super) fn calibrate_n<const N: usize>(
     let desc = robot.description();
     let model = robot.model();
     let m = robot.cables();
-    check_shapes(data, m)?;
+    robot.check_cable_arrays(data.samples, [data.lengths, data.theta, data.phi])?;
     let arrays = [
         data.lengths,
         if model.is_planar() { None } else { data.theta },
@@ -73,31 +73,6 @@ pub(super) fn calibrate_n<const N: usize>(
     let report = report::<N>(&prob, &par0, fit, fixed, data.samples)?;
     DynRobot::new(robot.clone())?;
     Ok(Calibration { robot, report })
-}
-
-/// Every reading array holds `samples × cables` values.
-fn check_shapes(data: &LogData, m: usize) -> Result<(), CalibrationError> {
-    let samples = data.samples;
-    for (arr, name) in [
-        (data.lengths, "lengths"),
-        (data.theta, "theta"),
-        (data.phi, "phi"),
-    ] {
-        if let Some(a) = arr
-            && a.len() != samples * m
-        {
-            return Err(ShapeError {
-                argument: name,
-                message: format!(
-                    "expected {samples} samples × {m} cables = {} values, got {}",
-                    samples * m,
-                    a.len()
-                ),
-            }
-            .into());
-        }
-    }
-    Ok(())
 }
 
 /// The parameters to estimate, and those asked for but fixed (with the reason): a sensor

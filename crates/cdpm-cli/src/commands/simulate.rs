@@ -16,7 +16,7 @@ use crate::error::{CliError, print_stdout};
 use crate::input::{JSON_SAMPLE_SCHEMA_NAME, JsonSample, json_sample_schema};
 use crate::mcap_io::AtomicMcapWriter;
 use crate::robot;
-use crate::ros2::{Header, JointState, Point, Pose, PoseStamped, Quaternion, Time};
+use crate::ros2::{Header, JointState, Pose, PoseStamped, Time};
 
 /// Help text after the options.
 pub const AFTER_HELP: &str = "\
@@ -659,19 +659,7 @@ fn truth_message(t_ns: u64, frame: &str, p: [f64; 3], q: [f64; 4]) -> PoseStampe
             stamp: Time::from_nanos(t_ns),
             frame_id: frame.to_string(),
         },
-        pose: Pose {
-            position: Point {
-                x: p[0],
-                y: p[1],
-                z: p[2],
-            },
-            orientation: Quaternion {
-                x: q[0],
-                y: q[1],
-                z: q[2],
-                w: q[3],
-            },
-        },
+        pose: Pose::new(p, q),
     }
 }
 
