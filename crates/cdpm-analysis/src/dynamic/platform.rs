@@ -111,7 +111,7 @@ impl DynRobot {
         Ok((attitude, tilt))
     }
 
-    /// The same robot with these platform σ [rad]: `sigma_attitude` one value or three
+    /// The same robot with these platform σ \[rad\]: `sigma_attitude` one value or three
     /// (about the platform's x, y, z axes), `sigma_tilt` one or two (roll, pitch). A sensor
     /// the robot does not have is added with the identity mount; `None` keeps a sensor as
     /// it is (or absent). Spatial rigid bodies only.
