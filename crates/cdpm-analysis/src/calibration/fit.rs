@@ -6,9 +6,9 @@ use nalgebra::SVector;
 use cdpm_core::{CableSensors, Measurement, Method, Pose, PoseModel, SolverOptions};
 
 use super::{
-    AXES, Analysis, Calibration, CalibrationError, CalibrationOptions, CalibrationReport,
+    AXES, Analysis, Blocks, Calibration, CalibrationError, CalibrationOptions, CalibrationReport,
     FixedParameter, Layout, LogData, OnUnobservable, ParameterEstimate, ParameterKind, Params,
-    Problem, Reading, analyse, check_options, default_start, write_back,
+    Problem, Reading, Reduced, analyse, check_options, default_start, write_back,
 };
 use crate::dynamic::{BatchInput, DynRobot};
 use crate::robot_file::RobotDescription;
@@ -389,6 +389,21 @@ fn iterate<const N: usize>(
     Ok(fit)
 }
 
+/// The normal blocks at `fit`'s point, their Schur complement (undamped) and its analysis.
+fn linearise<const N: usize>(
+    prob: &Problem,
+    fit: &Fit,
+) -> Result<(Blocks<N>, Reduced<N>, Analysis), CalibrationError> {
+    let blocks = prob
+        .blocks::<N>(&fit.par, &fit.poses, &fit.thr)
+        .ok_or_else(|| CalibrationError::Numerical("degenerate geometry at a pose".into()))?;
+    let reduced = prob
+        .schur::<N>(&blocks, 0.0)
+        .ok_or_else(|| CalibrationError::Numerical("singular pose block".into()))?;
+    let an = analyse(&reduced.0, prob.layout.len(), prob.opts.rank_tolerance)?;
+    Ok((blocks, reduced, an))
+}
+
 /// An accepted step: the new point, its cost, and its size in units of each parameter's
 /// own information (≈ its σ).
 struct Step {
@@ -408,13 +423,7 @@ fn damped_step<const N: usize>(
     first: bool,
 ) -> Result<Option<Step>, CalibrationError> {
     let p = prob.layout.len();
-    let blocks = prob
-        .blocks::<N>(&fit.par, &fit.poses, &fit.thr)
-        .ok_or_else(|| CalibrationError::Numerical("degenerate geometry at a pose".into()))?;
-    let (s0, g0, y0, u0) = prob
-        .schur::<N>(&blocks, 0.0)
-        .ok_or_else(|| CalibrationError::Numerical("singular pose block".into()))?;
-    let an = analyse(&s0, p, prob.opts.rank_tolerance)?;
+    let (blocks, (s0, g0, y0, u0), an) = linearise::<N>(prob, fit)?;
     if first && prob.opts.on_unobservable == OnUnobservable::Error && an.rank < p {
         return Err(CalibrationError::Unobservable(
             an.directions(&prob.layout)
@@ -482,13 +491,7 @@ fn report<const N: usize>(
     samples: usize,
 ) -> Result<CalibrationReport, CalibrationError> {
     let p = prob.layout.len();
-    let blocks = prob
-        .blocks::<N>(&fit.par, &fit.poses, &fit.thr)
-        .ok_or_else(|| CalibrationError::Numerical("degenerate geometry at a pose".into()))?;
-    let (s0, _, _, _) = prob
-        .schur::<N>(&blocks, 0.0)
-        .ok_or_else(|| CalibrationError::Numerical("singular pose block".into()))?;
-    let an: Analysis = analyse(&s0, p, prob.opts.rank_tolerance)?;
+    let (blocks, _, an) = linearise::<N>(prob, &fit)?;
     let used = fit.poses.len();
     let dof = prob
         .readings
