@@ -9,6 +9,7 @@ mod errors;
 mod estimate;
 mod logs;
 mod robot;
+mod robot_methods;
 mod tracking;
 
 use pyo3::prelude::*;
@@ -39,7 +40,7 @@ fn _cdpm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DEFAULT_SIGMA_LENGTH", cdpm_core::DEFAULT_SIGMA_LENGTH)?;
     m.add("DEFAULT_SIGMA_ANGLE", cdpm_core::DEFAULT_SIGMA_ANGLE)?;
     errors::register(m)?;
-    robot::register(m)?;
+    robot_methods::register(m)?;
     m.add_class::<estimate::Estimate>()?;
     m.add_function(wrap_pyfunction!(euler_rate_map, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::workspace_map, m)?)?;
