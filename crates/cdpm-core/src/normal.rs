@@ -10,15 +10,18 @@
 //! [`Robot::for_each_row`](crate::Robot::for_each_row); `tests/normal.rs` checks the
 //! solver's steps against it.
 
-use nalgebra::{Matrix3, RealField, SMatrix, SVector, Vector3, convert};
+use nalgebra::{RealField, SMatrix, SVector, Vector3, convert};
 
-use crate::error::{CoreError, Degeneracy, Measurement, Result};
+use crate::error::{CoreError, Measurement, Result};
 use crate::kinematics::wrap_angle;
 use crate::model::{Pose, PoseModel};
 use crate::platform::PlatformSample;
 use crate::robot::Robot;
 use crate::sensors::{Measurements, Method};
 use crate::trig::atan2;
+
+mod cable_terms;
+use cable_terms::{degenerate_rows, second_order};
 
 const LENGTH: u8 = 1;
 const THETA: u8 = 2;
@@ -306,7 +309,6 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         out: &mut Normal<T, N>,
         hn: &mut SMatrix<T, N, N>,
     ) -> Result<()> {
-        let model = self.model();
         let tiny = self.tiny_sq();
         let l = self.lanes();
         let zero = T::zero();
@@ -315,15 +317,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
 
         // s_i = Q r_i, then the loop closure (8): u_i = p + s_i − a_i.
         let mut s = [[zero; M]; 3];
-        if !model.is_point() {
-            let q: Matrix3<T> = pose.orientation.to_rotation_matrix().into_inner();
-            for i in 0..M {
-                let (rx, ry, rz) = (l.r[0][i], l.r[1][i], l.r[2][i]);
-                for k in 0..3 {
-                    s[k][i] = q[(k, 0)] * rx + q[(k, 1)] * ry + q[(k, 2)] * rz;
-                }
-            }
-        }
+        self.lever_arms(pose, &mut s);
         let p = pose.position;
         // Per cable: the 3-D sums S = Σ w² d dᵀ (upper triangle) and c = Σ w² r d of its
         // rows, and its cost; d is the row's gradient with respect to u_i.
@@ -404,68 +398,22 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 c[x][i] = bl[x] * al + bt[x] * at + bp[x] * ap;
             }
             if SO {
-                // Second derivatives, weighted by w² r (the Newton matrix's `S − T`): for
-                // the length ∇²ρ = (1 − ûûᵀ)/ρ; for an angle ψ = atan2(y, z) in its
-                // plane, ∇²ψ = −(∇ψ mᵀ + m ∇ψᵀ) with m = (y e_y + z e_z)/(y² + z²) the
-                // radial direction over the distance (e_y, e_z the plane's axes in F).
-                let kl = if LEN {
-                    al * sample.w[0][i] * inv_rho
-                } else {
-                    zero
-                };
-                let uh = [ux * inv_rho, uy * inv_rho, uz * inv_rho];
-                let mt = if TH {
-                    [
-                        (q(3) * vy + q(6) * vz) * inv_t,
-                        (q(4) * vy + q(7) * vz) * inv_t,
-                        (q(5) * vy + q(8) * vz) * inv_t,
-                    ]
-                } else {
-                    [zero; 3]
-                };
-                let mp = if PH {
-                    [
-                        (q(0) * vx + q(6) * vz) * inv_p,
-                        (q(1) * vx + q(7) * vz) * inv_p,
-                        (q(2) * vx + q(8) * vz) * inv_p,
-                    ]
-                } else {
-                    [zero; 3]
-                };
-                let mut k = 0;
-                for x in 0..3 {
-                    for y in x..3 {
-                        let mut t = -at * (bt[x] * mt[y] + mt[x] * bt[y])
-                            - ap * (bp[x] * mp[y] + mp[x] * bp[y]);
-                        if LEN {
-                            let eye = if x == y { kl } else { zero };
-                            t += eye - kl * uh[x] * uh[y];
-                        }
-                        sumn[k][i] = sum[k][i] - t;
-                        k += 1;
-                    }
+                let t = second_order::<T, M, LEN, TH, PH>(
+                    [ux, uy, uz],
+                    [vx, vy, vz],
+                    (&l.q, i),
+                    [inv_rho, inv_t, inv_p],
+                    [al * sample.w[0][i], at, ap],
+                    [&bt, &bp],
+                );
+                for k in 0..6 {
+                    sumn[k][i] = sum[k][i] - t[k];
                 }
             }
             cost[i] = al * al + at * at + ap * ap;
         }
         // Rows in use on degenerate geometry are errors, named by cable.
-        for i in 0..M {
-            let bits = sample.rows[i];
-            if bits & LENGTH != 0 && rho2[i] <= tiny {
-                return Err(CoreError::DegenerateGeometry {
-                    cable: i,
-                    kind: Degeneracy::ZeroLengthCable,
-                });
-            }
-            if (TH && bits & THETA != 0 && den_theta[i] <= tiny)
-                || (PH && bits & PHI != 0 && den_phi[i] <= tiny)
-            {
-                return Err(CoreError::DegenerateGeometry {
-                    cable: i,
-                    kind: Degeneracy::AngleUndefined,
-                });
-            }
-        }
+        degenerate_rows::<T, M, TH, PH>(&sample.rows, tiny, &rho2, &den_theta, &den_phi)?;
         self.fold_cables::<SO>(out, hn, &s, &sum, &sumn, &c, &cost);
         Ok(())
     }

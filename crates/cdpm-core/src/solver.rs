@@ -15,11 +15,14 @@
 use nalgebra::{RealField, SMatrix, convert};
 
 use crate::error::{CoreError, Result};
-use crate::linalg::{cholesky, inverse, solve};
+use crate::linalg::{inverse, solve};
 use crate::model::Pose;
 use crate::normal::{Normal, Sample};
 use crate::robot::Robot;
 use crate::sensors::{Measurements, Method};
+
+mod step;
+use step::{Damping, Factors, contracted, predicted_cost};
 
 /// Newton steps are taken from poses whose predicted cost is at most this many times the
 /// number of measurements (the noise level: the cost of the true pose is about one per
@@ -279,32 +282,22 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         // Gauss–Newton has shown that it is slow (`NEWTON_THETA`), and from a warm start
         // several σ away Gauss–Newton's step is the better one (measured on CoGiRo).
         // `cur` is the current pose's, `next` the candidate's; an accepted step swaps the
-        // references, not the values.
+        // references, not the values. The same for the Newton matrices `hn_*` (`hn_cur`
+        // valid when `cur_newton`).
         let (mut normal_a, mut normal_b) = (Normal::zeros(), Normal::zeros());
         let (mut cur, mut next) = (&mut normal_a, &mut normal_b);
         self.normal(sample, &pose, cur, None)?;
-        // The Newton matrices at the current pose (valid when `cur_newton`) and at the
-        // candidate.
         let (mut newton_a, mut newton_b) = (SMatrix::<T, N, N>::zeros(), SMatrix::zeros());
         let (mut hn_cur, mut hn_next) = (&mut newton_a, &mut newton_b);
-        // Cholesky factors: of the Gauss–Newton matrix at the current pose (valid when
-        // `undamped`: the covariance), and of a Newton or damped matrix.
-        let mut l_gn = SMatrix::<T, N, N>::zeros();
-        let mut l_other = SMatrix::<T, N, N>::zeros();
         let mut cur_newton = false;
+        let mut factors = Factors::new();
         let newton_near = convert::<f64, T>(NEWTON_COST * sample.used as f64);
         let newton_theta = convert::<f64, T>(NEWTON_THETA);
         let model = self.model();
-        let ten = convert::<f64, T>(10.0);
-        let lambda_max = convert::<f64, T>(1e16);
-        // λ = 0 is plain Gauss–Newton; damping only starts once a step fails.
-        let mut lambda = T::zero();
+        let mut damping = Damping::none();
         let mut iterations = 0;
         // Norm of the last accepted undamped step, for the contraction test.
         let mut last_step: Option<T> = None;
-        let half = convert::<f64, T>(0.5);
-        // Whether `l_gn` holds the factor of the current pose's `H`.
-        let mut undamped = false;
         // Whether the steps from the current pose use the Newton matrix.
         let mut newton_base = false;
         let mut newton_mode = false;
@@ -320,41 +313,13 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 break Termination::MaxIterations;
             }
             iterations += 1;
-            let chol = if lambda == T::zero() {
-                // The Newton matrix where it is positive definite, else Gauss–Newton's.
-                newton_base = cur_newton && cholesky(hn_cur, &mut l_other);
-                if newton_base {
-                    Some(&l_other)
-                } else {
-                    // `H` is the same until a step is accepted: factored once per pose.
-                    if !undamped {
-                        undamped = cholesky(&cur.h, &mut l_gn);
-                    }
-                    if !undamped && iterations == 1 {
-                        // Singular at the start: the measurements in use cannot fix the
-                        // pose.
-                        return Err(CoreError::SingularNormalMatrix);
-                    }
-                    undamped.then_some(&l_gn)
+            let newton = cur_newton.then_some(&*hn_cur);
+            let Some(chol) = factors.step_factor(cur, newton, &mut newton_base, damping) else {
+                if damping.is_none() && iterations == 1 {
+                    // Singular at the start: the measurements in use cannot fix the pose.
+                    return Err(CoreError::SingularNormalMatrix);
                 }
-            } else {
-                // Marquardt scaling (λ · diag H) keeps the damping unit-consistent across
-                // the metre and radian coordinates of a pose.
-                let base = if newton_base { &*hn_cur } else { &cur.h };
-                let mut damped = *base;
-                let floor_d = cur.h.diagonal().max() * T::default_epsilon();
-                for k in 0..N {
-                    damped[(k, k)] += lambda * cur.h[(k, k)].max(floor_d);
-                }
-                cholesky(&damped, &mut l_other).then_some(&l_other)
-            };
-            let Some(chol) = chol else {
-                lambda = if lambda == T::zero() {
-                    convert(1e-4)
-                } else {
-                    lambda * ten
-                };
-                if lambda > lambda_max {
+                if !damping.raise() {
                     break Termination::NoDescent;
                 }
                 continue;
@@ -363,29 +328,13 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             let step = delta.norm();
             let tolerance = options.step_tolerance * (T::one() + pose.position.norm());
             let small_step = step <= tolerance;
-            // Contraction test (Hairer & Wanner, Solving ODEs II, §IV.8): successive
-            // Gauss–Newton steps that shrink by θ < 1/2 put the optimum within
-            // θ/(1 − θ)·‖δ‖ of `pose + δ`. Below tolerance, this step is the last one,
-            // which saves the evaluation that would only confirm it.
-            let contracted = last_step.is_some_and(|prev| {
-                let theta = step / prev;
-                theta < half && theta * step <= (T::one() - theta) * tolerance
-            });
-            if (small_step || contracted) && lambda == T::zero() {
+            let contracted = last_step.is_some_and(|prev| contracted(prev, step, tolerance));
+            if (small_step || contracted) && damping.is_none() {
                 // Take the step without another evaluation. Cost and covariance stay those
                 // of the linearisation point, one converged step away (the cost by the
                 // model's prediction).
                 pose = pose.retract_model_unchecked(model, &delta);
-                // The linearised residuals ‖W(r − Aδ)‖² = cost − 2 gᵀδ + δᵀHδ (H = AᵀW²A),
-                // which is cost − gᵀδ for a Gauss–Newton step; a Newton step's own model
-                // is not a sum of squares and predicts the cost less well.
-                let gd = delta.dot(&cur.g);
-                let predicted = if newton_base {
-                    cur.cost - (gd + gd) + delta.dot(&(cur.h * delta))
-                } else {
-                    cur.cost - gd
-                };
-                cur.cost = predicted.max(T::zero());
+                cur.cost = predicted_cost(cur, &delta, newton_base);
                 break Termination::StepTolerance;
             }
             let candidate = pose.retract_model_unchecked(model, &delta);
@@ -395,13 +344,10 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             // and what remains is at the noise level.
             // Pulley cables and platform sensors have no second derivatives here:
             // Gauss–Newton throughout.
-            if options.newton
+            newton_mode |= options.newton
                 && !self.has_pulleys()
                 && sample.platform.rows() == 0
-                && last_step.is_some_and(|prev| step > newton_theta * prev)
-            {
-                newton_mode = true;
-            }
+                && last_step.is_some_and(|prev| step > newton_theta * prev);
             let drop = delta.dot(&cur.g);
             let second = newton_mode
                 && drop * convert::<f64, T>(NEWTON_DROP) <= cur.cost
@@ -420,15 +366,10 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                     if second {
                         core::mem::swap(&mut hn_cur, &mut hn_next);
                     }
-                    undamped = false;
-                    last_step = (lambda == T::zero()).then_some(step);
-                    // A short step under heavy damping says nothing about convergence.
-                    let lightly_damped = lambda <= convert(1e-3);
-                    lambda = if lambda < convert(1e-8) {
-                        T::zero()
-                    } else {
-                        lambda / ten
-                    };
+                    factors.pose_changed();
+                    last_step = damping.is_none().then_some(step);
+                    let lightly_damped = damping.is_light();
+                    damping.lower();
                     if small_step && lightly_damped {
                         break Termination::StepTolerance;
                     }
@@ -443,24 +384,29 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                     break Termination::CostTolerance;
                 }
                 _ => {
-                    lambda = if lambda == T::zero() {
-                        convert(1e-4)
-                    } else {
-                        lambda * ten
-                    };
-                    if lambda > lambda_max {
+                    if !damping.raise() {
                         break Termination::NoDescent;
                     }
                 }
             }
         };
-        let covariance = if undamped || cholesky(&cur.h, &mut l_gn) {
-            Some(inverse(&l_gn))
-        } else {
-            None
-        };
+        let covariance = factors.final_gn(cur).map(inverse);
+        Ok(self.finish(sample, pose, cur.cost, termination, iterations, covariance))
+    }
+
+    /// The report of a solve that ended at `pose`: a pose that is not finite or out of the
+    /// robot's reach is a divergence, a converged pose without covariance is singular.
+    fn finish(
+        &self,
+        sample: &Sample<T, M>,
+        pose: Pose<T>,
+        cost: T,
+        termination: Termination,
+        iterations: usize,
+        covariance: Option<SMatrix<T, N, N>>,
+    ) -> (Pose<T>, SolveReport<T, N>) {
         let diverged =
-            !pose.is_finite() || !cur.cost.is_finite() || pose.position.norm() > self.reach();
+            !pose.is_finite() || !cost.is_finite() || pose.position.norm() > self.reach();
         let termination = if diverged {
             Termination::Diverged
         } else if covariance.is_none() && termination.converged() {
@@ -468,17 +414,15 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         } else {
             termination
         };
-        Ok((
-            pose,
-            SolveReport {
-                termination,
-                iterations,
-                cost: cur.cost,
-                measurements: sample.used,
-                restarts: 0,
-                covariance,
-            },
-        ))
+        let report = SolveReport {
+            termination,
+            iterations,
+            cost,
+            measurements: sample.used,
+            restarts: 0,
+            covariance,
+        };
+        (pose, report)
     }
 }
 
