@@ -36,7 +36,21 @@ pub struct Tally {
     pub errors: usize,
 }
 
+#[allow(dead_code)] // used by the example and the far-start test, not by every test
 pub fn run(robot: &Robot<f64, 8, 6>, poses: usize, seed: u64) -> Tally {
+    run_with(robot, poses, seed, Method::Lengths, false)
+}
+
+/// The experiment with `method`, from the far starts or, with `cold`, from no start at all
+/// (`Robot::solve_cold`; the far start is drawn all the same, so that the poses are those
+/// of the far-start run).
+pub fn run_with(
+    robot: &Robot<f64, 8, 6>,
+    poses: usize,
+    seed: u64,
+    method: Method,
+    cold: bool,
+) -> Tally {
     let mut rng = Uniform::new(seed);
     let mut params = StaticsParams::new(catalog::COGIRO_MASS, 10.0, 10_000.0);
     params.com = Vector3::from(catalog::COGIRO_CENTER_OF_MASS);
@@ -78,7 +92,14 @@ pub fn run(robot: &Robot<f64, 8, 6>, poses: usize, seed: u64) -> Tally {
             orientation: UnitQuaternion::from_rotation_matrix(&euler_zyx_to_rotation(&start_e)),
         };
         let z = robot.measure(&truth).expect("feasible poses are regular");
-        match robot.solve(&z, Method::Lengths, &start, &opts) {
+        let solved = if cold {
+            robot
+                .solve_cold(&z, method, &opts)
+                .map(|c| (c.pose, c.report))
+        } else {
+            robot.solve(&z, method, &start, &opts)
+        };
+        match solved {
             Ok((pose, report)) => {
                 let ep = (pose.position - truth.position).norm();
                 let ew = pose.orientation.angle_to(&truth.orientation);

@@ -45,7 +45,9 @@ pub struct BatchInput<'a> {
     /// `S × 2` inclinometer readings (roll, pitch), or none; as `attitude`, with
     /// [`crate::robot_file::DEFAULT_SIGMA_TILT`].
     pub tilt: Option<&'a [f64]>,
-    /// Initial pose: `N` values (one start for all) or `S × N` (one per sample).
+    /// Initial pose: `N` values (one start for all), `S × N` (one per sample), or none
+    /// (empty): no prior pose, each sample without a warm start is solved by
+    /// [`Robot::solve_cold`].
     pub x0: &'a [f64],
     /// Start each sample from the previous converged estimate (the first from `x0`).
     pub warm_start: bool,
@@ -257,10 +259,15 @@ fn solve_sample<const M: usize, const N: usize>(
     robot: &Robot<f64, M, N>,
     input: &BatchInput,
     k: usize,
-    start: Result<Pose<f64>, CoreError>,
+    start: Result<Option<Pose<f64>>, CoreError>,
 ) -> Solved<M, N> {
     let z = sample(robot, input, k);
-    let result = start.and_then(|s| robot.solve(&z, input.method, &s, &input.options));
+    let result = start.and_then(|start| match start {
+        Some(s) => robot.solve(&z, input.method, &s, &input.options),
+        None => robot
+            .solve_cold(&z, input.method, &input.options)
+            .map(|c| (c.pose, c.report)),
+    });
     let mut residuals = Vec::with_capacity(3 * M);
     let mut platform_residuals = [f64::NAN; 5];
     let coordinates = match &result {
@@ -361,9 +368,13 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
 
     fn estimate(&self, input: &BatchInput, out: &mut BatchOutput) {
         let per_sample_x0 = input.x0.len() == input.samples * N && input.samples > 1;
+        // The start of a sample without a warm start: `x0`, or none (a cold solve).
         let cold = |k: usize| {
+            if input.x0.is_empty() {
+                return Ok(None);
+            }
             let off = if per_sample_x0 { k * N } else { 0 };
-            pose_of::<N>(self.model(), &input.x0[off..off + N])
+            pose_of::<N>(self.model(), &input.x0[off..off + N]).map(Some)
         };
         if !input.warm_start {
             // Independent samples: solved on every core. Each sample's arithmetic is the same
@@ -382,7 +393,7 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
         // A warm-started sequence: each start is the previous converged estimate.
         let mut last_good: Option<Pose<f64>> = None;
         for k in 0..input.samples {
-            let start = last_good.map_or_else(|| cold(k), Ok);
+            let start = last_good.map_or_else(|| cold(k), |p| Ok(Some(p)));
             let s = solve_sample(self, input, k, start);
             if let Ok((pose, report)) = &s.result
                 && report.converged()
@@ -836,10 +847,13 @@ impl DynRobot {
     pub fn estimate(&self, input: &BatchInput) -> Result<BatchOutput, ShapeError> {
         let (s, m, n) = (input.samples, self.cables(), self.dof());
         self.check_cable_arrays(s, [input.lengths, input.theta, input.phi])?;
-        if input.x0.len() != n && input.x0.len() != s * n {
+        if !input.x0.is_empty() && input.x0.len() != n && input.x0.len() != s * n {
             return Err(ShapeError {
                 argument: "x0",
-                message: format!("expected {n} or {s} × {n} values, got {}", input.x0.len()),
+                message: format!(
+                    "expected {n} or {s} × {n} values (or none), got {}",
+                    input.x0.len()
+                ),
             });
         }
         let with_sensors = self.for_platform_arrays(s, input.attitude, input.tilt)?;

@@ -34,6 +34,7 @@
 pub mod catalog;
 mod chi2;
 mod closed_form;
+pub mod cold_start;
 mod equations;
 mod error;
 mod euler;
@@ -55,6 +56,7 @@ mod solver;
 mod trig;
 
 pub use chi2::{chi2_quantile, normal_quantile};
+pub use cold_start::ColdSolve;
 pub use equations::NormalEquations;
 pub use error::{CoreError, Degeneracy, Measurement, PlatformSensor, Result};
 pub use euler::{euler_rate_map, euler_zyx_to_rotation, rotation_to_euler_zyx};

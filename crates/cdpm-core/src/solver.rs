@@ -215,14 +215,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         initial: &Pose<T>,
         options: &SolverOptions<T>,
     ) -> Result<(Pose<T>, SolveReport<T, N>)> {
-        let ok = |t: T| t.is_finite() && t > T::zero();
-        if options.max_iterations == 0
-            || !ok(options.step_tolerance)
-            || !ok(options.cost_tolerance)
-            || options.restart_cost.is_some_and(|c| !ok(c))
-        {
-            return Err(CoreError::InvalidOptions);
-        }
+        self.check_options(options)?;
         if !initial.is_finite() {
             return Err(CoreError::NonFinitePose);
         }
@@ -270,7 +263,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     }
 
     /// One Gauss–Newton/Levenberg–Marquardt run from `initial`, on a checked sample.
-    fn solve_from(
+    pub(crate) fn solve_from(
         &self,
         sample: &Sample<T, M>,
         initial: &Pose<T>,

@@ -435,7 +435,11 @@ impl Robot {
         let args =
             self.measurement_args(lengths, angles, method, sigma_length, sigma_angle, platform)?;
         let (method_name, s) = (args.method, &args.samples);
-        let x0 = self.start(x0, s.n)?;
+        // No x0: no prior pose (a cold solve), not the default start.
+        let x0 = match x0 {
+            Some(_) => self.start(x0, s.n)?,
+            None => Vec::new(),
+        };
         let defaults = SolverOptions::<f64>::default();
         let mut options = defaults;
         if max_iter == 0 {

@@ -257,7 +257,7 @@ impl Robot {
     fn has_tilt(&self) -> bool {
         self.inner.has_tilt()
     }
-    /// The start `estimate` uses when no `x0` is given.
+    /// A start below the anchors' centroid (the filter's start when no `x0` is given).
     #[getter]
     fn default_x0<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         to_numpy(py, self.inner.default_initial_pose(), &[self.inner.dof()])
@@ -352,6 +352,11 @@ impl Robot {
     /// has no such sensor is given one with the default σ (0.5° attitude, 0.1° tilt) and
     /// the identity mount; `sigma_attitude` (one value or 3, about the platform's x, y, z)
     /// and `sigma_tilt` (one or 2) replace the σ [rad]. Spatial rigid bodies only.
+    ///
+    /// `x0` (dof,) or (N, dof): the start. None: no prior pose; the first sample (every
+    /// sample with `warm_start=False`, and a sample after a failed one) is solved from
+    /// starts built from its measurements (cable lines, multilateration; up to 21 solves,
+    /// the best fitting minimum kept), the others warm-started.
     #[pyo3(signature = (lengths=None, angles=None, *, attitude=None, tilt=None, x0=None, method="fusion", sigma_length=None, sigma_angle=None, sigma_attitude=None, sigma_tilt=None, max_iter=50, tol=None, cost_tol=None, newton=true, warm_start=true, on_error="raise"))]
     #[allow(clippy::too_many_arguments)]
     fn estimate(
