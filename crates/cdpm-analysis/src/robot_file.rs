@@ -30,6 +30,7 @@
 //! [log]                         # where the CLI finds the measurements (all optional)
 //! joint_states = ["/joint_states"]  # JointState (or JSON) topics; lengths and angles may be apart
 //! ground_truth = "/ground_truth"    # geometry_msgs/msg/PoseStamped reference poses
+//! # imu = "/imu/data"           # sensor_msgs/msg/Imu orientations (default /imu/data with an attitude sensor)
 //! # frame_id = "world"          # frame_id of the estimated poses
 //! # pairing_tolerance_ns = 500000  # messages this close in time form one sample
 //!
@@ -250,6 +251,10 @@ pub struct LogMapping {
     /// `geometry_msgs/msg/PoseStamped` reference poses, e.g. from motion capture.
     #[serde(default = "default_ground_truth")]
     pub ground_truth: String,
+    /// `sensor_msgs/msg/Imu` messages whose orientation is the attitude sensor's reading
+    /// (see [`RobotDescription::imu_topic`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub imu: Option<String>,
     /// `frame_id` written into the estimated poses.
     #[serde(default = "default_frame")]
     pub frame_id: String,
@@ -267,6 +272,9 @@ fn default_joint_topics() -> Vec<String> {
 fn default_ground_truth() -> String {
     "/ground_truth".into()
 }
+/// The Imu topic of a robot with an attitude sensor whose `[log]` names none.
+pub const DEFAULT_IMU_TOPIC: &str = "/imu/data";
+
 fn default_frame() -> String {
     "world".into()
 }
@@ -279,6 +287,7 @@ impl Default for LogMapping {
         LogMapping {
             joint_states: default_joint_topics(),
             ground_truth: default_ground_truth(),
+            imu: None,
             frame_id: default_frame(),
             pairing_tolerance_ns: default_pairing(),
             csv: None,
@@ -511,6 +520,17 @@ impl RobotDescription {
         };
         over.clone()
             .unwrap_or_else(|| format!("cable{}_{}", i + 1, m.name()))
+    }
+
+    /// The topic of the `sensor_msgs/msg/Imu` messages that carry the attitude sensor's
+    /// readings: `[log] imu`, else [`DEFAULT_IMU_TOPIC`] for a robot with an attitude sensor,
+    /// else none.
+    pub fn imu_topic(&self) -> Option<&str> {
+        match (&self.log.imu, &self.attitude) {
+            (Some(t), _) => Some(t),
+            (None, Some(_)) => Some(DEFAULT_IMU_TOPIC),
+            (None, None) => None,
+        }
     }
 
     /// True when the sensor model (offsets, scale) is not the identity.

@@ -170,3 +170,19 @@ fn pulleys_and_platform_sensors_in_a_robot_file() {
         .to_string();
     assert!(e.contains("tilt") && e.contains("spatial_rigid"), "{e}");
 }
+
+/// The robot files of docs/real-robots.md parse and build.
+#[test]
+fn the_real_robots_page_examples_parse() {
+    const PAGE: &str = include_str!("../../../docs/real-robots.md");
+    let mut found = 0;
+    for block in PAGE.split("```toml\n").skip(1) {
+        let text = block.split("```").next().unwrap_or_default();
+        let d = RobotDescription::from_toml_str(text, "docs/real-robots.md")
+            .unwrap_or_else(|e| panic!("a docs/real-robots.md example does not parse: {e}"));
+        assert_eq!(d.imu_topic(), Some("/imu/data"));
+        cdpm_analysis::DynRobot::new(d).unwrap();
+        found += 1;
+    }
+    assert!(found >= 1);
+}

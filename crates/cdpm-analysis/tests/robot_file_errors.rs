@@ -231,3 +231,19 @@ fn geometry_degenerate_for_some_estimators_is_a_warning_naming_them() {
     );
     assert!(!w.iter().any(|w| w.contains("fusion")), "{w:?}");
 }
+
+#[test]
+fn an_imu_topic_needs_a_spatial_rigid_body_and_a_name() {
+    let planar = "model = \"planar_point\"\n\n[[cable]]\nanchor = [0.0, 0.0]\n\n[[cable]]\nanchor = [1.0, 0.0]\n\n[log]\nimu = \"/imu\"\n";
+    assert_rejected(planar, 10, "log.imu", "spatial_rigid");
+    let empty = format!("{}\n[log]\nimu = \" \"\n", robot_text("", plain, 8));
+    assert_rejected(
+        &empty,
+        line_of(&empty, "imu = \" \""),
+        "log.imu",
+        "must not be empty",
+    );
+    let ok = format!("{}\n[log]\nimu = \"/imu/data\"\n", robot_text("", plain, 8));
+    let d = RobotDescription::from_toml_str(&ok, "ok.toml").unwrap();
+    assert_eq!(d.imu_topic(), Some("/imu/data"));
+}

@@ -340,6 +340,9 @@ pub struct Partial {
     pub values: Vec<f64>,
     /// Slots some message has given (even as NaN).
     pub given: Vec<bool>,
+    /// The attitude sensor's reading paired with the sample (a rotation vector, rad;
+    /// [`crate::imu_input`]), NaN when none is.
+    pub attitude: [f64; 3],
 }
 
 impl Partial {
@@ -350,6 +353,7 @@ impl Partial {
             log_time,
             values: vec![f64::NAN; 3 * m],
             given: vec![false; 3 * m],
+            attitude: [f64::NAN; 3],
         }
     }
     fn overlaps(&self, other: &Partial) -> bool {
@@ -387,6 +391,16 @@ impl Pairer {
             incomplete: 0,
             merged: 0,
         }
+    }
+
+    /// Messages within this many nanoseconds form one sample.
+    pub fn tolerance_ns(&self) -> u64 {
+        self.tolerance_ns
+    }
+
+    /// A pending sample is emitted, complete or not, once a partial this much newer came.
+    pub fn window_ns(&self) -> u64 {
+        self.window_ns
     }
 
     /// Adds a partial; pushes the samples that are ready onto `out`.

@@ -16,6 +16,7 @@ mod format;
 pub mod foxglove;
 #[doc(hidden)]
 pub mod fuzzing;
+mod imu_input;
 mod input;
 mod joint_names;
 mod latency;

@@ -1,6 +1,7 @@
 //! Reading a log's cable measurements and ground truth, message by message: the part of
 //! `cdpm fuse` that `cdpm calibrate` shares. Channels are classified by topic, schema and
-//! encoding; JointState (cdr) and JSON messages become [`Partial`]s, paired into samples.
+//! encoding; JointState (cdr) and JSON messages become [`Partial`]s, paired into samples, and
+//! `sensor_msgs/msg/Imu` orientations are paired with them ([`crate::imu_input`]).
 
 use std::collections::{BTreeSet, HashMap, HashSet};
 use std::path::Path;
@@ -12,12 +13,13 @@ use serde::Serialize;
 use crate::channels::JSON_MESSAGE_ENCODING;
 use crate::csv_log;
 use crate::error::CliError;
+use crate::imu_input::{ImuCounts, ImuPairing};
 use crate::input::{
     JSON_SAMPLE_SCHEMA_NAME, JointMap, JsonSample, Pairer, Partial, read_joint_state,
 };
 use crate::joint_names::JointPatternArgs;
 use crate::mcap_io::{McapFile, SummaryChannel, summary_channels};
-use crate::ros2::{self, JointState, PoseStamped};
+use crate::ros2::{self, Imu, JointState, PoseStamped};
 
 /// Counts of what was read and what was wrong with it.
 #[derive(Debug, Clone, Default, Serialize)]
@@ -53,6 +55,8 @@ pub struct InputCounts {
     pub joint_names_used: u64,
     /// Every channel read: topic, schema, encoding, messages, and what cdpm made of it.
     pub channels: Vec<ChannelCount>,
+    /// The Imu topic's messages and the samples paired with one.
+    pub imu: ImuCounts,
     /// Per cable and measurement (`[length, θ, φ]` per cable), the samples that carried a
     /// value.
     #[serde(skip)]
@@ -74,7 +78,7 @@ pub struct ChannelCount {
     pub schema: String,
     pub message_encoding: String,
     pub messages: u64,
-    /// `measurements`, `ground truth` or `other`.
+    /// `measurements`, `ground truth`, `attitude` or `other`.
     pub role: &'static str,
 }
 
@@ -175,6 +179,9 @@ pub fn open_log(
         McapFile::open(path).map_err(input_error)?
     };
     let mut input = LogInput::new(map, topics, gt_topic.clone(), tolerance_ns);
+    if let Some(imu) = desc.imu_topic() {
+        input.read_imu(imu);
+    }
     if discover {
         input.discover(summary_channels(file.bytes()).as_deref());
     }
@@ -193,6 +200,7 @@ enum Role {
     Measurements,
     Json,
     Truth,
+    Imu,
     Other,
 }
 
@@ -201,6 +209,7 @@ impl Role {
         match self {
             Role::Measurements | Role::Json => "measurements",
             Role::Truth => "ground truth",
+            Role::Imu => "attitude",
             Role::Other => "other",
         }
     }
@@ -256,6 +265,8 @@ pub struct LogInput {
     caches: HashMap<u16, NameCache>,
     seen_topics: HashSet<String>,
     pairer: Pairer,
+    /// The Imu reader, when the robot reads one: samples wait in it for their attitude.
+    imu: Option<ImuPairing>,
     ready: Vec<Partial>,
     last_t: Option<u64>,
 }
@@ -286,9 +297,18 @@ impl LogInput {
             caches: HashMap::new(),
             seen_topics: HashSet::new(),
             pairer,
+            imu: None,
             ready: Vec::new(),
             last_t: None,
         }
+    }
+
+    /// Reads the platform's orientation from the `sensor_msgs/msg/Imu` messages on `topic`:
+    /// each sample then gets the one nearest to it in time within the pairing tolerance.
+    pub fn read_imu(&mut self, topic: &str) {
+        let tol = self.pairer.tolerance_ns();
+        let window = self.pairer.window_ns();
+        self.imu = Some(ImuPairing::new(topic.to_string(), tol, window));
     }
 
     /// The configured measurement topics.
@@ -336,6 +356,25 @@ impl LogInput {
                     ));
                     Role::Other
                 })
+        } else if let Some(imu) = self
+            .imu
+            .as_ref()
+            .and_then(|i| i.counts.topic.as_ref())
+            .filter(|t| **t == c.topic)
+        {
+            if encoding == ros2::MESSAGE_ENCODING && ros2::is_type::<Imu>(schema) {
+                Role::Imu
+            } else {
+                self.counts.unusable_channels.push(format!(
+                    "{imu} ({} / {encoding}; not sensor_msgs/msg/Imu)",
+                    if schema.is_empty() {
+                        "no schema"
+                    } else {
+                        schema
+                    },
+                ));
+                Role::Other
+            }
         } else if c.topic == self.gt_topic
             && encoding == ros2::MESSAGE_ENCODING
             && ros2::is_type::<PoseStamped>(schema)
@@ -389,6 +428,11 @@ impl LogInput {
         };
         match role {
             Role::Other => {}
+            Role::Imu => {
+                if let Some(imu) = &mut self.imu {
+                    imu.message(&msg.data, msg.log_time);
+                }
+            }
             Role::Truth => match ros2::decode::<PoseStamped>(&msg.data) {
                 Ok(p) => {
                     counts.ground_truth_messages += 1;
@@ -477,6 +521,12 @@ impl LogInput {
     /// Moves the ready samples to `out`, counting them (and, while reading, the
     /// out-of-order ones).
     fn drain(&mut self, out: &mut Vec<Partial>, order: bool) {
+        if let Some(imu) = &mut self.imu {
+            for p in self.ready.drain(..) {
+                imu.hold(p);
+            }
+            imu.release(&mut self.ready, !order);
+        }
         for p in self.ready.drain(..) {
             if order {
                 if self.last_t.is_some_and(|l| p.t < l) {
@@ -514,6 +564,9 @@ impl LogInput {
         self.pairer.finish(&mut self.ready);
         self.drain(out, false);
         self.counts.incomplete_samples = self.pairer.incomplete;
+        if let Some(imu) = &self.imu {
+            self.counts.imu = imu.counts.clone();
+        }
         self.counts.paired_messages = self.pairer.merged;
         self.counts.unknown_joints = std::mem::take(&mut self.unknown).into_iter().collect();
         self.counts.joint_names = self.joint_names.len() as u64;

@@ -52,6 +52,8 @@ pub struct Batch {
     pub lengths: Vec<f64>,
     pub theta: Vec<f64>,
     pub phi: Vec<f64>,
+    /// `S × 3` attitude readings (NaN: none).
+    pub attitude: Vec<f64>,
 }
 
 impl Batch {
@@ -67,6 +69,7 @@ impl Batch {
             self.theta.push(v[1]);
             self.phi.push(v[2]);
         }
+        self.attitude.extend(p.attitude);
     }
 }
 
@@ -156,7 +159,9 @@ impl<'r> SolveStage<'r> {
             lengths: Some(&b.lengths),
             theta: (!planar).then_some(&b.theta[..]),
             phi: Some(&b.phi),
-            attitude: None,
+            // A robot that reads an Imu has the attitude sensor (see `robot::with_imu`); the
+            // rest would take NaN readings as a sensor of default σ, rebuilt every batch.
+            attitude: self.robot.has_attitude().then_some(&b.attitude[..]),
             tilt: None,
             x0: &self.x0,
             warm_start: true,

@@ -2,8 +2,9 @@
 //! encapsulation header) on channels whose schema is the `ros2msg` text of the type.
 //!
 //! Only the types cdpm reads or writes are here: `sensor_msgs/msg/JointState` (cable lengths and
-//! angles), `geometry_msgs/msg/PoseStamped` (ground truth, estimates) and
-//! `geometry_msgs/msg/PoseWithCovarianceStamped` (estimates with their covariance).
+//! angles), `sensor_msgs/msg/Imu` (the platform's orientation), `geometry_msgs/msg/PoseStamped`
+//! (ground truth, estimates) and `geometry_msgs/msg/PoseWithCovarianceStamped` (estimates with
+//! their covariance).
 //!
 //! Decoding never trusts a length field in the data: strings are read element by element, so a
 //! corrupt length fails with an "unexpected end" error instead of allocating gigabytes.
@@ -120,6 +121,8 @@ fn lookup(type_name: &str) -> Option<(&'static str, &'static [&'static str])> {
         JointState,
         Point,
         Quaternion,
+        Vector3,
+        Imu,
         Pose,
         PoseStamped,
         PoseWithCovariance,
@@ -247,6 +250,47 @@ ros2_message!(
     "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n"
 );
 
+/// `geometry_msgs/msg/Vector3`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Vector3 {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+ros2_message!(
+    Vector3,
+    "geometry_msgs/msg/Vector3",
+    [],
+    "float64 x\nfloat64 y\nfloat64 z\n"
+);
+
+/// `sensor_msgs/msg/Imu`. cdpm reads `orientation` (the sensor's frame in the fixed frame);
+/// `orientation_covariance[0] == -1` marks a message without an orientation (ROS 2's
+/// convention, also for the angular velocity and the linear acceleration).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Imu {
+    pub header: Header,
+    pub orientation: Quaternion,
+    #[serde(with = "fixed_array")]
+    pub orientation_covariance: [f64; 9],
+    pub angular_velocity: Vector3,
+    #[serde(with = "fixed_array")]
+    pub angular_velocity_covariance: [f64; 9],
+    pub linear_acceleration: Vector3,
+    #[serde(with = "fixed_array")]
+    pub linear_acceleration_covariance: [f64; 9],
+}
+ros2_message!(
+    Imu,
+    "sensor_msgs/msg/Imu",
+    [
+        "std_msgs/Header",
+        "geometry_msgs/Quaternion",
+        "geometry_msgs/Vector3"
+    ],
+    "std_msgs/Header header\n\ngeometry_msgs/Quaternion orientation\nfloat64[9] orientation_covariance\n\ngeometry_msgs/Vector3 angular_velocity\nfloat64[9] angular_velocity_covariance\n\ngeometry_msgs/Vector3 linear_acceleration\nfloat64[9] linear_acceleration_covariance\n"
+);
+
 /// `geometry_msgs/msg/Pose`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Pose {
@@ -297,7 +341,7 @@ ros2_message!(
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PoseWithCovariance {
     pub pose: Pose,
-    #[serde(with = "covariance")]
+    #[serde(with = "fixed_array")]
     pub covariance: [f64; 36],
 }
 
@@ -372,27 +416,29 @@ impl<'de> Deserialize<'de> for CdrStr {
     }
 }
 
-/// `float64[36]` as a fixed-size CDR array: 36 doubles, no length prefix.
-mod covariance {
+/// `float64[N]` (covariances) as a fixed-size CDR array: N doubles, no length prefix.
+mod fixed_array {
     use super::*;
 
-    pub fn serialize<S: Serializer>(v: &[f64; 36], s: S) -> Result<S::Ok, S::Error> {
-        let mut t = s.serialize_tuple(36)?;
+    pub fn serialize<S: Serializer, const N: usize>(v: &[f64; N], s: S) -> Result<S::Ok, S::Error> {
+        let mut t = s.serialize_tuple(N)?;
         for x in v {
             t.serialize_element(x)?;
         }
         t.end()
     }
 
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 36], D::Error> {
-        struct V;
-        impl<'de> Visitor<'de> for V {
-            type Value = [f64; 36];
+    pub fn deserialize<'de, D: Deserializer<'de>, const N: usize>(
+        d: D,
+    ) -> Result<[f64; N], D::Error> {
+        struct V<const N: usize>;
+        impl<'de, const N: usize> Visitor<'de> for V<N> {
+            type Value = [f64; N];
             fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str("36 float64 values")
+                write!(f, "{N} float64 values")
             }
-            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<[f64; 36], A::Error> {
-                let mut out = [0.0; 36];
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<[f64; N], A::Error> {
+                let mut out = [0.0; N];
                 for (i, slot) in out.iter_mut().enumerate() {
                     *slot = seq
                         .next_element()?
@@ -401,7 +447,7 @@ mod covariance {
                 Ok(out)
             }
         }
-        d.deserialize_tuple(36, V)
+        d.deserialize_tuple(N, V::<N>)
     }
 }
 

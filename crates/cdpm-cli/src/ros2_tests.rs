@@ -196,3 +196,62 @@ fn type_names() {
         None
     );
 }
+
+#[test]
+fn imu_round_trips_and_matches_a_hand_built_cdr_message() {
+    let mut imu = Imu {
+        header: Header {
+            stamp: Time { sec: 3, nanosec: 4 },
+            frame_id: "imu_link".into(),
+        },
+        orientation: Quaternion {
+            x: 0.1,
+            y: 0.2,
+            z: 0.3,
+            w: 0.9,
+        },
+        angular_velocity: Vector3 {
+            x: 1.0,
+            y: 2.0,
+            z: 3.0,
+        },
+        linear_acceleration: Vector3 {
+            x: 0.0,
+            y: 0.0,
+            z: 9.81,
+        },
+        ..Imu::default()
+    };
+    imu.orientation_covariance[0] = -1.0;
+    imu.linear_acceleration_covariance[8] = 0.5;
+    round_trip(&imu);
+    // ROS 2 CDR, little endian: sec, nanosec, frame_id (length with the NUL, bytes, NUL),
+    // padding to 8 (counted after the encapsulation header: 21 → 24), then 4 + 9 + 3 + 9 + 3 + 9
+    // float64 with no length prefixes (fixed arrays).
+    let mut want = vec![0u8, 1, 0, 0];
+    want.extend(3u32.to_le_bytes());
+    want.extend(4u32.to_le_bytes());
+    want.extend(9u32.to_le_bytes());
+    want.extend(b"imu_link\0");
+    want.extend([0; 3]);
+    let mut doubles = vec![0.1, 0.2, 0.3, 0.9];
+    doubles.extend(imu.orientation_covariance);
+    doubles.extend([1.0, 2.0, 3.0]);
+    doubles.extend([0.0; 9]);
+    doubles.extend([0.0, 0.0, 9.81]);
+    doubles.extend(imu.linear_acceleration_covariance);
+    for d in doubles {
+        want.extend(d.to_le_bytes());
+    }
+    assert_eq!(encode(&imu).unwrap(), want);
+    let text = schema_text::<Imu>();
+    assert!(text.starts_with("std_msgs/Header header\n"), "{text}");
+    for dep in [
+        "geometry_msgs/Quaternion",
+        "geometry_msgs/Vector3",
+        "std_msgs/Header",
+    ] {
+        assert_eq!(text.matches(&format!("MSG: {dep}\n")).count(), 1, "{text}");
+    }
+    assert!(is_type::<Imu>("sensor_msgs/msg/Imu"));
+}

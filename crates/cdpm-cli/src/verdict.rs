@@ -165,6 +165,14 @@ pub fn nothing_solved(
     if let Some(r) = cable_counts(counts, robot, patterns) {
         reasons.push(r);
     }
+    if let Some(topic) = &counts.imu.topic
+        && counts.imu.samples_with_attitude == 0
+    {
+        reasons.push(format!(
+            "no sample has an attitude reading ({} sensor_msgs/msg/Imu messages on {topic})",
+            counts.imu.messages
+        ));
+    }
     for e in estimators {
         if let Some(f) = e.failures.first() {
             reasons.push(format!(

@@ -108,7 +108,28 @@ impl RobotDescription {
             self.validate_cable(i)?;
         }
         self.validate_joint_names()?;
+        self.validate_imu()?;
         self.validate_csv()
+    }
+
+    /// An Imu topic gives attitude readings: only a spatial rigid body has an orientation
+    /// in space for them.
+    fn validate_imu(&self) -> Result<(), RobotFileError> {
+        let Some(topic) = &self.log.imu else {
+            return Ok(());
+        };
+        let model = PoseModel::from(self.model);
+        let message = if topic.trim().is_empty() {
+            "the topic name must not be empty".to_string()
+        } else if model != PoseModel::SpatialRigid {
+            format!(
+                "Imu orientations need the spatial_rigid model, not {}",
+                model.name()
+            )
+        } else {
+            return Ok(());
+        };
+        Err(self.invalid(Section::Table("log"), Some("imu"), message))
     }
 
     fn validate_csv(&self) -> Result<(), RobotFileError> {

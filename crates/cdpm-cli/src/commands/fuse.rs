@@ -828,7 +828,8 @@ pub fn write_report(path: &Path, r: &FuseReport) -> Result<(), CliError> {
 /// The warnings of a finished run, for stderr.
 pub fn warnings(r: &FuseReport) -> String {
     let mut s = String::new();
-    for w in &r.input_warnings {
+    let imu = r.input_counts.imu.warnings(r.input_counts.samples);
+    for w in r.input_warnings.iter().chain(&imu) {
         s.push_str(&format!("cdpm: warning: {w}\n"));
     }
     if !r.mismatch.is_empty() {

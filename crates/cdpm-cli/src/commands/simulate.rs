@@ -13,10 +13,11 @@ use serde::Serialize;
 
 use crate::channels::{MessageChannels as _, WriteMessages as _};
 use crate::error::{CliError, print_stdout};
+use crate::imu_input;
 use crate::input::{JSON_SAMPLE_SCHEMA_NAME, JsonSample, json_sample_schema};
 use crate::mcap_io::AtomicMcapWriter;
 use crate::robot;
-use crate::ros2::{Header, JointState, Pose, PoseStamped, Time};
+use crate::ros2::{Header, Imu, JointState, Pose, PoseStamped, Time};
 
 /// Help text after the options.
 pub const AFTER_HELP: &str = "\
@@ -25,7 +26,9 @@ cable<i>_length, cable<i>_theta (spatial robots), cable<i>_phi — and the true 
 vision-like noise as geometry_msgs/msg/PoseStamped on /ground_truth. With --split-topics, \
 lengths go on /joint_states/lengths and angles on /joint_states/angles, stamped up to \
 --split-jitter-ms apart (pass both topics to `cdpm fuse --topic`). With --json, the \
-measurements are the JSON input channel instead (topic /cable_samples).
+measurements are the JSON input channel instead (topic /cable_samples). A robot with an \
+attitude sensor also gets sensor_msgs/msg/Imu orientations (noise at the sensor's σ, about \
+the platform's axes) on its Imu topic (the robot file's [log] imu, default /imu/data).
 
 The same --seed gives the same file, byte for byte.
 
@@ -355,7 +358,8 @@ pub fn simulate(args: &SimulateArgs, robot: &DynRobot) -> Result<SimulateReport,
         })
         .collect();
     let mut w = AtomicMcapWriter::create(&args.output)?;
-    let (channels, topics) = Channels::open(&mut w, args, model.is_planar())?;
+    let (channels, mut topics) = Channels::open(&mut w, args, model.is_planar())?;
+    let imu = SimulatedImu::open(&mut w, robot, &mut topics)?;
     let names = joint_names(robot);
     let frame = robot.description().log.frame_id.clone();
     let mut report = SimulateReport {
@@ -409,6 +413,16 @@ pub fn simulate(args: &SimulateArgs, robot: &DynRobot) -> Result<SimulateReport,
         }
         w.write_ros2(channels.truth, t_ns, &truth_message(t_ns, &frame, pn, q))?;
         report.messages += 1;
+        if let Some(imu) = &imu {
+            // Drawn after everything else: robots without an attitude sensor keep their logs.
+            match imu.message(robot, &x, t_ns, e.message_dropout, &mut rng)? {
+                Some(msg) => {
+                    w.write_ros2(imu.channel, t_ns, &msg)?;
+                    report.messages += 1;
+                }
+                None => report.dropped_messages += 1,
+            }
+        }
     }
     w.finish()?;
     Ok(report)
@@ -649,6 +663,61 @@ impl Channels {
                 Ok(2)
             }
         }
+    }
+}
+
+/// The simulated attitude sensor: its channel and σ per platform axis.
+struct SimulatedImu {
+    channel: u16,
+    sigma: [f64; 3],
+}
+
+impl SimulatedImu {
+    /// The Imu channel of a robot with an attitude sensor (none without one).
+    fn open(
+        w: &mut AtomicMcapWriter,
+        robot: &DynRobot,
+        topics: &mut Vec<String>,
+    ) -> Result<Option<Self>, CliError> {
+        let d = robot.description();
+        let (Some(att), Some(topic)) = (&d.attitude, d.imu_topic()) else {
+            return Ok(None);
+        };
+        let sigma = att
+            .sigmas::<3>(cdpm_analysis::robot_file::DEFAULT_SIGMA_ATTITUDE)
+            .ok_or_else(|| CliError::Usage("attitude: give one σ or 3".into()))?;
+        let channel = w.add_ros2_channel::<Imu>(topic)?;
+        topics.push(topic.to_string());
+        Ok(Some(SimulatedImu { channel, sigma }))
+    }
+
+    /// The reading at the true pose `x`, turned by Gaussian noise about the platform's
+    /// axes (the residual's axes, docs/conventions.md §Attitude and tilt); none when the
+    /// message is lost.
+    fn message(
+        &self,
+        robot: &DynRobot,
+        x: &[f64],
+        t_ns: u64,
+        dropout: f64,
+        rng: &mut Rng,
+    ) -> Result<Option<Imu>, CliError> {
+        let e: [f64; 3] = std::array::from_fn(|k| self.sigma[k] * rng.normal());
+        if rng.uniform() < dropout {
+            return Ok(None);
+        }
+        // The platform turned by exp(ε) in its own frame: Q exp(ε).
+        let q =
+            nalgebra::UnitQuaternion::from_scaled_axis(nalgebra::Vector3::new(x[3], x[4], x[5]))
+                * nalgebra::UnitQuaternion::from_scaled_axis(nalgebra::Vector3::from(e));
+        let mut turned = x.to_vec();
+        turned[3..6].copy_from_slice(q.scaled_axis().as_slice());
+        let reading = robot
+            .measure_platform(&turned)
+            .map_err(|err| CliError::Data(format!("the attitude sensor cannot read: {err}")))?
+            .attitude
+            .ok_or_else(|| CliError::Data("the robot has no attitude sensor".into()))?;
+        Ok(Some(imu_input::message(t_ns, "imu", reading, self.sigma)))
     }
 }
 

@@ -1,0 +1,299 @@
+//! The platform's attitude out of `sensor_msgs/msg/Imu` messages, and its pairing with the
+//! cable samples: each sample gets the Imu orientation nearest to it in time within the
+//! pairing tolerance, or NaN (docs/conventions.md §Attitude and tilt).
+//!
+//! The Imu's `orientation` is taken as the attitude sensor's frame `R_s` in F (the Imu's
+//! world frame is the robot's fixed frame); the core removes the mounting rotation of the
+//! robot file's `attitude = { mount = … }`.
+
+use std::collections::VecDeque;
+
+use cdpm_core::nalgebra::{Quaternion as NQuaternion, UnitQuaternion};
+use serde::Serialize;
+
+use crate::input::Partial;
+use crate::metrics::Truth;
+use crate::ros2::{self, Imu, Quaternion};
+
+/// Largest departure of an orientation quaternion's norm from 1: drivers publish unit
+/// quaternions (to single precision at worst); anything further is not an orientation.
+const MAX_NORM_ERROR: f64 = 1e-3;
+
+/// What one Imu message gives.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ImuOrientation {
+    /// The rotation vector of the sensor's frame in F \[rad\].
+    Reading([f64; 3]),
+    /// `orientation_covariance[0] == -1`: the message carries no orientation.
+    Absent,
+    /// Not a unit quaternion (or not finite).
+    Invalid,
+}
+
+/// The orientation of a decoded Imu message.
+pub fn orientation(msg: &Imu) -> ImuOrientation {
+    if msg.orientation_covariance[0] == -1.0 {
+        return ImuOrientation::Absent;
+    }
+    let Quaternion { x, y, z, w } = msg.orientation;
+    let q = NQuaternion::new(w, x, y, z);
+    let norm = q.norm();
+    if !(norm.is_finite() && (norm - 1.0).abs() <= MAX_NORM_ERROR) {
+        return ImuOrientation::Invalid;
+    }
+    let v = UnitQuaternion::from_quaternion(q).scaled_axis();
+    ImuOrientation::Reading([v.x, v.y, v.z])
+}
+
+/// The Imu message of an attitude reading (a rotation vector) and its σ per axis, stamped
+/// `t_ns`: the orientation with a diagonal covariance; angular velocity and linear
+/// acceleration marked as not given.
+pub fn message(t_ns: u64, frame_id: &str, reading: [f64; 3], sigma: [f64; 3]) -> Imu {
+    let q = UnitQuaternion::from_scaled_axis(cdpm_core::nalgebra::Vector3::from(reading));
+    let mut covariance = [0.0; 9];
+    for (k, s) in sigma.iter().enumerate() {
+        covariance[4 * k] = s * s;
+    }
+    let mut none = [0.0; 9];
+    none[0] = -1.0;
+    Imu {
+        header: ros2::Header {
+            stamp: ros2::Time::from_nanos(t_ns),
+            frame_id: frame_id.to_string(),
+        },
+        orientation: Quaternion {
+            x: q.i,
+            y: q.j,
+            z: q.k,
+            w: q.w,
+        },
+        orientation_covariance: covariance,
+        angular_velocity: ros2::Vector3::default(),
+        angular_velocity_covariance: none,
+        linear_acceleration: ros2::Vector3::default(),
+        linear_acceleration_covariance: none,
+    }
+}
+
+/// What was read on the Imu topic.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct ImuCounts {
+    /// The topic read (none: the robot has no attitude sensor and its file names no topic).
+    pub topic: Option<String>,
+    pub messages: u64,
+    /// Messages without an orientation (`orientation_covariance[0] == -1`), ignored.
+    pub without_orientation: u64,
+    /// Messages that could not be decoded or whose orientation is not a unit quaternion.
+    pub invalid: u64,
+    /// Samples given an Imu orientation.
+    pub samples_with_attitude: u64,
+}
+
+impl ImuCounts {
+    /// What went wrong with the Imu input, one warning a line (none when all is well).
+    pub fn warnings(&self, samples: u64) -> Vec<String> {
+        let Some(topic) = &self.topic else {
+            return Vec::new();
+        };
+        let mut w = Vec::new();
+        if self.messages == 0 {
+            w.push(format!(
+                "no sensor_msgs/msg/Imu message on {topic}: the samples have no attitude reading"
+            ));
+            return w;
+        }
+        if self.without_orientation > 0 {
+            w.push(format!(
+                "{} Imu messages on {topic} carry no orientation (orientation_covariance[0] = -1): ignored",
+                self.without_orientation
+            ));
+        }
+        if self.invalid > 0 {
+            w.push(format!(
+                "{} Imu messages on {topic} are undecodable or hold no unit quaternion: ignored",
+                self.invalid
+            ));
+        }
+        let missing = samples.saturating_sub(self.samples_with_attitude);
+        if missing > 0 {
+            w.push(format!(
+                "{missing} of {samples} samples have no Imu orientation on {topic} within the pairing tolerance"
+            ));
+        }
+        w
+    }
+}
+
+/// Holds the cable samples until the Imu readings around them have been read, then gives
+/// each the nearest one within the tolerance.
+#[derive(Debug)]
+pub struct ImuPairing {
+    readings: Truth,
+    held: VecDeque<Partial>,
+    tolerance_ns: u64,
+    /// A sample is released without waiting further once samples this much newer exist
+    /// (an Imu that stopped or lags far behind), as the cable pairing's window.
+    window_ns: u64,
+    newest_sample: u64,
+    pub counts: ImuCounts,
+}
+
+impl ImuPairing {
+    pub fn new(topic: String, tolerance_ns: u64, window_ns: u64) -> Self {
+        ImuPairing {
+            readings: Truth::default(),
+            held: VecDeque::new(),
+            tolerance_ns,
+            window_ns,
+            newest_sample: 0,
+            counts: ImuCounts {
+                topic: Some(topic),
+                ..ImuCounts::default()
+            },
+        }
+    }
+
+    /// One message of the Imu topic.
+    pub fn message(&mut self, data: &[u8], log_time: u64) {
+        self.counts.messages += 1;
+        let Ok(msg) = ros2::decode::<Imu>(data) else {
+            self.counts.invalid += 1;
+            return;
+        };
+        match orientation(&msg) {
+            ImuOrientation::Reading(v) => {
+                let t = msg
+                    .header
+                    .stamp
+                    .to_nanos()
+                    .filter(|&t| t > 0)
+                    .unwrap_or(log_time);
+                self.readings.push(t, v);
+            }
+            ImuOrientation::Absent => self.counts.without_orientation += 1,
+            ImuOrientation::Invalid => self.counts.invalid += 1,
+        }
+    }
+
+    /// A complete cable sample, held until [`ImuPairing::release`] gives it its attitude.
+    pub fn hold(&mut self, p: Partial) {
+        self.newest_sample = self.newest_sample.max(p.t);
+        self.held.push_back(p);
+    }
+
+    /// Moves to `out`, in order, the held samples whose Imu neighbourhood has been read (all
+    /// of them when `all`: the end of the input), each with the nearest Imu orientation.
+    pub fn release(&mut self, out: &mut Vec<Partial>, all: bool) {
+        let tol = self.tolerance_ns;
+        while let Some(p) = self.held.front() {
+            let read_past = self
+                .readings
+                .latest()
+                .is_some_and(|l| l >= p.t.saturating_add(tol));
+            let stale = self.newest_sample > p.t.saturating_add(self.window_ns);
+            if !(all || read_past || stale) {
+                break;
+            }
+            let Some(mut p) = self.held.pop_front() else {
+                break;
+            };
+            if let Some(v) = self.readings.nearest(p.t, tol) {
+                p.attitude = v;
+                self.counts.samples_with_attitude += 1;
+            }
+            // Readings that no later sample can be paired with (samples come out nearly in
+            // time order; a window's worth of slack for those that do not).
+            self.readings
+                .forget_before(p.t.saturating_sub(tol.saturating_add(self.window_ns)));
+            out.push(p);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn imu(t: u64, v: [f64; 3]) -> Vec<u8> {
+        ros2::encode(&message(t, "imu", v, [0.01; 3])).unwrap()
+    }
+
+    #[test]
+    fn orientation_round_trips_and_absent_or_bad_ones_are_not_readings() {
+        let v = [0.1, -0.2, 0.3];
+        let m = message(5, "imu", v, [0.01, 0.02, 0.03]);
+        let ImuOrientation::Reading(back) = orientation(&m) else {
+            panic!("a reading")
+        };
+        for k in 0..3 {
+            assert!((back[k] - v[k]).abs() < 1e-12);
+        }
+        assert!((m.orientation_covariance[8] - 9e-4).abs() < 1e-15);
+        let mut absent = m.clone();
+        absent.orientation_covariance[0] = -1.0;
+        assert_eq!(orientation(&absent), ImuOrientation::Absent);
+        let mut zero = m.clone();
+        zero.orientation = Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 0.0,
+        };
+        assert_eq!(orientation(&zero), ImuOrientation::Invalid);
+        let mut nan = m;
+        nan.orientation.x = f64::NAN;
+        assert_eq!(orientation(&nan), ImuOrientation::Invalid);
+    }
+
+    #[test]
+    fn samples_get_the_nearest_reading_within_the_tolerance() {
+        let ms = 1_000_000;
+        let mut p = ImuPairing::new("/imu".into(), 2 * ms, 50 * ms);
+        let mut out = Vec::new();
+        p.message(&imu(10 * ms, [0.1, 0.0, 0.0]), 0);
+        p.message(&imu(13 * ms, [0.2, 0.0, 0.0]), 0);
+        p.hold(Partial::new(12 * ms, 0, 1));
+        // A nearer reading may still come up to 12 ms + the tolerance: held.
+        p.release(&mut out, false);
+        assert!(out.is_empty());
+        p.message(&imu(16 * ms, [0.3, 0.0, 0.0]), 0);
+        p.release(&mut out, false);
+        assert_eq!(out.len(), 1);
+        assert!(
+            (out[0].attitude[0] - 0.2).abs() < 1e-12,
+            "{:?}",
+            out[0].attitude
+        );
+        // Nothing within the tolerance: NaN.
+        p.hold(Partial::new(30 * ms, 0, 1));
+        p.message(&imu(40 * ms, [0.4, 0.0, 0.0]), 0);
+        p.release(&mut out, false);
+        assert_eq!(out.len(), 2);
+        assert!(out[1].attitude.iter().all(|v| v.is_nan()));
+        // An Imu that stopped: a sample goes once newer ones are a window ahead.
+        p.hold(Partial::new(100 * ms, 0, 1));
+        p.hold(Partial::new(151 * ms, 0, 1));
+        p.release(&mut out, false);
+        assert_eq!(out.len(), 3);
+        p.release(&mut out, true);
+        assert_eq!(out.len(), 4);
+        assert_eq!(p.counts.samples_with_attitude, 1);
+        assert_eq!(p.counts.messages, 4);
+    }
+
+    #[test]
+    fn undecodable_and_orientationless_messages_are_counted() {
+        let mut p = ImuPairing::new("/imu".into(), 0, 0);
+        p.message(&[0, 1, 0, 0, 1, 2], 0);
+        let mut m = message(5, "imu", [0.0; 3], [0.01; 3]);
+        m.orientation_covariance[0] = -1.0;
+        p.message(&ros2::encode(&m).unwrap(), 0);
+        assert_eq!((p.counts.invalid, p.counts.without_orientation), (1, 1));
+        let w = p.counts.warnings(3);
+        assert!(
+            w.iter().any(|s| s.contains("carry no orientation")),
+            "{w:?}"
+        );
+        assert!(w.iter().any(|s| s.contains("3 of 3 samples")), "{w:?}");
+    }
+}
