@@ -377,3 +377,45 @@ def test_cogiro_centre_is_feasible_with_positive_minimum() -> None:
     assert robot.is_feasible(pose, mass=200.0, t_min=50.0)
     t = robot.tensions(pose, mass=200.0, t_min=50.0)
     assert np.all(t >= 50.0 - 1e-9)
+
+
+def test_per_cable_tension_limits_against_linprog() -> None:
+    """A cable whose own t_max (robot file, or one value per cable) is below the least
+    tension it can carry at a pose makes the pose infeasible, where the common pair allows
+    it; just above, it is feasible and respected. The least tension is scipy's LP (HiGHS) on
+    the independent structure matrix."""
+    robot = statics_robots()["spatial_rigid"]
+    pose, mass, t_min = STATICS[3][1], STATICS[3][2], STATICS[3][3]
+    w, idx = numpy_wrench_matrix(robot, pose)
+    b = numpy_applied(robot, pose, mass, np.zeros(3), np.zeros(6))[idx]
+    m = robot.cables
+    k = int(np.argmax(robot.tensions(pose, mass, t_min)))
+    least = linprog(np.eye(m)[k], A_eq=w, b_eq=-b, bounds=[(t_min, None)] * m, method="highs")
+    assert least.status == 0
+    assert robot.is_feasible(pose, mass, t_min)
+    for factor, feasible in [(0.95, False), (1.05, True)]:
+        cap = factor * least.fun
+        bounds = [(t_min, cap if i == k else None) for i in range(m)]
+        ref = linprog(np.zeros(m), A_eq=w, b_eq=-b, bounds=bounds, method="highs")
+        assert (ref.status == 0) == feasible, ref.message
+        d = robot.to_dict()
+        d["cable"][k]["t_max"] = cap
+        in_file = cdpm.Robot.from_dict(d)
+        per_cable = [math.inf] * m
+        per_cable[k] = cap
+        for r, t_max in [(in_file, math.inf), (robot, per_cable)]:
+            assert r.is_feasible(pose, mass, t_min, t_max) == feasible
+            if feasible:
+                t = r.tensions(pose, mass, t_min, t_max)
+                assert t[k] <= cap + 1e-9 and np.all(t >= t_min - 1e-9)
+                np.testing.assert_allclose(w @ t, -b, atol=1e-7 * mass * G)
+            else:
+                with pytest.raises(cdpm.InfeasiblePoseError):
+                    r.tensions(pose, mass, t_min, t_max)
+    # Per-cable minima, and a wrong count.
+    lows = [t_min] * m
+    lows[k] = least.fun + 1.0
+    t = robot.tensions(pose, mass, lows)
+    assert t[k] >= least.fun + 1.0 - 1e-9
+    with pytest.raises(cdpm.CdpmError, match="per-cable t_max"):
+        robot.tensions(pose, mass, t_min, [1.0, 2.0])

@@ -793,18 +793,47 @@ impl DynRobot {
         self.ops.workspace_map(poses, bounds, opts)
     }
 
-    /// [`statics::tensions`] at `pose`.
+    /// [`statics::tensions`] at `pose`, with [`Self::statics_params`]' limits.
     pub fn tensions(&self, pose: &[f64], params: &StaticsParams) -> Result<Vec<f64>, StaticsError> {
         self.check_pose(pose, "pose")
             .map_err(|e| StaticsError::InvalidParameter(e.to_string()))?;
-        self.ops.tensions(pose, params)
+        self.ops.tensions(pose, &self.statics_params(params))
     }
 
-    /// [`statics::is_feasible`] at `pose`.
+    /// [`statics::is_feasible`] at `pose`, with [`Self::statics_params`]' limits.
     pub fn is_feasible(&self, pose: &[f64], params: &StaticsParams) -> Result<bool, StaticsError> {
         self.check_pose(pose, "pose")
             .map_err(|e| StaticsError::InvalidParameter(e.to_string()))?;
-        self.ops.is_feasible(pose, params)
+        self.ops.is_feasible(pose, &self.statics_params(params))
+    }
+
+    /// `params` with the robot file's per-cable tension limits (`t_min`, `t_max` of each
+    /// `[[cable]]`) for the cables that `params` gives none of its own: a cable's limit is
+    /// the one of `params.cable_t_min` / `cable_t_max`, else the file's, else the common
+    /// pair.
+    pub fn statics_params(&self, params: &StaticsParams) -> StaticsParams {
+        let mut p = params.clone();
+        let m = self.cables();
+        let cables = &self.desc.cables;
+        for (list, file) in [
+            (
+                &mut p.cable_t_min,
+                cables.iter().map(|c| c.t_min).collect::<Vec<_>>(),
+            ),
+            (&mut p.cable_t_max, cables.iter().map(|c| c.t_max).collect()),
+        ] {
+            if file.iter().all(Option::is_none) || !(list.is_empty() || list.len() == m) {
+                // Nothing to add, or a wrong count that `cable_limits` reports.
+                continue;
+            }
+            if list.is_empty() {
+                *list = vec![None; m];
+            }
+            for (own, f) in list.iter_mut().zip(file) {
+                *own = own.or(f);
+            }
+        }
+        p
     }
 
     /// Each of `[lengths, theta, phi]` (row-major `samples × M`) is absent or whole.

@@ -23,6 +23,8 @@
 //! # theta_offset = 0.0          # raw θ = θ + theta_offset [rad]
 //! # phi_offset = 0.0            # raw φ = φ + phi_offset [rad]
 //! # pulley_radius = 0.03        # swivel pulley at the anchor [m] (docs/conventions.md §Swivel pulleys); default 0: a point anchor
+//! # t_min = 1.0                 # this cable's tension limits in the statics [N] (default: the statics' common pair)
+//! # t_max = 80.0
 //!
 //! [[cable]]
 //! anchor = [1.0, 0.0]
@@ -178,6 +180,13 @@ pub struct CableDescription {
     /// absent or 0: a point anchor.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pulley_radius: Option<f64>,
+    /// Lowest admissible tension of this cable \[N\] in the statics (its winch's limit);
+    /// absent: the statics' common `t_min` ([`crate::statics::StaticsParams`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t_min: Option<f64>,
+    /// Highest admissible tension \[N\]; absent: the common `t_max`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t_max: Option<f64>,
 }
 
 /// One σ for every axis, or one per axis.

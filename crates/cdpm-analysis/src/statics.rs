@@ -13,7 +13,9 @@
 //! `[force; moment about P]` in F. Point models carry no moment equation (every cable meets
 //! at the point), so `c` and the external moment do not enter them.
 //!
-//! Static equilibrium with tensions `t`: `W t + w = 0`, `t_min ≤ t ≤ t_max`.
+//! Static equilibrium with tensions `t`: `W t + w = 0`, `t_min,i ≤ t_i ≤ t_max,i`, each cable
+//! with its own limits (real winches differ; [`StaticsParams::cable_t_min`]) or the common
+//! pair.
 //! [`is_feasible`] decides it by an LP; [`tensions`] returns the minimum-2-norm feasible `t`
 //! by a QP (clarabel). An infeasible pose is a [`StaticsError::Infeasible`] with its
 //! [`Infeasibility`] reason.
@@ -82,7 +84,7 @@ pub enum StaticsError {
 pub type Result<T> = std::result::Result<T, StaticsError>;
 
 /// The load and the cable limits.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct StaticsParams {
     /// Platform mass \[kg\], ≥ 0.
     pub mass: f64,
@@ -96,6 +98,11 @@ pub struct StaticsParams {
     pub t_min: f64,
     /// Highest admissible tension \[N\], ≥ `t_min`; may be `f64::INFINITY`.
     pub t_max: f64,
+    /// Per-cable lowest tensions \[N\], in cable order: empty (every cable has `t_min`) or
+    /// one entry per cable, `None` for a cable with `t_min`.
+    pub cable_t_min: Vec<Option<f64>>,
+    /// Per-cable highest tensions \[N\], as `cable_t_min` (`None`: `t_max`).
+    pub cable_t_max: Vec<Option<f64>>,
 }
 
 impl StaticsParams {
@@ -108,7 +115,42 @@ impl StaticsParams {
             external: Vector6::zeros(),
             t_min,
             t_max,
+            cable_t_min: Vec::new(),
+            cable_t_max: Vec::new(),
         }
+    }
+
+    /// The limits of each of `m` cables, `(lo, hi)`: its own where given, else the common
+    /// pair. Checked: one entry per cable (or none), each `lo` finite, `hi ≥ lo` (`hi` may
+    /// be infinite).
+    pub fn cable_limits(&self, m: usize) -> Result<(Vec<f64>, Vec<f64>)> {
+        let bad = |s: String| Err(StaticsError::InvalidParameter(s));
+        for (name, v) in [("t_min", &self.cable_t_min), ("t_max", &self.cable_t_max)] {
+            if !v.is_empty() && v.len() != m {
+                return bad(format!(
+                    "{} per-cable {name} values given for {m} cables",
+                    v.len()
+                ));
+            }
+        }
+        let pick = |v: &[Option<f64>], i: usize, common: f64| {
+            v.get(i).copied().flatten().unwrap_or(common)
+        };
+        let lo: Vec<f64> = (0..m)
+            .map(|i| pick(&self.cable_t_min, i, self.t_min))
+            .collect();
+        let hi: Vec<f64> = (0..m)
+            .map(|i| pick(&self.cable_t_max, i, self.t_max))
+            .collect();
+        for (i, (l, h)) in lo.iter().zip(&hi).enumerate() {
+            if !l.is_finite() || h.is_nan() || h < l {
+                return bad(format!(
+                    "tension limits [{l}, {h}] of cable {}: t_min must be finite and t_max >= t_min",
+                    i + 1
+                ));
+            }
+        }
+        Ok((lo, hi))
     }
 
     fn check(&self) -> Result<()> {
@@ -217,22 +259,29 @@ pub fn applied_wrench<const M: usize, const N: usize>(
 }
 
 /// Solve `min ½ tᵀ P t` (P = I for the QP, 0 for the LP) s.t. `W t = b`, `lo ≤ t ≤ hi`
-/// (`hi = ∞` drops the upper rows). `Ok(None)` when infeasible.
+/// per cable (an infinite `hi_j` has no upper row). `Ok(None)` when infeasible.
 fn tension_program(
     w: &DMatrix<f64>,
     b: &DVector<f64>,
-    lo: f64,
-    hi: f64,
+    lo: &[f64],
+    hi: &[f64],
     quadratic: bool,
 ) -> Result<Option<Vec<f64>>> {
     let (n, m) = w.shape();
-    let upper = hi.is_finite();
-    let rows = n + m + if upper { m } else { 0 };
-    // Constraint matrix, column by column: [W; −I; I].
+    // The row of each finite upper limit, after the n equalities and m lower limits.
+    let mut upper = vec![None; m];
+    let mut rows = n + m;
+    for (u, h) in upper.iter_mut().zip(hi) {
+        if h.is_finite() {
+            *u = Some(rows);
+            rows += 1;
+        }
+    }
+    // Constraint matrix, column by column: [W; −I; I (finite upper limits only)].
     let mut colptr = Vec::with_capacity(m + 1);
     let mut rowval = Vec::new();
     let mut nzval = Vec::new();
-    for j in 0..m {
+    for (j, u) in upper.iter().enumerate() {
         colptr.push(rowval.len());
         for i in 0..n {
             rowval.push(i);
@@ -240,18 +289,16 @@ fn tension_program(
         }
         rowval.push(n + j);
         nzval.push(-1.0);
-        if upper {
-            rowval.push(n + m + j);
+        if let Some(r) = u {
+            rowval.push(*r);
             nzval.push(1.0);
         }
     }
     colptr.push(rowval.len());
     let a = CscMatrix::new(rows, m, colptr, rowval, nzval);
     let mut rhs: Vec<f64> = b.iter().copied().collect();
-    rhs.extend(std::iter::repeat_n(-lo, m));
-    if upper {
-        rhs.extend(std::iter::repeat_n(hi, m));
-    }
+    rhs.extend(lo.iter().map(|l| -l));
+    rhs.extend(hi.iter().copied().filter(|h| h.is_finite()));
     let p = if quadratic {
         CscMatrix::identity(m)
     } else {
@@ -274,7 +321,7 @@ fn tension_program(
 }
 
 /// Why `W t = b`, `lo ≤ t ≤ hi` is infeasible.
-fn diagnose(w: &DMatrix<f64>, b: &DVector<f64>, lo: f64) -> Result<Infeasibility> {
+fn diagnose(w: &DMatrix<f64>, b: &DVector<f64>, lo: &[f64]) -> Result<Infeasibility> {
     let svd = w.clone().svd(true, true);
     let smax = svd.singular_values.iter().copied().fold(0.0, f64::max);
     let residual = match svd.solve(b, 1e-12 * smax.max(f64::MIN_POSITIVE)) {
@@ -284,21 +331,23 @@ fn diagnose(w: &DMatrix<f64>, b: &DVector<f64>, lo: f64) -> Result<Infeasibility
     if residual > 1e-9 * b.norm().max(1e-12) {
         return Ok(Infeasibility::WrenchNotInSpan { residual });
     }
-    Ok(match tension_program(w, b, lo, f64::INFINITY, false)? {
+    let open = vec![f64::INFINITY; lo.len()];
+    Ok(match tension_program(w, b, lo, &open, false)? {
         None => Infeasibility::BelowMinimum,
         Some(_) => Infeasibility::AboveMaximum,
     })
 }
 
-/// Whether tensions within `[t_min, t_max]` hold the platform at `pose` (an LP).
+/// Whether tensions within each cable's `[t_min, t_max]` hold the platform at `pose` (an LP).
 pub fn is_feasible<const M: usize, const N: usize>(
     robot: &Robot<f64, M, N>,
     pose: &Pose<f64>,
     params: &StaticsParams,
 ) -> Result<bool> {
+    let (lo, hi) = params.cable_limits(M)?;
     let w = structure_matrix(robot, pose)?;
     let b = -applied_wrench(robot, pose, params)?;
-    Ok(tension_program(&w, &b, params.t_min, params.t_max, false)?.is_some())
+    Ok(tension_program(&w, &b, &lo, &hi, false)?.is_some())
 }
 
 /// The minimum-2-norm admissible tensions at `pose` (a QP), one per cable \[N\].
@@ -308,17 +357,18 @@ pub fn tensions<const M: usize, const N: usize>(
     pose: &Pose<f64>,
     params: &StaticsParams,
 ) -> Result<Vec<f64>> {
+    let (lo, hi) = params.cable_limits(M)?;
     let w = structure_matrix(robot, pose)?;
     let b = -applied_wrench(robot, pose, params)?;
-    match tension_program(&w, &b, params.t_min, params.t_max, true)? {
-        Some(t) => Ok(polish(&w, &b, t, params.t_min, params.t_max)),
-        None => Err(StaticsError::Infeasible(diagnose(&w, &b, params.t_min)?)),
+    match tension_program(&w, &b, &lo, &hi, true)? {
+        Some(t) => Ok(polish(&w, &b, t, &lo, &hi)),
+        None => Err(StaticsError::Infeasible(diagnose(&w, &b, &lo)?)),
     }
 }
 
 /// Remove the interior-point solver's equality residual by the least-norm correction
 /// `t ← t + W⁺ (b − W t)` when the corrected tensions still respect the limits.
-fn polish(w: &DMatrix<f64>, b: &DVector<f64>, t: Vec<f64>, lo: f64, hi: f64) -> Vec<f64> {
+fn polish(w: &DMatrix<f64>, b: &DVector<f64>, t: Vec<f64>, lo: &[f64], hi: &[f64]) -> Vec<f64> {
     let tv = DVector::from_vec(t.clone());
     let r = b - w * &tv;
     let svd = w.clone().svd(true, true);
@@ -327,11 +377,21 @@ fn polish(w: &DMatrix<f64>, b: &DVector<f64>, t: Vec<f64>, lo: f64, hi: f64) -> 
         return t;
     };
     let c = tv + dt;
-    let slack = 1e-12 * (lo.abs().max(if hi.is_finite() { hi.abs() } else { 0.0 })).max(1.0);
-    if c.iter()
-        .all(|v| v.is_finite() && *v >= lo - slack && *v <= hi + slack)
-    {
-        c.iter().map(|v| v.clamp(lo, hi)).collect()
+    let slack = |l: f64, h: f64| {
+        1e-12
+            * l.abs()
+                .max(if h.is_finite() { h.abs() } else { 0.0 })
+                .max(1.0)
+    };
+    let within = c
+        .iter()
+        .zip(lo.iter().zip(hi))
+        .all(|(v, (&l, &h))| v.is_finite() && *v >= l - slack(l, h) && *v <= h + slack(l, h));
+    if within {
+        c.iter()
+            .zip(lo.iter().zip(hi))
+            .map(|(v, (&l, &h))| v.clamp(l, h))
+            .collect()
     } else {
         t
     }

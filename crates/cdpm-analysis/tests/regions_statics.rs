@@ -163,3 +163,81 @@ fn sweeps_and_bad_parameters() {
         Err(StaticsError::Core(_))
     ));
 }
+
+/// Per-cable limits: a cable whose own `t_max` is below the tension the pose needs makes a
+/// pose infeasible that the common pair allows (the two-cable tensions are unique: the
+/// closed form decides), and a redundant robot's tensions keep each cable's own limits.
+#[test]
+fn per_cable_limits_are_each_cables_own() {
+    let anchors = [[0.0, 0.0], [1.0, 0.0]];
+    let robot = Robot::<f64, 2, 2>::planar_point(anchors).unwrap();
+    let common = StaticsParams::new(0.115, 0.0, 100.0);
+    let pose = at(0.3, -0.3);
+    let (t1, t2) = two_cable_tensions(anchors, [0.3, -0.3], 0.115 * STANDARD_GRAVITY).unwrap();
+    assert!(is_feasible(&robot, &pose, &common).unwrap());
+    let mut low = common.clone();
+    low.cable_t_max = vec![Some(0.99 * t1), None];
+    assert!(!is_feasible(&robot, &pose, &low).unwrap());
+    assert_eq!(
+        tensions(&robot, &pose, &low).unwrap_err(),
+        StaticsError::Infeasible(Infeasibility::AboveMaximum)
+    );
+    // The same limit on the other cable, which pulls less: still feasible.
+    assert!(t2 < 0.99 * t1);
+    low.cable_t_max = vec![None, Some(0.99 * t1)];
+    let t = tensions(&robot, &pose, &low).unwrap();
+    assert!((t[0] - t1).abs() < 1e-6 && (t[1] - t2).abs() < 1e-6);
+    // A per-cable minimum above what the load gives that cable.
+    let mut pre = common.clone();
+    pre.cable_t_min = vec![None, Some(1.01 * t2)];
+    assert_eq!(
+        tensions(&robot, &pose, &pre).unwrap_err(),
+        StaticsError::Infeasible(Infeasibility::BelowMinimum)
+    );
+    // Bad per-cable limits are typed errors naming the cable or the count.
+    let mut bad = common.clone();
+    bad.cable_t_max = vec![Some(-1.0), None];
+    let e = tensions(&robot, &pose, &bad).unwrap_err();
+    assert!(e.to_string().contains("cable 1"), "{e}");
+    bad.cable_t_max = vec![Some(1.0)];
+    assert!(matches!(
+        is_feasible(&robot, &pose, &bad),
+        Err(StaticsError::InvalidParameter(_))
+    ));
+
+    let robot = Robot::<f64, 4, 3>::planar_rigid(
+        [[0.0, 0.0], [2.0, 0.0], [2.0, -2.0], [0.0, -2.0]],
+        [[-0.1, 0.05], [0.1, 0.05], [0.1, -0.05], [-0.1, -0.05]],
+    )
+    .unwrap();
+    let pose = Pose::from_position(Vector3::new(1.0, -0.9, 0.0));
+    let mut params = StaticsParams::new(2.0, 1.0, 1000.0);
+    let free = tensions(&robot, &pose, &params).unwrap();
+    // The lower cables hang at the common minimum (1 N): with one internal force, capping
+    // cable 1 below its free tension cannot be balanced, and pretensioning cable 3 raises
+    // every tension within its own limits.
+    assert!(
+        (free[2] - 1.0).abs() < 1e-6 && (free[3] - 1.0).abs() < 1e-6,
+        "{free:?}"
+    );
+    params.cable_t_max = vec![Some(free[0] - 0.5), None, None, None];
+    assert!(!is_feasible(&robot, &pose, &params).unwrap());
+    params.cable_t_max = vec![Some(free[0] + 5.0), None, None, None];
+    params.cable_t_min = vec![None, None, Some(free[2] + 2.0), None];
+    let t = tensions(&robot, &pose, &params).unwrap();
+    let w = structure_matrix(&robot, &pose).unwrap();
+    let wg = applied_wrench(&robot, &pose, &params).unwrap();
+    let r = &w * DVector::from_column_slice(&t) + &wg;
+    assert!(r.norm() < 1e-6, "residual {r}");
+    let (lo, hi) = params.cable_limits(4).unwrap();
+    for i in 0..4 {
+        assert!(
+            t[i] >= lo[i] - 1e-9 && t[i] <= hi[i] + 1e-9,
+            "{t:?} vs {lo:?} {hi:?}"
+        );
+    }
+    assert!(
+        (t[2] - lo[2]).abs() < 1e-6 && t[0] > free[0] + 1e-3,
+        "{t:?}"
+    );
+}

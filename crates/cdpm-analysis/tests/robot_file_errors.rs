@@ -99,8 +99,10 @@ fn cable_counts_name_a_cable_header() {
 #[test]
 fn bad_cable_values_name_their_line() {
     let frame = "frame = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 2.0]]";
-    let cases: [(usize, &str, &str, &str); 5] = [
+    let cases: [(usize, &str, &str, &str); 7] = [
         (2, frame, "cable[2].frame", "not a rotation"),
+        (1, "t_min = nan", "cable[1].t_min", "finite"),
+        (7, "t_min = 5.0\nt_max = 2.0", "cable[7].t_max", ">= t_min"),
         (3, "anchor = [1e308, 0.0, 3.0]", "cable[3].anchor", "metres"),
         (4, "sigma_theta = 1e300", "cable[4].sigma_theta", "between"),
         (5, "pulley_radius = -0.01", "cable[5].pulley_radius", ">= 0"),
@@ -125,7 +127,8 @@ fn bad_cable_values_name_their_line() {
             },
             8,
         );
-        assert_rejected(&text, line_of(&text, line), field, needle);
+        let last = line.lines().last().unwrap_or(line);
+        assert_rejected(&text, line_of(&text, last), field, needle);
     }
 }
 

@@ -133,13 +133,17 @@ impl Robot {
     pub(crate) fn statics_params(
         &self,
         mass: f64,
-        t_min: f64,
-        t_max: f64,
+        t_min: TensionLimit,
+        t_max: TensionLimit,
         com: Option<&Bound<'_, PyAny>>,
         external: Option<&Bound<'_, PyAny>>,
         gravity: f64,
     ) -> PyResult<StaticsParams> {
-        let mut p = StaticsParams::new(mass, t_min, t_max);
+        let (lo, cable_lo) = t_min.split(0.0);
+        let (hi, cable_hi) = t_max.split(f64::INFINITY);
+        let mut p = StaticsParams::new(mass, lo, hi);
+        p.cable_t_min = cable_lo;
+        p.cable_t_max = cable_hi;
         p.gravity = gravity;
         if let Some(c) = com {
             let v = vector(c, "com", &[2, 3], "centre of mass in the platform frame")?;
@@ -188,6 +192,24 @@ impl Robot {
         Ok(py
             .detach(|| self.inner.is_feasible(&x, &params))
             .map_err(|e| Error::statics(e, "pose"))?)
+    }
+}
+
+/// A tension limit argument: one value for every cable, or one per cable (cable order).
+#[derive(Debug, Clone, FromPyObject)]
+pub(crate) enum TensionLimit {
+    One(f64),
+    PerCable(Vec<f64>),
+}
+
+impl TensionLimit {
+    /// The common limit (`default` when per cable) and the per-cable ones (none when common):
+    /// the parts of [`StaticsParams`]. A per-cable list overrides the robot file's limits.
+    fn split(self, default: f64) -> (f64, Vec<Option<f64>>) {
+        match self {
+            TensionLimit::One(v) => (v, Vec::new()),
+            TensionLimit::PerCable(v) => (default, v.into_iter().map(Some).collect()),
+        }
     }
 }
 

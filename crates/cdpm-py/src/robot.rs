@@ -9,6 +9,7 @@ use cdpm_core::{DEFAULT_SIGMA_ANGLE, DEFAULT_SIGMA_LENGTH};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
+use crate::analysis::TensionLimit;
 use crate::arrays::{F64Array, batch, batch_shape, fmt_shape, read, require_finite, to_numpy};
 use crate::describe::{json, parse_method};
 use crate::errors::Error;
@@ -650,16 +651,18 @@ impl Robot {
     /// Minimum-2-norm cable tensions (m,) [N] within `[t_min, t_max]` holding the platform of
     /// `mass` [kg] at `pose` against gravity (−Y planar, −Z spatial) and an `external`
     /// wrench in F (`[f; m]`, or the model's components). `com`: centre of mass in the
-    /// platform frame. An infeasible pose raises `InfeasiblePoseError` (see its `reason`).
-    #[pyo3(signature = (pose, mass, t_min=0.0, t_max=f64::INFINITY, com=None, external=None, gravity=STANDARD_GRAVITY))]
+    /// platform frame. `t_min`, `t_max`: one value for every cable, or one per cable; a
+    /// cable with `t_min` / `t_max` in the robot file has those unless given per cable here.
+    /// An infeasible pose raises `InfeasiblePoseError` (see its `reason`).
+    #[pyo3(signature = (pose, mass, t_min=TensionLimit::One(0.0), t_max=TensionLimit::One(f64::INFINITY), com=None, external=None, gravity=STANDARD_GRAVITY))]
     #[allow(clippy::too_many_arguments)]
     fn tensions<'py>(
         &self,
         py: Python<'py>,
         pose: &Bound<'py, PyAny>,
         mass: f64,
-        t_min: f64,
-        t_max: f64,
+        t_min: TensionLimit,
+        t_max: TensionLimit,
         com: Option<&Bound<'py, PyAny>>,
         external: Option<&Bound<'py, PyAny>>,
         gravity: f64,
@@ -669,15 +672,15 @@ impl Robot {
     }
 
     /// Whether tensions within `[t_min, t_max]` hold the platform at `pose` (see `tensions`).
-    #[pyo3(signature = (pose, mass, t_min=0.0, t_max=f64::INFINITY, com=None, external=None, gravity=STANDARD_GRAVITY))]
+    #[pyo3(signature = (pose, mass, t_min=TensionLimit::One(0.0), t_max=TensionLimit::One(f64::INFINITY), com=None, external=None, gravity=STANDARD_GRAVITY))]
     #[allow(clippy::too_many_arguments)]
     fn is_feasible(
         &self,
         py: Python<'_>,
         pose: &Bound<'_, PyAny>,
         mass: f64,
-        t_min: f64,
-        t_max: f64,
+        t_min: TensionLimit,
+        t_max: TensionLimit,
         com: Option<&Bound<'_, PyAny>>,
         external: Option<&Bound<'_, PyAny>>,
         gravity: f64,

@@ -275,6 +275,20 @@ impl RobotDescription {
                 format!("must be finite and >= 0, got {r}"),
             ));
         }
+        if let Some(v) = c.t_min
+            && !v.is_finite()
+        {
+            return Err(self.invalid(at, Some("t_min"), format!("must be finite, got {v}")));
+        }
+        if let Some(v) = c.t_max
+            && (v.is_nan() || c.t_min.is_some_and(|lo| v < lo))
+        {
+            return Err(self.invalid(
+                at,
+                Some("t_max"),
+                format!("must be >= t_min (and not NaN), got {v}"),
+            ));
+        }
         for (key, v) in [
             ("length_offset", c.length_offset),
             ("theta_offset", c.theta_offset),
