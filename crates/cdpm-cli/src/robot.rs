@@ -107,8 +107,8 @@ mod tests {
             assert_eq!(robot.description().cable_sensors(i), core.sensors()[i]);
         }
         let att = robot.measure_platform(&x).unwrap().attitude.unwrap();
-        for k in 0..3 {
-            assert!((att[k] - want.attitude[k]).abs() < 1e-12, "attitude {k}");
+        for (k, (a, w)) in att.iter().zip(&want.attitude).enumerate() {
+            assert!((a - w).abs() < 1e-12, "attitude {k}");
         }
         assert_eq!(robot.description().imu_topic(), Some("/imu/data"));
     }
