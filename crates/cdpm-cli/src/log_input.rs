@@ -44,7 +44,8 @@ pub struct InputCounts {
     pub paired_messages: u64,
     /// Measurement topics asked for but absent from the log.
     pub missing_topics: Vec<String>,
-    /// Channels on the measurement topics that are neither JointState/cdr nor JSON.
+    /// Channels on the measurement topics that are neither JointState/cdr nor JSON, and on
+    /// the Imu topic that are not `sensor_msgs/msg/Imu` (cdr).
     pub unusable_channels: Vec<String>,
     /// Measurement topics found by their schema (JointState, `cdpm.CableSample`) because
     /// none of the configured ones is in the log.
