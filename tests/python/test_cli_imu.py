@@ -228,3 +228,35 @@ def test_official_imu_messages_with_a_mount_and_without_orientations(run_cdpm, r
     assert rms(even) < SIGMA_ATTITUDE, math.degrees(rms(even))
     # Without the reading, lengths and swivel angles alone: ~1.6° (docs/real-robots.md).
     assert rms(odd) > 2 * rms(even), (math.degrees(rms(odd)), math.degrees(rms(even)))
+
+
+def test_read_log_gives_the_paired_imu_orientations(run_cdpm, tmp_path):
+    """`cdpm.read_log`'s `attitude`: each sample's Imu reading (the rotation of the message
+    with the sample's stamp, by the official reader), NaN where the message was lost; fed to
+    `Robot.estimate`, the orientation is as good as with `cdpm fuse`."""
+    import cdpm
+
+    log = simulate(run_cdpm, "builtin:four_cable_pulleys", tmp_path / "s.mcap", 600, *CLEAN)
+    by_topic = read_all(log)
+    imu = {stamp_ns(m): rotation(m.orientation) for *_, m in by_topic["/imu/data"]}
+    truth = truth_of(by_topic)
+    d = cdpm.read_log(log, "builtin:four_cable_pulleys")
+    att = d["attitude"]
+    n = len(d["times_ns"])
+    assert att.shape == (n, 3)
+    missing = 0
+    for t, a in zip(d["times_ns"], att):
+        if int(t) in imu:
+            assert (imu[int(t)].inv() * Rotation.from_rotvec(a)).magnitude() < 1e-12
+        else:
+            assert np.isnan(a).all()
+            missing += 1
+    assert missing == n - d["counts"]["imu"]["samples_with_attitude"] <= 3
+    robot = cdpm.Robot.from_toml(REPO / "crates/cdpm-cli/robots/four_cable_pulleys.toml")
+    x0 = np.array([0.0, 0.0, 0.9, 0.0, 0.0, 0.0])
+    est = robot.estimate(d["lengths"], d["angles"], attitude=att, x0=x0, on_error="nan")
+    ok = est.converged
+    assert ok.sum() >= n - 6
+    err = [(truth[int(t)].inv() * Rotation.from_rotvec(p[3:])).magnitude()
+           for t, p in zip(d["times_ns"][ok], est.poses[ok])]
+    assert rms(err) < 1.1 * math.sqrt(3) * SIGMA_ATTITUDE, math.degrees(rms(err))

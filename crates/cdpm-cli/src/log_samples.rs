@@ -54,6 +54,10 @@ pub struct LogSamples {
     /// `samples × cables × 3`: length \[m\], θ, φ \[rad\] of each cable as logged (sensor
     /// offsets not removed); NaN where the sample has no value.
     pub values: Vec<f64>,
+    /// `samples × 3`: the attitude reading (rotation vector \[rad\]) of the Imu message paired
+    /// with each sample (the nearest within the pairing tolerance); NaN where none is or the
+    /// robot reads no Imu.
+    pub attitude: Vec<f64>,
     /// `samples × 3`: the ground-truth position matched to each sample (the nearest in time
     /// within the pairing tolerance, as `fuse` matches it); NaN where none is.
     pub truth: Vec<f64>,
@@ -135,6 +139,7 @@ pub fn read_samples(
         counts: input.counts,
         cables: m,
         times_ns: samples.iter().map(|p| p.t).collect(),
+        attitude: samples.iter().flat_map(|p| p.attitude).collect(),
         values: samples.into_iter().flat_map(|p| p.values).collect(),
         truth: matched,
         truth_times_ns: truth_read.iter().map(|s| s.0).collect(),
