@@ -99,8 +99,10 @@ fn cable_counts_name_a_cable_header() {
 #[test]
 fn bad_cable_values_name_their_line() {
     let frame = "frame = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 2.0]]";
-    let cases: [(usize, &str, &str, &str); 5] = [
+    let cases: [(usize, &str, &str, &str); 7] = [
         (2, frame, "cable[2].frame", "not a rotation"),
+        (1, "t_min = nan", "cable[1].t_min", "finite"),
+        (7, "t_min = 5.0\nt_max = 2.0", "cable[7].t_max", ">= t_min"),
         (3, "anchor = [1e308, 0.0, 3.0]", "cable[3].anchor", "metres"),
         (4, "sigma_theta = 1e300", "cable[4].sigma_theta", "between"),
         (5, "pulley_radius = -0.01", "cable[5].pulley_radius", ">= 0"),
@@ -125,7 +127,8 @@ fn bad_cable_values_name_their_line() {
             },
             8,
         );
-        assert_rejected(&text, line_of(&text, line), field, needle);
+        let last = line.lines().last().unwrap_or(line);
+        assert_rejected(&text, line_of(&text, last), field, needle);
     }
 }
 
@@ -230,4 +233,20 @@ fn geometry_degenerate_for_some_estimators_is_a_warning_naming_them() {
         "{w:?}"
     );
     assert!(!w.iter().any(|w| w.contains("fusion")), "{w:?}");
+}
+
+#[test]
+fn an_imu_topic_needs_a_spatial_rigid_body_and_a_name() {
+    let planar = "model = \"planar_point\"\n\n[[cable]]\nanchor = [0.0, 0.0]\n\n[[cable]]\nanchor = [1.0, 0.0]\n\n[log]\nimu = \"/imu\"\n";
+    assert_rejected(planar, 10, "log.imu", "spatial_rigid");
+    let empty = format!("{}\n[log]\nimu = \" \"\n", robot_text("", plain, 8));
+    assert_rejected(
+        &empty,
+        line_of(&empty, "imu = \" \""),
+        "log.imu",
+        "must not be empty",
+    );
+    let ok = format!("{}\n[log]\nimu = \"/imu/data\"\n", robot_text("", plain, 8));
+    let d = RobotDescription::from_toml_str(&ok, "ok.toml").unwrap();
+    assert_eq!(d.imu_topic(), Some("/imu/data"));
 }
