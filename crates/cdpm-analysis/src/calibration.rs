@@ -38,6 +38,7 @@
 //! the residual variance `σ̂² = cost / (residuals − unknowns)`.
 
 mod fit;
+pub mod reference;
 
 use faer::{Mat, Side};
 use nalgebra::{Matrix3, RowSVector, SMatrix, SVector, UnitQuaternion, Vector3, Vector6};
@@ -268,6 +269,9 @@ pub enum CalibrationError {
     Unobservable(Vec<String>),
     #[error("calibration: numerical failure: {0}")]
     Numerical(String),
+    /// The reference poses or their times cannot be used (reference calibration).
+    #[error("calibration: reference: {0}")]
+    Reference(String),
 }
 
 const AXES: [&str; 3] = ["x", "y", "z"];
@@ -743,7 +747,15 @@ impl Analysis {
     }
 
     fn directions(&self, layout: &Layout) -> Vec<UnobservableDirection> {
-        let p = layout.len();
+        self.directions_named(layout.len(), &|a| layout.name(a))
+    }
+
+    /// The unobservable directions of `p` parameters named by `name`.
+    fn directions_named(
+        &self,
+        p: usize,
+        name: &dyn Fn(usize) -> String,
+    ) -> Vec<UnobservableDirection> {
         let lmax = self.values.first().copied().unwrap_or(0.0);
         (self.rank..p)
             .map(|k| {
@@ -753,7 +765,7 @@ impl Analysis {
                     .iter()
                     .enumerate()
                     .filter(|(_, v)| v.abs() >= 0.2 * big)
-                    .map(|(a, &v)| (layout.name(a), v))
+                    .map(|(a, &v)| (name(a), v))
                     .collect();
                 comps.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
                 let terms: Vec<String> = comps

@@ -266,7 +266,8 @@ impl Error {
             CalibrationError::Robot(r) => Self::from(r),
             CalibrationError::Shape(s) => Self::from(s),
             e @ (CalibrationError::InvalidOption { .. }
-            | CalibrationError::NothingToEstimate(_)) => Self::value(e.to_string()),
+            | CalibrationError::NothingToEstimate(_)
+            | CalibrationError::Reference(_)) => Self::value(e.to_string()),
             e @ (CalibrationError::TooFewReadings { .. }
             | CalibrationError::Unobservable(_)
             | CalibrationError::Numerical(_)) => Self::new(Kind::Solve, e.to_string()),
