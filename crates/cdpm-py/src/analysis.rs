@@ -1,6 +1,7 @@
 //! Error regions, statics, workspace maps and self-calibration: argument conversion around
 //! `cdpm_analysis::{regions, statics, calibration}` (through `DynRobot`). No algorithm here.
 
+use cdpm_analysis::calibration::reference::ReferenceOptions;
 use cdpm_analysis::calibration::{
     self, Calibration, CalibrationOptions, LogData, Loss, OnUnobservable,
 };
@@ -355,9 +356,12 @@ fn report_dict<'py>(py: Python<'py>, c: &Calibration, dof: usize) -> PyResult<Bo
 /// Self-calibration from a log of raw readings (NaN = missing): sensor offsets and
 /// optionally anchors, anchor-frame rotations and a length scale, estimated together with
 /// every pose. Returns `(calibrated_robot, report)`; the calibrated robot removes the
-/// estimated sensor model from readings in `estimate`.
+/// estimated sensor model from readings in `estimate`. With `reference=` (poses of a
+/// marker, `(R, 7)` `x y z qx qy qz qw`, at `reference_times`), calibration against the
+/// reference instead: offsets, attitude mount, reference frame, marker pose and clock
+/// offset, fitted on the first `fit_fraction` of the samples by `times`.
 #[pyfunction]
-#[pyo3(signature = (robot, lengths=None, angles=None, *, length_offsets=true, angle_offsets=true, anchors=false, anchor_frames=false, length_scale=false, loss="huber", loss_threshold=3.0, max_iterations=50, cost_tolerance=1e-10, rank_tolerance=1e-5, on_unobservable="fix", x0=None))]
+#[pyo3(signature = (robot, lengths=None, angles=None, *, length_offsets=true, angle_offsets=true, anchors=false, anchor_frames=false, length_scale=false, loss="huber", loss_threshold=3.0, max_iterations=50, cost_tolerance=1e-10, rank_tolerance=None, on_unobservable=None, x0=None, reference=None, reference_times=None, times=None, attitude=None, attitude_mount=true, marker_orientation=true, marker_position=true, clock_offset=true, fit_fraction=0.7, max_clock_offset=0.2, max_reference_gap=0.1))]
 #[allow(clippy::too_many_arguments)]
 pub fn calibrate<'py>(
     py: Python<'py>,
@@ -373,11 +377,76 @@ pub fn calibrate<'py>(
     loss_threshold: f64,
     max_iterations: usize,
     cost_tolerance: f64,
-    rank_tolerance: f64,
-    on_unobservable: &str,
+    rank_tolerance: Option<f64>,
+    on_unobservable: Option<&str>,
     x0: Option<&Bound<'py, PyAny>>,
+    reference: Option<&Bound<'py, PyAny>>,
+    reference_times: Option<&Bound<'py, PyAny>>,
+    times: Option<&Bound<'py, PyAny>>,
+    attitude: Option<&Bound<'py, PyAny>>,
+    attitude_mount: bool,
+    marker_orientation: bool,
+    marker_position: bool,
+    clock_offset: bool,
+    fit_fraction: f64,
+    max_clock_offset: f64,
+    max_reference_gap: f64,
 ) -> PyResult<(Robot, Bound<'py, PyDict>)> {
     let samples = robot.samples(lengths, angles)?;
+    if let Some(reference) = reference.filter(|r| !r.is_none()) {
+        let self_only = [
+            ("anchors", anchors),
+            ("anchor_frames", anchor_frames),
+            ("length_scale", length_scale),
+            ("x0", x0.is_some_and(|x| !x.is_none())),
+            ("loss", loss != "huber" || loss_threshold != 3.0),
+        ];
+        if let Some((name, _)) = self_only.iter().find(|(_, set)| *set) {
+            return Err(Error::value(format!(
+                "{name}: a self-calibration option; the reference calibration (reference=) estimates offsets, mount, frame, marker and clock offset by plain least squares"
+            ))
+            .into());
+        }
+        let defaults = ReferenceOptions::default();
+        let options = ReferenceOptions {
+            length_offsets,
+            angle_offsets,
+            attitude_mount,
+            marker_orientation,
+            marker_position,
+            clock_offset,
+            fit_fraction,
+            max_clock_offset,
+            max_reference_gap,
+            max_iterations,
+            cost_tolerance,
+            rank_tolerance: rank_tolerance.unwrap_or(defaults.rank_tolerance),
+            on_unobservable: crate::reference::on_unobservable(
+                on_unobservable,
+                OnUnobservable::Error,
+            )?,
+        };
+        let args = crate::reference::ReferenceArgs {
+            reference,
+            reference_times,
+            times,
+            attitude,
+            options,
+        };
+        return crate::reference::calibrate(py, robot, samples, args);
+    }
+    for (name, given) in [
+        ("reference_times", reference_times),
+        ("times", times),
+        ("attitude", attitude),
+    ] {
+        if given.is_some_and(|g| !g.is_none()) {
+            return Err(Error::value(format!(
+                "{name}: only used with reference= (calibration against reference poses)"
+            ))
+            .into());
+        }
+    }
     let dof = robot.inner.dof();
     let x0 = match x0 {
         Some(o) => Some(vector(o, "x0", &[dof], "start pose of the first sample")?),
@@ -392,17 +461,8 @@ pub fn calibrate<'py>(
         loss: loss_of(loss, loss_threshold)?,
         max_iterations,
         cost_tolerance,
-        rank_tolerance,
-        on_unobservable: match on_unobservable {
-            "fix" => OnUnobservable::Fix,
-            "raise" | "error" => OnUnobservable::Error,
-            other => {
-                return Err(Error::value(format!(
-                    "on_unobservable: expected 'fix' or 'raise', got {other:?}"
-                ))
-                .into());
-            }
-        },
+        rank_tolerance: rank_tolerance.unwrap_or(CalibrationOptions::default().rank_tolerance),
+        on_unobservable: crate::reference::on_unobservable(on_unobservable, OnUnobservable::Fix)?,
         x0,
     };
     let desc: &RobotDescription = robot.inner.description();

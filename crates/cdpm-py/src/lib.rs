@@ -8,6 +8,7 @@ mod describe;
 mod errors;
 mod estimate;
 mod logs;
+mod reference;
 mod robot;
 mod tracking;
 

@@ -330,11 +330,32 @@ def calibrate(
     loss_threshold: float = 3.0,
     max_iterations: int = 50,
     cost_tolerance: float = 1e-10,
-    rank_tolerance: float = 1e-05,
-    on_unobservable: Literal["fix", "raise"] = "fix",
+    rank_tolerance: Optional[float] = None,
+    on_unobservable: Optional[Literal["fix", "raise"]] = None,
     x0: Optional[_ArrayLike] = None,
+    reference: Optional[_ArrayLike] = None,
+    reference_times: Optional[_ArrayLike] = None,
+    times: Optional[_ArrayLike] = None,
+    attitude: Optional[_ArrayLike] = None,
+    attitude_mount: bool = True,
+    marker_orientation: bool = True,
+    marker_position: bool = True,
+    clock_offset: bool = True,
+    fit_fraction: float = 0.7,
+    max_clock_offset: float = 0.2,
+    max_reference_gap: float = 0.1,
 ) -> tuple[Robot, dict[str, Any]]:
-    """Self-calibration from raw readings: (calibrated robot, report dict)."""
+    """Self-calibration from raw readings: (calibrated robot, report dict).
+
+    With ``reference`` ((R, 7) marker poses ``x y z qx qy qz qw`` in the reference frame at
+    ``reference_times`` (R,), seconds) and ``times`` (S,) the samples' times: calibration
+    against the reference. Estimates the sensor offsets, the attitude mount (``attitude``
+    (S, 3) readings, robots with an attitude sensor), the reference-to-F transform, the
+    marker's pose on the platform and the clock offset (robot time t is reference time
+    t + τ, |τ| ≤ ``max_clock_offset``); fits the first ``fit_fraction`` of the samples by
+    time and reports residual rms on both parts (``report["fit"]``, ``report["held_out"]``).
+    ``rank_tolerance`` defaults to 1e-5 (self-calibration) or 1e-9 (reference);
+    ``on_unobservable`` to "fix" (self-calibration) or "raise" (reference)."""
 
 def read_log(
     path: _Path,

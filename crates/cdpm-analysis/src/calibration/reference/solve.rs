@@ -429,6 +429,12 @@ pub(super) fn report(
 ) -> Result<ReferenceCalibration, CalibrationError> {
     let p = ctx.slots.len();
     let st = &fit.state;
+    if !fit.converged {
+        return Err(CalibrationError::Numerical(format!(
+            "did not converge in {} iterations (cost {:.6e}, from {:.6e}); raise max_iterations",
+            fit.iterations, fit.eval.cost, fit.initial_cost
+        )));
+    }
     if ctx.slots.contains(&Slot::ClockOffset) && st.tau.abs() >= 0.99 * ctx.opts.max_clock_offset {
         return Err(CalibrationError::Reference(format!(
             "the clock offset reached its bound ({:.4} s of ±{} s): the clocks differ by more, or the reference does not match the log",
