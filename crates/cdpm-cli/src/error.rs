@@ -127,7 +127,8 @@ impl CliError {
                 CalibrationError::Unobservable(_)
                 | CalibrationError::TooFewReadings { .. }
                 | CalibrationError::Shape(_)
-                | CalibrationError::Numerical(_) => EXIT_DATA,
+                | CalibrationError::Numerical(_)
+                | CalibrationError::Reference(_) => EXIT_DATA,
             },
             CliError::Usage(_)
             | CliError::JointPattern(_)

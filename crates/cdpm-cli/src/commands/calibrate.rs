@@ -30,6 +30,13 @@ Estimated by default: the zero offset of every length sensor and angle encoder. 
 symmetries, or directions found numerically) are held at their nominal values and listed \
 with the reason; --strict makes numerically unobservable directions an error instead.
 
+Against a reference: --reference-topic TOPIC reads the marker poses \
+(geometry_msgs/msg/PoseStamped, e.g. motion capture) on TOPIC of the same MCAP log and \
+estimates the sensor offsets, the rigid transform from the reference frame to F, the \
+marker's pose on the platform and the clock offset (|τ| ≤ --max-clock-offset-ms), fitted on \
+the first --fit-fraction of the samples and reported with the residuals of the rest. \
+Unobservable parameters (the clock offset of a platform at rest, …) are an error.
+
 Output: the calibrated robot file (TOML, written to a temporary file and renamed), with \
 length_offset / theta_offset / phi_offset / length_scale and the new anchors and frames; \
 `cdpm fuse --robot calibrated.toml` applies them. The report goes to stdout, diagnostics to \
@@ -145,6 +152,17 @@ pub struct CalibrateArgs {
     /// directions at their nominal values).
     #[arg(long)]
     pub strict: bool,
+    /// Calibrate against the reference poses (geometry_msgs/msg/PoseStamped of a marker) on
+    /// this topic: sensor offsets, reference frame, marker pose and clock offset.
+    #[arg(long, value_name = "TOPIC")]
+    pub reference_topic: Option<String>,
+    /// With --reference-topic: the share of the samples (the earliest) that is fitted; the
+    /// rest is held out.
+    #[arg(long, value_name = "F", default_value_t = 0.7)]
+    pub fit_fraction: f64,
+    /// With --reference-topic: bound on the clock offset between robot and reference (ms).
+    #[arg(long, value_name = "MS", default_value_t = 200.0)]
+    pub max_clock_offset_ms: f64,
 }
 
 /// The samples taken from a log for calibration.
@@ -155,6 +173,8 @@ pub struct CalibrationData {
     pub samples_read: usize,
     pub samples_in_window: usize,
     pub cables: usize,
+    /// Times of the samples used \[ns\].
+    pub times_ns: Vec<u64>,
     pub lengths: Vec<f64>,
     pub theta: Vec<f64>,
     pub phi: Vec<f64>,
@@ -205,6 +225,7 @@ pub fn read_samples(args: &CalibrateArgs, robot: &DynRobot) -> Result<Calibratio
         samples_read: log.samples(),
         samples_in_window: in_window.len(),
         cables: m,
+        times_ns: Vec::with_capacity(keep.len()),
         lengths: Vec::with_capacity(keep.len() * m),
         theta: Vec::with_capacity(keep.len() * m),
         phi: Vec::with_capacity(keep.len() * m),
@@ -212,6 +233,7 @@ pub fn read_samples(args: &CalibrateArgs, robot: &DynRobot) -> Result<Calibratio
     };
     for &j in &keep {
         let k = in_window[j];
+        d.times_ns.push(log.times_ns[k]);
         let v = &log.values[3 * m * k..3 * m * (k + 1)];
         for i in 0..m {
             d.lengths.push(v[3 * i]);
@@ -444,7 +466,34 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     let started = Instant::now();
     let target = check_paths(args)?;
     let robot = robot::load(&args.robot)?;
+    if let Some(topic) = &args.reference_topic {
+        let (data, cal) = super::calibrate_reference::calibrate(args, &robot, topic)?;
+        notes(&data);
+        crate::outputs::write_atomic(&target, cal.robot.to_toml_string().as_bytes())?;
+        eprintln!(
+            "cdpm calibrate: done in {:.2} s",
+            started.elapsed().as_secs_f64()
+        );
+        return print_stdout(&super::calibrate_reference::report_text(
+            &cal.report,
+            &args.output.display().to_string(),
+        ));
+    }
     let (data, cal) = calibrate(args, &robot)?;
+    notes(&data);
+    crate::outputs::write_atomic(&target, cal.robot.to_toml_string().as_bytes())?;
+    eprintln!(
+        "cdpm calibrate: done in {:.2} s",
+        started.elapsed().as_secs_f64()
+    );
+    print_stdout(&report_text(
+        &cal.report,
+        &args.output.display().to_string(),
+    ))
+}
+
+/// What reading the log found, on stderr.
+fn notes(data: &CalibrationData) {
     let c = &data.counts;
     eprintln!(
         "cdpm calibrate: {} samples read from {} measurement messages ({} messages); {} in the \
@@ -471,15 +520,6 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     for w in &data.warnings {
         eprintln!("  warning: {w}");
     }
-    crate::outputs::write_atomic(&target, cal.robot.to_toml_string().as_bytes())?;
-    eprintln!(
-        "cdpm calibrate: done in {:.2} s",
-        started.elapsed().as_secs_f64()
-    );
-    print_stdout(&report_text(
-        &cal.report,
-        &args.output.display().to_string(),
-    ))
 }
 
 #[cfg(test)]
