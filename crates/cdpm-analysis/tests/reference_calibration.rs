@@ -86,7 +86,7 @@ fn truth() -> Truth {
         mount: rot(1.5 * d, -2.0 * d, 3.0 * d),
         frame: Isometry3::from_parts(
             Translation3::new(1.2, -0.5, 0.3),
-            rot(2.0 * d, -1.0 * d, 35.0 * d),
+            rot(2.0 * d, -d, 35.0 * d),
         ),
         marker: Isometry3::from_parts(
             Translation3::new(0.05, -0.03, 0.1),

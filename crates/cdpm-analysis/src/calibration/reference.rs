@@ -247,6 +247,12 @@ fn check_options(opts: &ReferenceOptions) -> Result<(), CalibrationError> {
             format!("must be finite and ≥ 0, got {}", opts.max_clock_offset),
         );
     }
+    if opts.clock_offset && opts.max_clock_offset == 0.0 {
+        return bad(
+            "max_clock_offset",
+            "must be > 0 when the clock offset is estimated".into(),
+        );
+    }
     if !(opts.max_reference_gap.is_finite() && opts.max_reference_gap > 0.0) {
         return bad(
             "max_reference_gap",
