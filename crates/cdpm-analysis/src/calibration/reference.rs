@@ -30,6 +30,7 @@
 //! rank)`.
 
 mod model;
+mod report;
 mod solve;
 mod start;
 #[cfg(test)]
@@ -230,7 +231,7 @@ pub fn calibrate_reference(
     let ctx = solve::Context::new(&robot, log, &track, opts)?;
     let state0 = start::initial_state(&ctx)?;
     let fit = solve::iterate(&ctx, state0.clone())?;
-    solve::report(&ctx, &state0, fit)
+    report::report(&ctx, &state0, fit)
 }
 
 fn check_options(opts: &ReferenceOptions) -> Result<(), CalibrationError> {
