@@ -84,18 +84,18 @@ fn noise_has_the_solver_sigma() {
 const KNOWN: [(&str, &str, &str); 7] = [
     // 7 in 10 000 samples do not converge; the others are consistent.
     ("paper_planar", "edge", "lengths"),
-    // A short cable and rays meeting at an acute angle: NEES 4 % high (nonlinearity).
+    // A short cable and rays meeting at about 30°: NEES 4 % high (nonlinearity).
     ("paper_planar", "edge", "angles"),
     // At the centre the lengths are even in yaw (every cable on a diagonal): the mirror
     // pose at yaw −0.3 fits as well, and noise picks it in a few samples.
     ("square 4-cable", "centre", "lengths"),
     // A second minimum 0.4 rad away in yaw wins in about 0.2 % of the samples.
     ("square 4-cable", "edge", "lengths"),
-    // The angles fix CoGiRo weakly (orientation σ of several degrees at the paper's σ):
-    // NEES about 10 % high and a few samples do not converge.
+    // The angles fix CoGiRo weakly (σ 6–10° in orientation at the paper's σ): NEES about
+    // 10 % high and a few samples do not converge.
     ("cogiro", "centre", "angles"),
     ("cogiro", "edge", "angles"),
-    // Swivel angles fix the height weakly: NEES 3 % high.
+    // Swivel angles fix the height weakly (σ 15 cm): NEES 3 % high.
     ("four_cable_pulleys + AHRS", "centre", "angles"),
 ];
 
@@ -202,9 +202,9 @@ fn nees_table() {
     let runs = k / 10;
     println!();
     println!(
-        "| model | robot | runs × samples | not tracking | mean NEES (steps ≥ 1) | mean NEES at the last step | 95 % bounds (one step) | consistent at the last step | steps within bounds |"
+        "| model | robot | runs × samples | not tracking | lowest mean NEES, steps 1–9 | mean NEES, steps ≥ 10 | mean NEES, last step | 95 % bounds (one step) | consistent at the last step | steps ≥ 10 within bounds |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for r in filter_rows(runs, 100, SEED + 2000) {
         println!("{}", r.markdown());
     }

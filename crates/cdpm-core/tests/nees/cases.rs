@@ -54,30 +54,36 @@ fn planar(x: f64, y: f64, yaw: f64) -> Pose<f64> {
 /// `(pose name, kind, pose)` for one robot.
 type Poses = [(&'static str, Kind, Pose<f64>)];
 
-fn rows_of<const M: usize, const N: usize>(
-    robot: &Robot<f64, M, N>,
-    name: &'static str,
-    poses: &Poses,
-    methods: &[Method],
+/// The rows of one kind being collected, each with its own noise stream.
+struct Study {
     kind: Kind,
     k: usize,
-    seed: &mut u64,
-    out: &mut Vec<Row>,
-) {
-    for &(pose_name, pose_kind, truth) in poses {
-        if pose_kind != kind {
-            continue;
-        }
-        let case = Case {
-            robot,
-            robot_name: name,
-            pose_name,
-            truth,
-        };
-        for &m in methods {
-            // Every row its own stream: rows do not share noise.
-            *seed += 1;
-            out.push(solver_row(&case, m, k, *seed));
+    seed: u64,
+    out: Vec<Row>,
+}
+
+impl Study {
+    /// Every method at every pose of `poses` of the study's kind.
+    fn rows_of<const M: usize, const N: usize>(
+        &mut self,
+        robot: &Robot<f64, M, N>,
+        name: &'static str,
+        poses: &Poses,
+    ) {
+        for &(pose_name, pose_kind, truth) in poses {
+            if pose_kind != self.kind {
+                continue;
+            }
+            let case = Case {
+                robot,
+                robot_name: name,
+                pose_name,
+                truth,
+            };
+            for m in Method::ALL {
+                self.seed += 1;
+                self.out.push(solver_row(&case, m, self.k, self.seed));
+            }
         }
     }
 }
@@ -85,9 +91,12 @@ fn rows_of<const M: usize, const N: usize>(
 /// Every solver row of one kind, `k` samples each, seeded from `seed`.
 pub fn solver_rows(kind: Kind, k: usize, seed: u64) -> Vec<Row> {
     use Kind::{NearSingular as S, Regular as R};
-    let mut seed = seed;
-    let mut out = vec![];
-    let all = &Method::ALL;
+    let mut study = Study {
+        kind,
+        k,
+        seed,
+        out: vec![],
+    };
     let paper = catalog::paper_planar(1.0).expect("valid robot");
     let poses = [
         ("centre (0.5, −0.6)", R, planar(0.5, -0.6, 0.0)),
@@ -96,16 +105,7 @@ pub fn solver_rows(kind: Kind, k: usize, seed: u64) -> Vec<Row> {
         // lengths and angles barely change with y.
         ("near-singular (0.5, −0.02)", S, planar(0.5, -0.02, 0.0)),
     ];
-    rows_of(
-        &paper,
-        "paper_planar",
-        &poses,
-        all,
-        kind,
-        k,
-        &mut seed,
-        &mut out,
-    );
+    study.rows_of(&paper, "paper_planar", &poses);
 
     let rigid = planar_rigid();
     let poses = [
@@ -118,16 +118,7 @@ pub fn solver_rows(kind: Kind, k: usize, seed: u64) -> Vec<Row> {
             planar(1.0, -1.0, 0.01),
         ),
     ];
-    rows_of(
-        &rigid,
-        "square 4-cable",
-        &poses,
-        all,
-        kind,
-        k,
-        &mut seed,
-        &mut out,
-    );
+    study.rows_of(&rigid, "square 4-cable", &poses);
 
     let point = spatial_point();
     let poses = [
@@ -140,16 +131,7 @@ pub fn solver_rows(kind: Kind, k: usize, seed: u64) -> Vec<Row> {
             at([0.0, 0.0, 1.78], [0.0; 3]),
         ),
     ];
-    rows_of(
-        &point,
-        "4-cable point",
-        &poses,
-        all,
-        kind,
-        k,
-        &mut seed,
-        &mut out,
-    );
+    study.rows_of(&point, "4-cable point", &poses);
 
     let cogiro = catalog::cogiro().expect("valid robot");
     let h = catalog::COGIRO_HOME;
@@ -168,7 +150,7 @@ pub fn solver_rows(kind: Kind, k: usize, seed: u64) -> Vec<Row> {
             at([0.0, 0.0, 4.3], [0.0; 3]),
         ),
     ];
-    rows_of(&cogiro, "cogiro", &poses, all, kind, k, &mut seed, &mut out);
+    study.rows_of(&cogiro, "cogiro", &poses);
 
     let four = catalog::four_cable_pulleys().expect("valid robot");
     let poses = [
@@ -184,17 +166,8 @@ pub fn solver_rows(kind: Kind, k: usize, seed: u64) -> Vec<Row> {
             at([0.0, 0.0, 1.75], [0.0; 3]),
         ),
     ];
-    rows_of(
-        &four,
-        "four_cable_pulleys + AHRS",
-        &poses,
-        all,
-        kind,
-        k,
-        &mut seed,
-        &mut out,
-    );
-    out
+    study.rows_of(&four, "four_cable_pulleys + AHRS", &poses);
+    study.out
 }
 
 /// The filter at the workspace centre of every robot: `runs` runs of `steps` samples at

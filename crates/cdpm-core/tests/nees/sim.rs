@@ -211,6 +211,10 @@ pub fn solver_row<const M: usize, const N: usize>(
     }
 }
 
+/// Samples after the initialisation (0.1 s at 100 Hz) in which the twist's initial σ
+/// still shows in the pose covariance.
+pub const SETTLE: usize = 10;
+
 /// The filter's NEES over `runs` independent runs of `steps` samples every `dt` seconds.
 #[derive(Debug, Clone)]
 pub struct FilterRow {
@@ -229,15 +233,22 @@ pub struct FilterRow {
 }
 
 impl FilterRow {
-    /// Fraction of steps whose run-averaged NEES lies within the bounds (0.95 expected of
-    /// a consistent filter; the steps of one run are correlated, so this is a summary,
-    /// not a test of its own).
+    /// Fraction of the steps from [`SETTLE`] on whose run-averaged NEES lies within the
+    /// bounds (0.95 expected of a consistent filter; the steps of one run are correlated,
+    /// so this is a summary, not a test of its own).
     pub fn inside(&self) -> f64 {
-        let n = self
-            .per_step
+        let s = &self.per_step[SETTLE.min(self.per_step.len() - 1)..];
+        let n = s.iter().filter(|v| **v >= self.lo && **v <= self.hi);
+        n.count() as f64 / s.len() as f64
+    }
+
+    /// The lowest run-averaged NEES of the steps 1 to [`SETTLE`] − 1, after the
+    /// initialisation.
+    pub fn early_min(&self) -> f64 {
+        let end = SETTLE.min(self.per_step.len());
+        self.per_step[1.min(end)..end]
             .iter()
-            .filter(|v| **v >= self.lo && **v <= self.hi);
-        n.count() as f64 / self.per_step.len() as f64
+            .fold(f64::INFINITY, |a, b| a.min(*b))
     }
 
     /// Mean of the per-step means from step `from` on.
@@ -253,18 +264,19 @@ impl FilterRow {
     pub fn markdown(&self) -> String {
         let last = self.last();
         format!(
-            "| {} | {} | {} × {} @ {} Hz | {} | {:.3} | {:.3} | [{:.3}, {:.3}] | {} | {:.0} % |",
+            "| {} | {} | {} × {} @ {} Hz | {} | {:.3} | {:.3} | {:.3} | [{:.3}, {:.3}] | {} | {:.0} % |",
             self.model,
             self.robot,
             self.runs,
             self.steps,
             (1.0 / self.dt).round(),
             self.not_tracking,
-            self.mean_from(1),
+            self.early_min(),
+            self.mean_from(SETTLE),
             last,
             self.lo,
             self.hi,
-            if self.not_tracking == 0 && last >= self.lo && last <= self.hi {
+            if last >= self.lo && last <= self.hi {
                 "yes"
             } else {
                 "no"
