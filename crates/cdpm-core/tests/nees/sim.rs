@@ -289,7 +289,7 @@ impl FilterRow {
 /// One step of the filter's process model (docs/conventions.md §Tracking filter) on the
 /// truth: constant velocity plus white acceleration of spectral density `σ² · 1 s` per
 /// coordinate, drawn from its exact covariance `σ² [[dt³/3, dt²/2], [dt²/2, dt]]`.
-fn propagate<const M: usize, const N: usize>(
+pub fn propagate<const M: usize, const N: usize>(
     robot: &Robot<f64, M, N>,
     options: &FilterOptions<f64>,
     pose: &Pose<f64>,
