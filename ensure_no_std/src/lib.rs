@@ -90,3 +90,31 @@ pub extern "C" fn cdpm_cogiro_filter(lengths: &[f64; 8], t: f64) -> f32 {
         _ => f32::NAN,
     }
 }
+
+/// A solve from nothing (no prior pose) of the four-cable robot with swivel pulleys and an
+/// attitude sensor (f64) and of CoGiRo (f32); returns z of the f64 pose.
+#[unsafe(no_mangle)]
+pub extern "C" fn cdpm_cold_solve(lengths: &[f64; 4], attitude: &[f64; 3]) -> f64 {
+    let (Ok(four), Ok(cogiro)) = (
+        catalog::four_cable_pulleys::<f64>(),
+        catalog::cogiro::<f32>(),
+    ) else {
+        return f64::NAN;
+    };
+    let Ok(mut z) = four.measure(&Pose::from_position(Vector3::new(0.0, 0.0, 0.8))) else {
+        return f64::NAN;
+    };
+    z.length = *lengths;
+    z.attitude = *attitude;
+    let Ok(z8) = cogiro.measure(&Pose::from_position(Vector3::new(0.0, 0.0, 1.3))) else {
+        return f64::NAN;
+    };
+    let options = SolverOptions::default();
+    match (
+        four.solve_cold(&z, Method::Fusion, &options),
+        cogiro.solve_cold(&z8, Method::Lengths, &SolverOptions::default()),
+    ) {
+        (Ok(c), Ok(_)) => c.pose.position.z,
+        _ => f64::NAN,
+    }
+}
