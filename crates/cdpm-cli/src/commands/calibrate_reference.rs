@@ -11,7 +11,7 @@ use cdpm_analysis::calibration::reference::{
     calibrate_reference,
 };
 
-use super::calibrate::{CalibrateArgs, CalibrationData, LossArg, read_samples};
+use super::calibrate_input::{CalibrateArgs, CalibrationData, LossArg, read_samples};
 use crate::error::CliError;
 use crate::mcap_io::{McapEvent, McapFile};
 use crate::ros2::{self, PoseStamped};

@@ -1,6 +1,7 @@
 //! One file per subcommand: its clap arguments and its handler.
 
 pub mod calibrate;
+pub mod calibrate_input;
 pub mod calibrate_reference;
 pub mod demo;
 pub mod fuse;
