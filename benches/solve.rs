@@ -3,7 +3,8 @@
 //! swivel pulleys and an attitude sensor; lengths, angles, fusion; f64 and f32. Each warm-started solve starts from the previous sample's estimate along a
 //! periodic 1 kHz trajectory with sensor noise of the paper's amplitudes (the four-cable
 //! robot: of its sensors' σ). `filter_update` is one
-//! update of the tracking filter (CoGiRo, fused).
+//! update of the tracking filter (CoGiRo, fused); `cogiro_8cable_6dof_f64_tracker` one
+//! `Tracker::update` in the typical case and in bad ones (mis-set σ, an outlier, garbage).
 //!
 //! `planar_2cable_f64/warm_solve_hand_specialised/fusion` is not cdpm's solver: it is the
 //! planar fused warm solve written out by hand for this one robot (scalar 2-D algebra, no
@@ -16,7 +17,7 @@ use std::hint::black_box;
 use cdpm::nalgebra::{RealField, UnitQuaternion, Vector3, convert};
 use cdpm::{
     Filter, FilterOptions, FilterStatus, Measurement, Measurements, Method, Pose, Robot,
-    SolverOptions, atan2, catalog,
+    SolverOptions, Tracker, atan2, catalog,
 };
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 
@@ -343,6 +344,64 @@ fn four_cable_pose<T: RealField + Copy>(t: f64) -> Pose<T> {
     }
 }
 
+/// `Tracker::update` of CoGiRo (f64, fused, the tracker's defaults: the real-time preset
+/// and recovery) along the trajectory, in the typical case and in three bad ones: the
+/// robot's σ set to half the real noise, one cable 5 cm off on every sample, and garbage
+/// (every reading scrambled). Each iteration is one update.
+fn tracker_worst_cases(c: &mut Criterion) {
+    let robot = catalog::cogiro::<f64>().expect("valid robot");
+    let zs = trajectory(&robot, cogiro_pose, PAPER_NOISE);
+    // Uniform noise of amplitude a has σ = a/√3; half of that as the robot's σ.
+    let half = robot
+        .with_sigmas(
+            PAPER_NOISE.length / 3f64.sqrt() / 2.0,
+            PAPER_NOISE.angle / 3f64.sqrt() / 2.0,
+        )
+        .expect("valid σ");
+    let outlier: Vec<_> = zs
+        .iter()
+        .map(|z| {
+            let mut z = *z;
+            z.length[3] += 0.05;
+            z
+        })
+        .collect();
+    let mut noise = Noise(7);
+    let garbage: Vec<_> = zs
+        .iter()
+        .map(|z| {
+            let mut z = *z;
+            for i in 0..8 {
+                z.length[i] = 6.0 + 4.0 * noise.next();
+                z.theta[i] = 1.5 * noise.next();
+                z.phi[i] = 1.5 * noise.next();
+            }
+            z
+        })
+        .collect();
+    let mut group = c.benchmark_group("cogiro_8cable_6dof_f64_tracker");
+    for (id, robot, samples) in [
+        ("typical", robot, &zs),
+        ("sigma_half_the_noise", half, &zs),
+        ("one_cable_5cm_off", robot, &outlier),
+        ("garbage", robot, &garbage),
+    ] {
+        let mut tracker = Tracker::new(robot, Method::Fusion, cogiro_pose(0.0));
+        let mut k = 0;
+        group.bench_function(BenchmarkId::new("update", id), |b| {
+            b.iter(|| {
+                k = (k + 1) % SAMPLES;
+                black_box(
+                    tracker
+                        .update(black_box(&samples[k]))
+                        .map(|(_, r)| r.iterations),
+                )
+            })
+        });
+    }
+    group.finish();
+}
+
 fn benches(c: &mut Criterion) {
     planar::<f64>(c, "planar_2cable_f64");
     planar_hand_specialised(c);
@@ -351,6 +410,7 @@ fn benches(c: &mut Criterion) {
     spatial::<f32>(c, "cogiro_8cable_6dof_f32");
     four_cable::<f64>(c, "four_cable_pulley_attitude_f64");
     four_cable::<f32>(c, "four_cable_pulley_attitude_f32");
+    tracker_worst_cases(c);
 }
 
 criterion_group!(solve, benches);

@@ -53,6 +53,7 @@ mod residuals;
 mod robot;
 mod sensors;
 mod solver;
+mod tracker;
 mod trig;
 
 pub use chi2::{chi2_quantile, normal_quantile};
@@ -75,7 +76,10 @@ pub use robot::{
     DEFAULT_SIGMA_ANGLE, DEFAULT_SIGMA_LENGTH, REACH, Robot, SIGMA_RANGE, default_anchor_frames,
 };
 pub use sensors::{CableSensors, Mask, Measurements, Method};
-pub use solver::{FIT_PROBABILITY, SolveReport, SolverOptions, Termination, Tracker, cost_fits};
+pub use solver::{
+    FIT_PROBABILITY, REAL_TIME_ITERATIONS, SolveReport, SolverOptions, Termination, cost_fits,
+};
+pub use tracker::Tracker;
 pub use trig::atan2;
 
 pub use nalgebra;

@@ -96,6 +96,24 @@ impl<T: RealField + Copy> Default for SolverOptions<T> {
     }
 }
 
+impl<T: RealField + Copy> SolverOptions<T> {
+    /// The preset for a control loop (the [`Tracker`](crate::Tracker)'s default): no
+    /// restarts and at most [`REAL_TIME_ITERATIONS`] iterations, so that a solve evaluates
+    /// the measurements and their Jacobian at most `REAL_TIME_ITERATIONS + 1` times; the
+    /// tolerances as [`Default`]. Warm solves at 1 kHz take 2–4 iterations
+    /// (`docs/performance.md`); a sample that needs more is reported as not converged.
+    pub fn real_time() -> Self {
+        SolverOptions {
+            max_iterations: REAL_TIME_ITERATIONS,
+            restart_cost: None,
+            ..Self::default()
+        }
+    }
+}
+
+/// The iteration limit of [`SolverOptions::real_time`].
+pub const REAL_TIME_ITERATIONS: usize = 10;
+
 /// Why the solver stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Termination {
@@ -151,7 +169,9 @@ pub struct SolveReport<T: RealField + Copy, const N: usize> {
     pub cost: T,
     /// Number of measurements used.
     pub measurements: usize,
-    /// Restarts taken (see [`SolverOptions::restart_cost`]); `iterations` counts all of them.
+    /// Restarts taken (see [`SolverOptions::restart_cost`]), or the starts a solve from
+    /// nothing refined when a [`Tracker`](crate::Tracker) recovered; `iterations` counts
+    /// all of them.
     pub restarts: usize,
     /// Pose covariance estimate `(AᵀW²A)⁻¹` at the final pose, in the model's coordinates
     /// (orientation in twist coordinates). `None` when the normal matrix is singular there.
@@ -416,50 +436,5 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             covariance,
         };
         (pose, report)
-    }
-}
-
-/// A warm-started estimator for a control loop: each [`Tracker::update`] starts from the
-/// previous estimate (conventions: Estimation: started from the previous pose). A sample that
-/// fails or does not converge leaves the estimate where it was.
-#[derive(Debug, Clone, Copy)]
-pub struct Tracker<T: RealField + Copy, const M: usize, const N: usize> {
-    pub robot: Robot<T, M, N>,
-    pub method: Method,
-    pub options: SolverOptions<T>,
-    pose: Pose<T>,
-}
-
-impl<T: RealField + Copy, const M: usize, const N: usize> Tracker<T, M, N> {
-    /// A tracker starting from `initial`.
-    pub fn new(robot: Robot<T, M, N>, method: Method, initial: Pose<T>) -> Self {
-        Tracker {
-            robot,
-            method,
-            options: SolverOptions::default(),
-            pose: initial,
-        }
-    }
-
-    /// The current estimate.
-    pub fn pose(&self) -> &Pose<T> {
-        &self.pose
-    }
-
-    /// Restart from a known pose (e.g. after homing).
-    pub fn reset(&mut self, pose: Pose<T>) {
-        self.pose = pose;
-    }
-
-    /// Process one sample. Returns the new estimate with its report; the estimate is only
-    /// replaced when the solve converged.
-    pub fn update(&mut self, z: &Measurements<T, M>) -> Result<(Pose<T>, SolveReport<T, N>)> {
-        let (pose, report) = self
-            .robot
-            .solve(z, self.method, &self.pose, &self.options)?;
-        if report.converged() {
-            self.pose = pose;
-        }
-        Ok((pose, report))
     }
 }
