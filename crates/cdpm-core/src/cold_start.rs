@@ -244,7 +244,11 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             g += row * row.transpose();
             h += row * rhs;
         }
-        let eig = g.symmetric_eigen();
+        // Bounded iterations: nalgebra's unbounded ones never end on non-finite input
+        // (lengths near the reach overflow their squares).
+        let Some(eig) = g.try_symmetric_eigen(T::default_epsilon(), 100) else {
+            return [None, None];
+        };
         let scale = eig.eigenvalues.amax();
         // NaN-safe: a NaN scale is no scale either.
         if scale.partial_cmp(&T::zero()) != Some(core::cmp::Ordering::Greater) {
@@ -324,14 +328,18 @@ fn kabsch<T: RealField + Copy, const M: usize>(
     for i in (0..M).filter(|&i| on[i]) {
         h += (r[i] - rc) * (b[i] - bc).transpose();
     }
-    let svd = h.svd(true, true);
+    // Bounded iterations: an unbounded SVD never ends on non-finite input.
+    let svd = h.try_svd(true, true, T::default_epsilon(), 100)?;
     let (u, vt) = (svd.u?, svd.v_t?);
     let mut fix = Matrix3::identity();
     if (vt.transpose() * u.transpose()).determinant() < T::zero() {
         fix[(2, 2)] = -T::one();
     }
     let rot = vt.transpose() * fix * u.transpose();
-    let orientation = UnitQuaternion::from_matrix(&rot);
+    // `rot` is a rotation already (orthogonal, det +1): converted in closed form, not by
+    // `from_matrix`'s iteration, which has no bound either.
+    let orientation =
+        UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(rot));
     let position = bc - orientation * rc;
     let pose = Pose {
         position,

@@ -273,6 +273,12 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
             return Ok(self.initialise(&zc, t, &start, FilterStatus::Initialised));
         };
         let (prior, f) = self.predict(&state, t);
+        // A gap so long that the prediction overflows keeps nothing of the old state: start
+        // again from a solve of this sample begun at the last estimate (NoFix, state kept,
+        // if that fails), never a non-finite estimate reported as tracking.
+        if !prior.is_finite() {
+            return Ok(self.initialise(&zc, t, &state.pose, FilterStatus::Reinitialised));
+        }
         let step = self.correct(&prior, &zc)?;
         let lost = step.posterior.is_none() || 2 * step.rejected_count > step.in_use;
         self.lost_run = if lost { self.lost_run + 1 } else { 0 };
@@ -396,6 +402,15 @@ fn count<const M: usize>(m: &Mask<M>) -> usize {
 }
 
 impl<T: RealField + Copy, const N: usize> State<T, N> {
+    fn is_finite(&self) -> bool {
+        let f = |m: &SMatrix<T, N, N>| m.iter().all(|v| v.is_finite());
+        self.pose.is_finite()
+            && self.twist.iter().all(|v| v.is_finite())
+            && f(&self.pp)
+            && f(&self.pv)
+            && f(&self.vv)
+    }
+
     fn nan(time: T) -> Self {
         let nan = T::zero() / T::zero();
         State {

@@ -193,6 +193,12 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             if sensors.phi.is_some() {
                 z.set_unchecked(i, Measurement::Phi, g.phi(tiny).ok_or(undefined)?);
             }
+            // A finite pose whose orientation is far from unit (a `UnitQuaternion` built
+            // unchecked) can still overflow `Q r_i`: never hand out an infinite length.
+            // Within reach a length is at most the reach plus the layout's size.
+            if !(g.rho.is_finite() && g.rho <= self.reach() + self.reach()) {
+                return Err(CoreError::PoseOutOfRange);
+            }
         }
         if let Some(a) = self.attitude_sensor() {
             let r = a.reading(&pose.orientation);
