@@ -111,8 +111,9 @@ pub enum CoreError {
     NoClosedFormSolution,
     /// A cable index is out of range.
     CableIndex { cable: usize, cables: usize },
-    /// A platform sensor's σ is not finite and > 0, its mounting rotation is not finite,
-    /// or the pose model is not the spatial rigid body (the only one with an attitude).
+    /// A platform sensor's σ is not finite or outside [`SIGMA_RANGE`](crate::SIGMA_RANGE),
+    /// its mounting rotation is not finite, or the pose model is not the spatial rigid body
+    /// (the only one with an attitude).
     InvalidPlatformSensor { sensor: PlatformSensor },
     /// A platform sensor's reading in use is NaN or infinite (clear its mask bit if it
     /// is missing), or the inclinometer's roll is undefined at the pose (its x axis
@@ -189,7 +190,7 @@ impl fmt::Display for CoreError {
             }
             CoreError::InvalidPlatformSensor { sensor } => write!(
                 f,
-                "{} sensor: sigma must be finite and > 0, the mounting rotation finite, and the pose model spatial_rigid",
+                "{} sensor: sigma must be finite and in [1e-9, 1e6], the mounting rotation finite, and the pose model spatial_rigid",
                 sensor.name()
             ),
             CoreError::PlatformMeasurement { sensor } => write!(

@@ -503,14 +503,15 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     }
 }
 
-/// A platform sensor is valid: σ finite and > 0, a finite mount, a spatial rigid body.
+/// A platform sensor is valid: σ in [`SIGMA_RANGE`] (as a cable's: outside it the weights
+/// overflow or carry nothing), a finite mount, a spatial rigid body.
 fn platform_ok<T: RealField + Copy>(
     model: PoseModel,
     sigma: &[T],
     mount: &nalgebra::UnitQuaternion<T>,
 ) -> bool {
     model == PoseModel::SpatialRigid
-        && sigma.iter().all(|s| s.is_finite() && *s > T::zero())
+        && sigma.iter().all(|s| in_sigma_range(*s))
         && mount.coords.iter().all(|v| v.is_finite())
 }
 

@@ -330,7 +330,19 @@ fn exercise<const M: usize, const N: usize>(robot: &Robot<f64, M, N>, t: &mut Ta
     };
     let _ = robot.with_cable_sensors(t.i(), s);
     let _ = robot.with_sensors([s; M]);
-    let _ = robot.with_sigmas(t.f(), t.f());
+    // σ outside SIGMA_RANGE (1e-200, 1e160, …) is refused, for cables and platform sensors.
+    let in_range = |s: f64| (1e-9..=1e6).contains(&s);
+    let (sl, sa) = (t.f(), t.f());
+    let accepted = robot.with_sigmas(sl, sa).is_ok();
+    assert_eq!(accepted, in_range(sl) && in_range(sa), "σ {sl}, {sa}");
+    let sigma = t.f();
+    let attitude = AttitudeSensor {
+        sigma: [sigma; 3],
+        mount: UnitQuaternion::identity(),
+    };
+    let accepted = robot.with_attitude(Some(attitude)).is_ok();
+    let expected = in_range(sigma) && model == PoseModel::SpatialRigid;
+    assert_eq!(accepted, expected, "attitude σ {sigma}");
     let _ = robot.with_alpha(t.f(), t.f());
     let _ = robot.with_pulleys([t.f(); M]);
     let _ = robot.with_attitude(Some(AttitudeSensor {
