@@ -16,13 +16,14 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-from hypothesis import HealthCheck, example, given, settings
+import pytest
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import cdpm
 
 REPO = Path(__file__).resolve().parents[2]
-EXAMPLES = int(os.environ.get("CDPM_FUZZ_EXAMPLES", "60"))
+EXAMPLES = int(os.environ.get("CDPM_FUZZ_EXAMPLES", "150"))
 FUZZ = settings(
     max_examples=EXAMPLES,
     deadline=None,
@@ -41,13 +42,17 @@ SPECIAL = [0.0, -0.0, 1.0, -1.0, 1e-300, 1e300, -1e300, math.nan, math.inf, -mat
 DTYPES = ["float64", "float32", "int32", "int64", "bool", "object", "complex128", "U3"]
 
 
+# pyo3's messages for an argument of the wrong Python type.
+PYO3_TYPE_ERRORS = ("must be real number", "is not an instance of", "cannot be interpreted as")
+
+
 def typed_error(e: BaseException) -> bool:
-    """A cdpm exception, or the TypeError pyo3 raises when a scalar parameter (`mass: float`,
-    a σ) gets a value of another Python type (`must be real number, not NoneType`); arrays go
+    """A cdpm exception, or the TypeError pyo3 raises when a scalar or string parameter
+    (`mass: float`, a σ, `method: str`) gets a value of another Python type; arrays go
     through numpy and raise cdpm's `ShapeError` instead."""
     if isinstance(e, cdpm.CdpmError):
         return True
-    return type(e) is TypeError and "must be real number" in str(e)
+    return type(e) is TypeError and any(s in str(e) for s in PYO3_TYPE_ERRORS)
 
 
 def call(f: Callable[[], Any]) -> Any:
@@ -61,11 +66,32 @@ def call(f: Callable[[], Any]) -> Any:
         return None
 
 
+def layouts(draw: st.DrawFn, a: np.ndarray) -> Any:
+    """`a` as given, Fortran-order, a strided view of the same values, or a list."""
+    layout = draw(st.sampled_from(["c", "fortran", "strided", "list"]))
+    if layout == "fortran":
+        return np.asfortranarray(a)
+    if layout == "strided" and a.ndim > 0:
+        return np.repeat(a, 2, axis=-1)[..., ::2]  # same values, non-contiguous
+    if layout == "list":
+        return a.tolist()
+    return a
+
+
 @st.composite
-def arrays(draw: st.DrawFn, near: tuple[int, ...] | None = None) -> Any:
-    """An array-like: near `near` (the valid shape, or one axis off) half the time, else any
-    small shape; any dtype; values from the valid range or specials; possibly a strided or
-    Fortran-order view; possibly a list, a scalar or None instead."""
+def arrays(draw: st.DrawFn, near: tuple[int, ...] | None = None,
+           valid: Any = None) -> Any:
+    """An array-like: `valid` (if given) in another dtype that holds its values exactly
+    (float32 only if it does), layout or list a quarter of the time; else near `near` (the
+    valid shape, or one axis off) half the time, or any small shape; any dtype; values
+    normal, zero or specials; possibly strided or Fortran-order; possibly a list, a
+    scalar or None instead."""
+    if valid is not None and draw(st.integers(0, 3)) == 0:
+        v = np.asarray(valid, dtype=float)
+        dtypes = ["float64", "object"] + (["float32"] if np.all(v.astype("float32") == v) else [])
+        if np.all(v == np.round(v)):
+            dtypes += ["int32", "int64"]
+        return layouts(draw, v.astype(draw(st.sampled_from(dtypes))))
     kind = draw(st.sampled_from(["array", "array", "array", "list", "scalar", "none", "ragged"]))
     if kind == "none":
         return None
@@ -103,14 +129,9 @@ def arrays(draw: st.DrawFn, near: tuple[int, ...] | None = None) -> Any:
             a = a.astype("U3")
         else:
             a = a.astype(dtype)
-    layout = draw(st.sampled_from(["c", "c", "fortran", "strided"]))
-    if layout == "fortran":
-        a = np.asfortranarray(a)
-    elif layout == "strided" and a.ndim > 0:
-        a = np.repeat(a, 2, axis=-1)[..., ::2]  # same values, non-contiguous
     if kind == "list":
         return a.tolist()
-    return a
+    return layouts(draw, a)
 
 
 def finite(*xs: Any) -> bool:
@@ -126,28 +147,35 @@ def scalars() -> st.SearchStrategy:
 
 
 @FUZZ
-@given(m=st.integers(0, 9), data=st.data())
+@given(m=st.integers(0, 8), data=st.data())
 def test_constructors(m: int, data: st.DataObject) -> None:
     which = data.draw(st.sampled_from(["planar_point", "planar", "spatial"]))
     dim = 2 if which != "spatial" else 3
-    anchors = data.draw(arrays((m, dim)), "anchors")
+    valid_anchors = (COGIRO.anchors if dim == 3 else np.array(PAPER + [[1.0, 1.0], [0.0, 1.0]]))
+    valid_anchors = valid_anchors[: max(m, 2)]
+    m = len(valid_anchors)
+    anchors = data.draw(arrays((m, dim), valid_anchors), "anchors")
     kw: dict[str, Any] = {}
     if which in ("planar", "spatial") and data.draw(st.booleans()):
-        kw["attachments"] = data.draw(arrays((m, dim)), "attachments")
+        att = COGIRO.attachments[:m] if dim == 3 else 0.05 * valid_anchors
+        kw["attachments"] = data.draw(arrays((m, dim), att), "attachments")
     elif which == "planar":
         kw["attachments"] = np.zeros((m, 2))
     if data.draw(st.booleans()):
-        kw["anchor_frames"] = data.draw(arrays((m, 3, 3)), "anchor_frames")
+        kw["anchor_frames"] = data.draw(arrays((m, 3, 3), np.tile(np.eye(3), (m, 1, 1))),
+                                        "anchor_frames")
     for s in ("sigma_length", "sigma_angle"):
         if data.draw(st.booleans()):
             kw[s] = data.draw(scalars(), s)
     if which == "spatial" and data.draw(st.booleans()):
-        kw["pulley_radius"] = data.draw(st.one_of(arrays((m,)), scalars()), "pulley_radius")
+        kw["pulley_radius"] = data.draw(st.one_of(arrays((m,), np.full(m, 0.05)), scalars()),
+                                        "pulley_radius")
     ctor = getattr(cdpm.Robot, which)
     r = call(lambda: ctor(anchors, **kw))
     if r is not None:
         assert isinstance(r, cdpm.Robot)
-        assert finite(r.anchors, r.attachments, r.anchor_frames, r.sigma_length, r.sigma_angle)
+        assert finite(r.anchors, r.attachments, r.anchor_frames, r.pulley_radius,
+                      r.sigma_length, r.sigma_angle)
         assert r.sigma_length > 0 and r.sigma_angle > 0
         assert r.cables == np.asarray(r.anchors).shape[0]
 
@@ -155,16 +183,13 @@ def test_constructors(m: int, data: st.DataObject) -> None:
 # ---- models -----------------------------------------------------------------------------
 
 
-def pose_shape(robot: cdpm.Robot, n: int | None) -> tuple[int, ...]:
-    return (robot.dof,) if n is None else (n, robot.dof)
-
-
 @FUZZ
 @given(name=st.sampled_from(sorted(ROBOTS)), n=st.one_of(st.none(), st.integers(0, 4)),
        fn=st.sampled_from(["lengths", "angles", "measure", "jacobian"]), data=st.data())
 def test_models(name: str, n: int | None, fn: str, data: st.DataObject) -> None:
-    robot, _ = ROBOTS[name]
-    poses = data.draw(arrays(pose_shape(robot, None if fn == "jacobian" else n)), "poses")
+    robot, pose = ROBOTS[name]
+    valid = pose if fn == "jacobian" or n is None else np.tile(pose, (n, 1))
+    poses = data.draw(arrays(valid.shape, valid), "poses")
     if fn == "jacobian":
         method = data.draw(st.sampled_from(["fusion", "lengths", "angles", "bogus", 3]))
         out = call(lambda: robot.jacobian(poses, method))
@@ -190,12 +215,12 @@ def test_estimate(name: str, n: int | None, data: st.DataObject) -> None:
     kw: dict[str, Any] = {}
     for arg, valid in (("lengths", lengths), ("angles", angles)):
         if data.draw(st.booleans()):
-            kw[arg] = data.draw(arrays(valid.shape), arg)
+            kw[arg] = data.draw(arrays(valid.shape, valid), arg)
         else:
             kw[arg] = valid
-    for arg, shape in (("x0", pose_shape(robot, None)), ("attitude", (3,)), ("tilt", (2,))):
+    for arg, shape, v in (("x0", pose.shape, pose), ("attitude", (3,), None), ("tilt", (2,), None)):
         if data.draw(st.integers(0, 2)) == 0:
-            kw[arg] = data.draw(arrays(shape), arg)
+            kw[arg] = data.draw(arrays(shape, v), arg)
     kw["method"] = data.draw(st.sampled_from(["fusion", "lengths", "angles"]))
     kw["on_error"] = data.draw(st.sampled_from(["raise", "nan"]))
     est = call(lambda: robot.estimate(**kw))
@@ -215,7 +240,7 @@ def test_estimate(name: str, n: int | None, data: st.DataObject) -> None:
 @given(name=st.sampled_from(sorted(ROBOTS)), data=st.data())
 def test_error_box(name: str, data: st.DataObject) -> None:
     robot, pose = ROBOTS[name]
-    p = data.draw(st.one_of(st.just(pose), arrays(pose.shape)), "pose")
+    p = data.draw(arrays(pose.shape, pose), "pose")
     lb = data.draw(st.one_of(st.just(0.02), scalars(), arrays((robot.cables,)),
                              arrays((robot.cables, 2))), "length_bound")
     ab = data.draw(st.one_of(st.just(0.01), scalars(), arrays((robot.cables,))), "angle_bound")
@@ -232,12 +257,12 @@ def test_error_box(name: str, data: st.DataObject) -> None:
        data=st.data())
 def test_statics(name: str, fn: str, data: st.DataObject) -> None:
     robot, pose = ROBOTS[name]
-    p = data.draw(st.one_of(st.just(pose), arrays(pose.shape)), "pose")
+    p = data.draw(arrays(pose.shape, pose), "pose")
     mass = data.draw(st.one_of(st.just(10.0), scalars()), "mass")
     kw: dict[str, Any] = {}
     for arg, valid in (("t_min", (robot.cables,)), ("t_max", (robot.cables,))):
         if data.draw(st.booleans()):
-            kw[arg] = data.draw(st.one_of(scalars(), arrays(valid)), arg)
+            kw[arg] = data.draw(st.one_of(scalars(), arrays(valid, np.full(valid, 1.0))), arg)
     for arg, valid in (("com", (3,)), ("external", (robot.dof,))):
         if data.draw(st.integers(0, 2)) == 0:
             kw[arg] = data.draw(arrays(valid), arg)
@@ -264,10 +289,9 @@ def test_calibrate(name: str, data: st.DataObject) -> None:
     poses = pose + rng.uniform(-0.1, 0.1, (12, robot.dof))
     lengths, angles = robot.measure(poses)
     kw: dict[str, Any] = {"lengths": lengths, "angles": angles}
-    for arg, valid in (("lengths", lengths.shape), ("angles", angles.shape),
-                       ("x0", pose.shape)):
+    for arg, valid in (("lengths", lengths), ("angles", angles), ("x0", pose)):
         if data.draw(st.booleans()):
-            kw[arg] = data.draw(arrays(valid), arg)
+            kw[arg] = data.draw(arrays(valid.shape, valid), arg)
     if data.draw(st.integers(0, 3)) == 0:
         kw["max_iterations"] = 5
     if data.draw(st.integers(0, 3)) == 0:
@@ -280,3 +304,23 @@ def test_calibrate(name: str, data: st.DataObject) -> None:
     assert finite(cal.anchors, cal.attachments, cal.anchor_frames)
     if report["converged"]:
         assert math.isfinite(report["final_cost"]), report
+
+
+# Found by this fuzz: a tension limit of another shape than () or (m,) raised pyo3's
+# `TypeError: failed to extract enum TensionLimit` instead of a ShapeError naming it.
+@pytest.mark.parametrize("fn", ["tensions", "is_feasible"])
+@pytest.mark.parametrize("arg", ["t_min", "t_max"])
+@pytest.mark.parametrize("value", [np.zeros((2, 2)), [[1.0], [2.0]], "ab", [[1.0, 2.0], [3.0]]])
+def test_tension_limit_of_another_shape_is_a_shape_error(fn: str, arg: str, value: Any) -> None:
+    with pytest.raises(cdpm.ShapeError, match=arg):
+        getattr(P, fn)(P_POSE, 1.0, **{arg: value})
+
+
+def test_tension_limits_one_or_per_cable() -> None:
+    """The accepted forms give the same tensions as the default limits where those hold."""
+    t = P.tensions(P_POSE, 1.0)
+    for kw in ({"t_min": 0.0}, {"t_min": np.float32(0.0)}, {"t_min": [0.0, 0.0]},
+               {"t_max": np.array([1e3, 1e3])[::1]}, {"t_min": None, "t_max": None}):
+        np.testing.assert_allclose(P.tensions(P_POSE, 1.0, **kw), t, rtol=1e-12)
+    with pytest.raises(cdpm.InfeasiblePoseError):
+        P.tensions(P_POSE, 1.0, t_max=[1.0, 1.0])

@@ -134,14 +134,15 @@ impl Robot {
     pub(crate) fn statics_params(
         &self,
         mass: f64,
-        t_min: TensionLimit,
-        t_max: TensionLimit,
+        t_min: Option<&Bound<'_, PyAny>>,
+        t_max: Option<&Bound<'_, PyAny>>,
         com: Option<&Bound<'_, PyAny>>,
         external: Option<&Bound<'_, PyAny>>,
         gravity: f64,
     ) -> PyResult<StaticsParams> {
-        let (lo, cable_lo) = t_min.split(0.0);
-        let (hi, cable_hi) = t_max.split(f64::INFINITY);
+        let (lo, cable_lo) = TensionLimit::read(t_min, "t_min", 0.0)?.split(0.0);
+        let (hi, cable_hi) =
+            TensionLimit::read(t_max, "t_max", f64::INFINITY)?.split(f64::INFINITY);
         let mut p = StaticsParams::new(mass, lo, hi);
         p.cable_t_min = cable_lo;
         p.cable_t_max = cable_hi;
@@ -197,13 +198,33 @@ impl Robot {
 }
 
 /// A tension limit argument: one value for every cable, or one per cable (cable order).
-#[derive(Debug, Clone, FromPyObject)]
+#[derive(Debug, Clone)]
 pub(crate) enum TensionLimit {
     One(f64),
     PerCable(Vec<f64>),
 }
 
 impl TensionLimit {
+    /// `obj` as a limit (`default` when not given). Read through numpy like every array
+    /// argument, so a wrong shape or type is a `ShapeError` naming `name`, not pyo3's
+    /// `TypeError` of a failed conversion.
+    pub(crate) fn read(obj: Option<&Bound<'_, PyAny>>, name: &str, default: f64) -> PyResult<Self> {
+        let Some(obj) = obj else {
+            return Ok(TensionLimit::One(default));
+        };
+        let a = read(obj, name)?;
+        match a.shape.as_slice() {
+            // numpy reads a scalar as shape (1,); no robot has one cable.
+            [] | [1] => Ok(TensionLimit::One(a.data[0])),
+            [_] => Ok(TensionLimit::PerCable(a.data)),
+            _ => Err(Error::shape(format!(
+                "{name}: expected one value or shape (m,) (one per cable), got {}",
+                fmt_shape(&a.shape)
+            ))
+            .into()),
+        }
+    }
+
     /// The common limit (`default` when per cable) and the per-cable ones (none when common):
     /// the parts of [`StaticsParams`]. A per-cable list overrides the robot file's limits.
     fn split(self, default: f64) -> (f64, Vec<Option<f64>>) {

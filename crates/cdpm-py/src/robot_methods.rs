@@ -9,7 +9,6 @@ use cdpm_core::{DEFAULT_SIGMA_ANGLE, DEFAULT_SIGMA_LENGTH};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use crate::analysis::TensionLimit;
 use crate::arrays::{batch_shape, fmt_shape, read, require_finite, to_numpy};
 use crate::describe::{json, parse_method};
 use crate::errors::Error;
@@ -571,15 +570,15 @@ impl Robot {
     /// platform frame. `t_min`, `t_max`: one value for every cable, or one per cable; a
     /// cable with `t_min` / `t_max` in the robot file has those unless given per cable here.
     /// An infeasible pose raises `InfeasiblePoseError` (see its `reason`).
-    #[pyo3(signature = (pose, mass, t_min=TensionLimit::One(0.0), t_max=TensionLimit::One(f64::INFINITY), com=None, external=None, gravity=STANDARD_GRAVITY))]
+    #[pyo3(signature = (pose, mass, t_min=None, t_max=None, com=None, external=None, gravity=STANDARD_GRAVITY))]
     #[allow(clippy::too_many_arguments)]
     fn tensions<'py>(
         &self,
         py: Python<'py>,
         pose: &Bound<'py, PyAny>,
         mass: f64,
-        t_min: TensionLimit,
-        t_max: TensionLimit,
+        t_min: Option<&Bound<'py, PyAny>>,
+        t_max: Option<&Bound<'py, PyAny>>,
         com: Option<&Bound<'py, PyAny>>,
         external: Option<&Bound<'py, PyAny>>,
         gravity: f64,
@@ -589,15 +588,15 @@ impl Robot {
     }
 
     /// Whether tensions within `[t_min, t_max]` hold the platform at `pose` (see `tensions`).
-    #[pyo3(signature = (pose, mass, t_min=TensionLimit::One(0.0), t_max=TensionLimit::One(f64::INFINITY), com=None, external=None, gravity=STANDARD_GRAVITY))]
+    #[pyo3(signature = (pose, mass, t_min=None, t_max=None, com=None, external=None, gravity=STANDARD_GRAVITY))]
     #[allow(clippy::too_many_arguments)]
     fn is_feasible(
         &self,
         py: Python<'_>,
         pose: &Bound<'_, PyAny>,
         mass: f64,
-        t_min: TensionLimit,
-        t_max: TensionLimit,
+        t_min: Option<&Bound<'_, PyAny>>,
+        t_max: Option<&Bound<'_, PyAny>>,
         com: Option<&Bound<'_, PyAny>>,
         external: Option<&Bound<'_, PyAny>>,
         gravity: f64,
