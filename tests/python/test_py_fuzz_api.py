@@ -324,3 +324,16 @@ def test_tension_limits_one_or_per_cable() -> None:
         np.testing.assert_allclose(P.tensions(P_POSE, 1.0, **kw), t, rtol=1e-12)
     with pytest.raises(cdpm.InfeasiblePoseError):
         P.tensions(P_POSE, 1.0, t_max=[1.0, 1.0])
+
+
+# Found by this fuzz: a finite pose beyond the robot's reach (1e300 m) gave cable lengths
+# of inf from `lengths` / `measure` / `jacobian`, where `estimate` already refused it.
+@pytest.mark.parametrize("fn", ["lengths", "angles", "measure", "jacobian"])
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+def test_pose_beyond_reach_is_an_error(fn: str, name: str) -> None:
+    robot, pose = ROBOTS[name]
+    far = pose.copy()
+    far[1] = 1e300
+    with pytest.raises(cdpm.InvalidValueError, match="beyond the robot's reach"):
+        getattr(robot, fn)(far)
+    assert finite(getattr(robot, fn)(pose)[0])

@@ -331,6 +331,10 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
 
     fn measure(&self, pose: &[f64], out: &mut [f64]) -> Result<(), CoreError> {
         let p = pose_of::<N>(self.model(), pose)?;
+        // As `Robot::measure`: beyond the reach the lengths overflow to inf.
+        if p.position.norm() > self.reach() {
+            return Err(CoreError::PoseOutOfRange);
+        }
         let l = self.lengths(&p);
         let a = self.angles(&p)?;
         for i in 0..M {
@@ -347,6 +351,9 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
 
     fn jacobian_rows(&self, pose: &[f64], method: Method) -> Result<Rows, CoreError> {
         let p = pose_of::<N>(self.model(), pose)?;
+        if p.position.norm() > self.reach() {
+            return Err(CoreError::PoseOutOfRange);
+        }
         let mut data = Vec::with_capacity(3 * M * N);
         let mut labels = Vec::new();
         let mut weights = Vec::new();

@@ -297,7 +297,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
 
     /// Distance from the origin beyond which poses and lengths are out of reach ([`REACH`]).
     #[inline]
-    pub(crate) fn reach(&self) -> T {
+    pub fn reach(&self) -> T {
         self.reach
     }
 
