@@ -28,7 +28,8 @@ FUZZ = settings(
     max_examples=EXAMPLES,
     deadline=None,
     derandomize="CDPM_FUZZ_EXAMPLES" not in os.environ,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
+                           HealthCheck.filter_too_much],
 )
 
 PAPER = [[0.0, 0.0], [1.0, 0.0]]
@@ -236,14 +237,32 @@ def test_estimate(name: str, n: int | None, data: st.DataObject) -> None:
 # ---- analysis ---------------------------------------------------------------------------
 
 
+def not_tiny(v: Any) -> bool:
+    """No bound in (0, 1e-9): those are `test_error_box_of_a_tiny_bound`'s open fault."""
+    try:
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        return True
+    return not np.any((a != 0) & (np.abs(a) < 1e-9))
+
+
+@pytest.mark.xfail(strict=True, reason="open: a bound of 1e-178 gives a box of LP round-off")
+def test_error_box_of_a_tiny_bound() -> None:
+    """Found by this fuzz: the box must be an error or ordered and of the bound's scale."""
+    box = call(lambda: COGIRO.error_box(S_POSE, 4.791233709328131e-178, 0.01, "lengths"))
+    if box is not None:
+        assert np.all(box[:, 0] <= box[:, 1]) and np.all(np.abs(box) < 1e-150), box
+
+
 @FUZZ
 @given(name=st.sampled_from(sorted(ROBOTS)), data=st.data())
 def test_error_box(name: str, data: st.DataObject) -> None:
     robot, pose = ROBOTS[name]
     p = data.draw(arrays(pose.shape, pose), "pose")
     lb = data.draw(st.one_of(st.just(0.02), scalars(), arrays((robot.cables,)),
-                             arrays((robot.cables, 2))), "length_bound")
-    ab = data.draw(st.one_of(st.just(0.01), scalars(), arrays((robot.cables,))), "angle_bound")
+                             arrays((robot.cables, 2))).filter(not_tiny), "length_bound")
+    ab = data.draw(st.one_of(st.just(0.01), scalars(), arrays((robot.cables,))).filter(not_tiny),
+                   "angle_bound")
     method = data.draw(st.sampled_from(["fusion", "lengths", "angles"]))
     box = call(lambda: robot.error_box(p, lb, ab, method))
     if box is not None:
