@@ -370,6 +370,17 @@ pub enum RobotFileError {
     Io { path: String, message: String },
 }
 
+impl CableDescription {
+    /// The sensor offsets `[length, θ, φ]`, zero where the file gives none.
+    pub fn offsets(&self) -> [f64; 3] {
+        [
+            self.length_offset.unwrap_or(0.0),
+            self.theta_offset.unwrap_or(0.0),
+            self.phi_offset.unwrap_or(0.0),
+        ]
+    }
+}
+
 impl RobotDescription {
     /// Parse TOML text; `source_name` (a path) prefixes every message.
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self, RobotFileError> {

@@ -184,3 +184,13 @@ pub fn print_stdout(text: &str) -> Result<(), CliError> {
         _ => Ok(()),
     }
 }
+
+impl From<CalibrationError> for CliError {
+    /// A robot the calibration could not build is a robot-file error, like any other.
+    fn from(e: CalibrationError) -> Self {
+        match e {
+            CalibrationError::Robot(e) => CliError::Robot(e),
+            e => CliError::Calibration(e),
+        }
+    }
+}

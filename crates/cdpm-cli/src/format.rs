@@ -29,6 +29,20 @@ fn civil_from_days(z: i64) -> (i64, u32, u32) {
     (y, m, d)
 }
 
+/// A value as a report cell: six decimals, an exponent outside 1e-4..1e5, `-` when it is
+/// not finite.
+pub fn number(v: f64) -> String {
+    if !v.is_finite() {
+        return "-".into();
+    }
+    let a = v.abs();
+    if a != 0.0 && !(1e-4..1e5).contains(&a) {
+        format!("{v:.4e}")
+    } else {
+        format!("{v:.6}")
+    }
+}
+
 /// A duration in ns as seconds with millisecond precision, e.g. `61.250 s`.
 pub fn seconds(ns: u64) -> String {
     format!("{:.3} s", ns as f64 * 1e-9)

@@ -373,20 +373,14 @@ fn report_dict<'py>(py: Python<'py>, c: &Calibration, dof: usize) -> PyResult<Bo
         fixed.append(e)?;
     }
     d.set_item("fixed", fixed)?;
-    let unobs = PyList::empty(py);
-    for u in &r.unobservable {
-        let e = PyDict::new(py);
-        e.set_item("relative_eigenvalue", u.relative_eigenvalue)?;
-        e.set_item("components", u.components.clone())?;
-        e.set_item("description", &u.description)?;
-        unobs.append(e)?;
-    }
-    d.set_item("unobservable", unobs)?;
-    let sv = r.singular_values.clone();
-    let svl = sv.len();
-    d.set_item("singular_values", to_numpy(py, sv, &[svl])?)?;
-    d.set_item("condition_number", r.condition_number)?;
-    d.set_item("rank", r.rank)?;
+    crate::reference::set_observability(
+        py,
+        &d,
+        &r.unobservable,
+        &r.singular_values,
+        r.condition_number,
+        r.rank,
+    )?;
     d.set_item("residuals", r.residuals)?;
     d.set_item("samples_used", r.samples_used)?;
     d.set_item("samples_dropped", r.samples_dropped)?;

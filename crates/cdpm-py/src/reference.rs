@@ -2,10 +2,10 @@
 //! `cdpm_analysis::calibration::reference` (through `DynRobot`). No algorithm here.
 
 use cdpm_analysis::DynRobot;
-use cdpm_analysis::calibration::OnUnobservable;
 use cdpm_analysis::calibration::reference::{
     self, ReferenceCalibration, ReferenceLog, ReferenceOptions, ResidualRms, Slot,
 };
+use cdpm_analysis::calibration::{OnUnobservable, UnobservableDirection};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -182,20 +182,14 @@ fn report_dict<'py>(py: Python<'py>, c: &ReferenceCalibration) -> PyResult<Bound
     d.set_item("parameters", params)?;
     let n = r.parameters.len();
     d.set_item("covariance", to_numpy(py, r.covariance.clone(), &[n, n])?)?;
-    let unobs = PyList::empty(py);
-    for u in &r.unobservable {
-        let e = PyDict::new(py);
-        e.set_item("relative_eigenvalue", u.relative_eigenvalue)?;
-        e.set_item("components", u.components.clone())?;
-        e.set_item("description", &u.description)?;
-        unobs.append(e)?;
-    }
-    d.set_item("unobservable", unobs)?;
-    let sv = r.singular_values.clone();
-    let svl = sv.len();
-    d.set_item("singular_values", to_numpy(py, sv, &[svl])?)?;
-    d.set_item("condition_number", r.condition_number)?;
-    d.set_item("rank", r.rank)?;
+    set_observability(
+        py,
+        &d,
+        &r.unobservable,
+        &r.singular_values,
+        r.condition_number,
+        r.rank,
+    )?;
     d.set_item("fit", rms_dict(py, &r.fit)?)?;
     d.set_item("held_out", rms_dict(py, &r.held_out)?)?;
     d.set_item("samples_outside_reference", r.samples_outside_reference)?;
@@ -213,4 +207,34 @@ fn report_dict<'py>(py: Python<'py>, c: &ReferenceCalibration) -> PyResult<Bound
     d.set_item("marker", marker)?;
     d.set_item("clock_offset", r.clock_offset)?;
     Ok(d)
+}
+
+/// The observability part of a calibration report (self-calibration and reference alike):
+/// the unobservable directions, the scaled normal matrix's eigenvalues, its condition
+/// number and rank.
+pub(crate) fn set_observability<'py>(
+    py: Python<'py>,
+    d: &Bound<'py, PyDict>,
+    unobservable: &[UnobservableDirection],
+    singular_values: &[f64],
+    condition_number: f64,
+    rank: usize,
+) -> PyResult<()> {
+    let unobs = PyList::empty(py);
+    for u in unobservable {
+        let e = PyDict::new(py);
+        e.set_item("relative_eigenvalue", u.relative_eigenvalue)?;
+        e.set_item("components", u.components.clone())?;
+        e.set_item("description", &u.description)?;
+        unobs.append(e)?;
+    }
+    d.set_item("unobservable", unobs)?;
+    let sv = singular_values.to_vec();
+    d.set_item(
+        "singular_values",
+        to_numpy(py, sv, &[singular_values.len()])?,
+    )?;
+    d.set_item("condition_number", condition_number)?;
+    d.set_item("rank", rank)?;
+    Ok(())
 }

@@ -11,7 +11,7 @@ use super::{
     Problem, Reading, Reduced, analyse, check_options, default_start, write_back,
 };
 use crate::dynamic::{BatchInput, DynRobot};
-use crate::robot_file::RobotDescription;
+use crate::robot_file::{CableDescription, RobotDescription};
 
 /// Calibrates a robot whose pose model has `N` coordinates (dispatched on `dof()`).
 pub(super) fn calibrate_n<const N: usize>(
@@ -216,17 +216,7 @@ fn nominal(robot: &DynRobot) -> Params {
         anchors: geo.anchors,
         frames: geo.frames,
         attachments: geo.attachments,
-        offsets: desc
-            .cables
-            .iter()
-            .map(|c| {
-                [
-                    c.length_offset.unwrap_or(0.0),
-                    c.theta_offset.unwrap_or(0.0),
-                    c.phi_offset.unwrap_or(0.0),
-                ]
-            })
-            .collect(),
+        offsets: desc.cables.iter().map(CableDescription::offsets).collect(),
         scale: desc.length_scale.unwrap_or(1.0),
         rotations: vec![nalgebra::Vector3::zeros(); desc.cables.len()],
     }

@@ -7,11 +7,12 @@ use std::time::Instant;
 
 use cdpm_analysis::DynRobot;
 use cdpm_analysis::calibration::{
-    Calibration, CalibrationError, CalibrationOptions, CalibrationReport, LogData, Loss,
-    OnUnobservable, ParameterEstimate,
+    Calibration, CalibrationOptions, CalibrationReport, LogData, Loss, OnUnobservable,
+    ParameterEstimate,
 };
 
 use crate::error::{CliError, print_stdout};
+use crate::format;
 use crate::robot;
 
 /// Help text after the options.
@@ -104,13 +105,6 @@ pub fn options(args: &CalibrateArgs, robot: &DynRobot) -> Result<CalibrationOpti
     })
 }
 
-fn calibration_error(e: CalibrationError) -> CliError {
-    match e {
-        CalibrationError::Robot(e) => CliError::Robot(e),
-        e => CliError::Calibration(e),
-    }
-}
-
 /// Reads the log and calibrates; returns the samples read and the calibration.
 pub fn calibrate(
     args: &CalibrateArgs,
@@ -132,21 +126,8 @@ pub fn calibrate(
         theta: (!planar).then_some(&data.theta[..]),
         phi: Some(&data.phi),
     };
-    let cal = cdpm_analysis::calibration::calibrate(robot.description(), &log, &opts)
-        .map_err(calibration_error)?;
+    let cal = cdpm_analysis::calibration::calibrate(robot.description(), &log, &opts)?;
     Ok((data, cal))
-}
-
-fn num(v: f64) -> String {
-    if !v.is_finite() {
-        return "-".into();
-    }
-    let a = v.abs();
-    if a != 0.0 && !(1e-4..1e5).contains(&a) {
-        format!("{v:.4e}")
-    } else {
-        format!("{v:.6}")
-    }
 }
 
 /// A parameter's standard deviation as a report cell (`fmt` formats the value), or
@@ -183,8 +164,8 @@ pub fn report_text(r: &CalibrationReport, output: &str) -> String {
     let _ = writeln!(
         s,
         "cost: {} before, {} after ({drop:.1}% lower); residual sigma {:.3}",
-        num(r.initial_cost),
-        num(r.final_cost),
+        format::number(r.initial_cost),
+        format::number(r.final_cost),
         r.residual_sigma
     );
     let _ = writeln!(
@@ -198,9 +179,9 @@ pub fn report_text(r: &CalibrationReport, output: &str) -> String {
         .map(|p| {
             vec![
                 p.name.clone(),
-                num(p.nominal),
-                num(p.estimate),
-                std_cell(p, num),
+                format::number(p.nominal),
+                format::number(p.estimate),
+                std_cell(p, format::number),
             ]
         })
         .collect();
@@ -221,7 +202,7 @@ pub fn report_text(r: &CalibrationReport, output: &str) -> String {
             s,
             "unobservable directions: none (rank {}, condition number {})",
             r.rank,
-            num(r.condition_number)
+            format::number(r.condition_number)
         );
     } else {
         let _ = writeln!(
@@ -235,7 +216,7 @@ pub fn report_text(r: &CalibrationReport, output: &str) -> String {
                 s,
                 "  {} (relative eigenvalue {})",
                 u.description,
-                num(u.relative_eigenvalue)
+                format::number(u.relative_eigenvalue)
             );
         }
     }

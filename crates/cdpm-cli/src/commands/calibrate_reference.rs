@@ -13,6 +13,7 @@ use cdpm_analysis::calibration::reference::{
 
 use super::calibrate_input::{CalibrateArgs, CalibrationData, LossArg, read_samples};
 use crate::error::CliError;
+use crate::format;
 use crate::mcap_io::{McapEvent, McapFile};
 use crate::ros2::{self, PoseStamped};
 
@@ -134,34 +135,19 @@ pub fn calibrate(
         reference_times: &rt,
         reference: &rp,
     };
-    let cal = calibrate_reference(robot.description(), &log, &opts).map_err(|e| match e {
-        cdpm_analysis::calibration::CalibrationError::Robot(e) => CliError::Robot(e),
-        e => CliError::Calibration(e),
-    })?;
+    let cal = calibrate_reference(robot.description(), &log, &opts)?;
     Ok((data, cal))
-}
-
-fn num(v: f64) -> String {
-    if !v.is_finite() {
-        return "-".into();
-    }
-    let a = v.abs();
-    if a != 0.0 && !(1e-4..1e5).contains(&a) {
-        format!("{v:.4e}")
-    } else {
-        format!("{v:.6}")
-    }
 }
 
 fn rms_line(name: &str, r: &ResidualRms) -> String {
     format!(
         "  {name}: {} samples; rms length {} m, theta {} rad, phi {} rad, attitude {} rad; normalised {}",
         r.samples,
-        num(r.length),
-        num(r.theta),
-        num(r.phi),
-        num(r.attitude),
-        num(r.normalised)
+        format::number(r.length),
+        format::number(r.theta),
+        format::number(r.phi),
+        format::number(r.attitude),
+        format::number(r.normalised)
     )
 }
 
@@ -172,8 +158,8 @@ pub fn report_text(r: &ReferenceReport, output: &str) -> String {
         s,
         "reference calibration converged after {} iterations; cost {} before, {} after; residual sigma {:.3}",
         r.iterations,
-        num(r.initial_cost),
-        num(r.final_cost),
+        format::number(r.initial_cost),
+        format::number(r.final_cost),
         r.residual_sigma
     );
     let rows: Vec<Vec<String>> = r
@@ -182,9 +168,9 @@ pub fn report_text(r: &ReferenceReport, output: &str) -> String {
         .map(|p| {
             vec![
                 p.name.clone(),
-                num(p.initial),
-                num(p.estimate),
-                format!("± {}", num(p.std_dev)),
+                format::number(p.initial),
+                format::number(p.estimate),
+                format!("± {}", format::number(p.std_dev)),
             ]
         })
         .collect();
@@ -206,7 +192,7 @@ pub fn report_text(r: &ReferenceReport, output: &str) -> String {
         r.samples_outside_reference,
         r.samples_unusable,
         r.rank,
-        num(r.condition_number)
+        format::number(r.condition_number)
     );
     let _ = writeln!(s, "wrote {output}");
     s

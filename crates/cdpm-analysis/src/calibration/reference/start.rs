@@ -10,6 +10,7 @@ use super::model::{State, Track};
 use super::solve::Context;
 use super::{CalibrationError, ReferenceLog};
 use crate::dynamic::BatchInput;
+use crate::robot_file::CableDescription;
 
 /// The reference as a track: `R × 7` finite poses with non-zero quaternions, `R ≥ 2`
 /// strictly increasing finite times.
@@ -178,17 +179,7 @@ pub(super) fn initial_state(ctx: &Context) -> Result<State, CalibrationError> {
     }
     let desc = robot.description();
     Ok(State {
-        offsets: desc
-            .cables
-            .iter()
-            .map(|c| {
-                [
-                    c.length_offset.unwrap_or(0.0),
-                    c.theta_offset.unwrap_or(0.0),
-                    c.phi_offset.unwrap_or(0.0),
-                ]
-            })
-            .collect(),
+        offsets: desc.cables.iter().map(CableDescription::offsets).collect(),
         mount: desc
             .attitude
             .as_ref()
