@@ -246,12 +246,16 @@ def not_tiny(v: Any) -> bool:
     return not np.any((a != 0) & (np.abs(a) < 1e-9))
 
 
-@pytest.mark.xfail(strict=True, reason="open: a bound of 1e-178 gives a box of LP round-off")
 def test_error_box_of_a_tiny_bound() -> None:
-    """Found by this fuzz: the box must be an error or ordered and of the bound's scale."""
-    box = call(lambda: COGIRO.error_box(S_POSE, 4.791233709328131e-178, 0.01, "lengths"))
-    if box is not None:
-        assert np.all(box[:, 0] <= box[:, 1]) and np.all(np.abs(box) < 1e-150), box
+    """Found by this fuzz: a box of LP round-off (1e-24, unordered) for a bound of 1e-178.
+    The box scales with its bounds: it must be the 1 cm box scaled down."""
+    tiny = 4.791233709328131e-178
+    box = np.asarray(COGIRO.error_box(S_POSE, tiny, 0.01, "lengths"))
+    ref = np.asarray(COGIRO.error_box(S_POSE, 0.01, 0.01, "lengths"))
+    np.testing.assert_allclose(box, ref * (tiny / 0.01), rtol=1e-6)
+    # Fused with 1 cm angle bounds: the tiny length rows alone bound the region.
+    fused = np.asarray(COGIRO.error_box(S_POSE, tiny, 0.01, "fusion"))
+    np.testing.assert_allclose(fused, box, rtol=1e-6)
 
 
 @FUZZ

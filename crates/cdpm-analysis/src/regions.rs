@@ -87,6 +87,13 @@ pub enum RegionError {
     /// Weights of the Gaussian view must be finite and > 0.
     #[error("weight {index} is {value}: weights must be finite and > 0")]
     InvalidWeight { index: usize, value: f64 },
+    /// Some rows' bounds are so much narrower than others' that one LP cannot resolve both,
+    /// and the narrow rows do not bound the region on their own.
+    #[error(
+        "the bounds differ in scale by {ratio:e} (limit {limit:e}): the LPs cannot resolve the \
+         narrow rows beside the wide ones; give bounds of comparable scale"
+    )]
+    BoundScales { ratio: f64, limit: f64 },
     /// The LP solver stopped without an answer.
     #[error("the LP solver (clarabel) failed: {0}")]
     Solver(String),
@@ -278,6 +285,7 @@ fn is_feasible_point(a: &DMatrix<f64>, lo: &[f64], hi: &[f64], x: &DVector<f64>)
 // ---------------------------------------------------------------------------------------
 
 mod lp;
+mod scales;
 
 /// How a bounding box is computed ([`error_box_with`], [`workspace_map`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -320,7 +328,7 @@ pub fn error_box_with(
 /// module for how). The errors are those of [`error_box`].
 pub fn error_box_lp(a: &DMatrix<f64>, lo: &[f64], hi: &[f64]) -> Result<Vec<[f64; 2]>> {
     validate(a, lo, hi)?;
-    lp::lp_box(a, lo, hi)
+    scales::lp_box(a, lo, hi)
 }
 
 /// Volume of a box `[[lo, hi]; n]` (the area for n = 2).

@@ -234,6 +234,7 @@ impl Error {
             | RegionError::WrongDof { .. }
             | RegionError::InvalidBound { .. }
             | RegionError::TooLarge { .. }
+            | RegionError::BoundScales { .. }
             | RegionError::InvalidWeight { .. } => Kind::Value,
         };
         Self::new(kind, format!("{context}: {e}"))
