@@ -60,7 +60,7 @@ pub use chi2::{chi2_quantile, normal_quantile};
 pub use cold_start::ColdSolve;
 pub use equations::NormalEquations;
 pub use error::{CoreError, Degeneracy, Measurement, PlatformSensor, Result};
-pub use euler::{euler_rate_map, euler_zyx_to_rotation, rotation_to_euler_zyx};
+pub use euler::{YawPitchRoll, euler_rate_map, euler_zyx_to_rotation, rotation_to_euler_zyx};
 pub use filter::{
     DEFAULT_ANGULAR_ACCELERATION, DEFAULT_GATE_PROBABILITY, DEFAULT_LINEAR_ACCELERATION, Filter,
     FilterOptions, FilterReport, FilterStatus, Prediction, ProcessNoise,

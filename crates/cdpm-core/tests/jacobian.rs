@@ -138,3 +138,24 @@ fn default_frames_follow_spec() {
         assert_relative_eq!(q.determinant(), 1.0, epsilon = 1e-12);
     }
 }
+
+/// The named angles against nalgebra's own ZYX Euler angles (`from_euler_angles(roll, pitch,
+/// yaw)` is `R_z(yaw) R_y(pitch) R_x(roll)`, and `euler_angles()` returns `(roll, pitch, yaw)`).
+#[test]
+fn yaw_pitch_roll_matches_nalgebra() {
+    use cdpm_core::YawPitchRoll;
+    for (yaw, pitch, roll) in [(0.3, -0.2, 1.1), (-2.9, 1.2, -0.4), (1.0, 0.0, 3.0)] {
+        let named = YawPitchRoll::new(yaw, pitch, roll);
+        let r = Rotation3::from_euler_angles(roll, pitch, yaw);
+        assert_relative_eq!(named.to_rotation(), r, epsilon = 1e-12);
+        let back = YawPitchRoll::from_rotation(&r);
+        let (nr, np, ny) = r.euler_angles();
+        assert_relative_eq!(back.to_vector(), Vector3::new(ny, np, nr), epsilon = 1e-12);
+        assert_relative_eq!(
+            back.to_vector(),
+            Vector3::new(yaw, pitch, roll),
+            epsilon = 1e-12
+        );
+        assert_eq!(named.rate_map(), euler_rate_map(&named.to_vector()));
+    }
+}
