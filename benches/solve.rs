@@ -380,13 +380,19 @@ fn tracker_worst_cases(c: &mut Criterion) {
         })
         .collect();
     let mut group = c.benchmark_group("cogiro_8cable_6dof_f64_tracker");
-    for (id, robot, samples) in [
-        ("typical", robot, &zs),
-        ("sigma_half_the_noise", half, &zs),
-        ("one_cable_5cm_off", robot, &outlier),
-        ("garbage", robot, &garbage),
+    // `sigma_rule`: false for the typical case with the step tolerance alone (the real-time
+    // preset without its `sigma_tolerance`), to show what the stopping rule saves.
+    for (id, robot, samples, sigma_rule) in [
+        ("typical", robot, &zs, true),
+        ("typical_step_tolerance_only", robot, &zs, false),
+        ("sigma_half_the_noise", half, &zs, true),
+        ("one_cable_5cm_off", robot, &outlier, true),
+        ("garbage", robot, &garbage, true),
     ] {
         let mut tracker = Tracker::new(robot, Method::Fusion, cogiro_pose(0.0));
+        if !sigma_rule {
+            tracker.options.sigma_tolerance = None;
+        }
         let mut k = 0;
         group.bench_function(BenchmarkId::new("update", id), |b| {
             b.iter(|| {

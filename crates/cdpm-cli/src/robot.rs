@@ -90,22 +90,81 @@ pub use cdpm_analysis::workspace::{workspace_centre, workspace_scale};
 mod tests {
     use super::*;
 
-    /// The built-in file is the core's catalogue robot: same measurements (lengths with
-    /// pulleys, swivel angles, the AHRS reading) and σ at a tilted, turned pose.
+    /// A built-in file describes the core's catalogue robot `core`: the same pose model, the
+    /// same measurements at the poses `xs` and the same sensors with their σ.
+    fn same_as_catalogue<const M: usize, const N: usize>(
+        name: &str,
+        core: cdpm_core::Robot<f64, M, N>,
+        xs: &[[f64; N]],
+    ) -> DynRobot {
+        let robot = load(Path::new(&format!("builtin:{name}"))).unwrap();
+        assert_eq!(robot.model(), core.model(), "{name}");
+        assert_eq!(robot.cables(), M, "{name}");
+        for x in xs {
+            let z = robot.measure(x).unwrap();
+            let pose = Pose::from_coordinates(core.model(), &SVector::<f64, N>::from(*x)).unwrap();
+            let want = core.measure(&pose).unwrap();
+            for i in 0..M {
+                let s = core.sensors()[i];
+                let rows = [
+                    (s.length, want.length[i]),
+                    (s.theta, want.theta[i]),
+                    (s.phi, want.phi[i]),
+                ];
+                for (k, (sensor, w)) in rows.into_iter().enumerate() {
+                    if sensor.is_some() {
+                        assert!((z[3 * i + k] - w).abs() < 1e-12, "{name} cable {i} row {k}");
+                    }
+                }
+            }
+        }
+        for i in 0..M {
+            assert_eq!(
+                robot.description().cable_sensors(i),
+                core.sensors()[i],
+                "{name} {i}"
+            );
+        }
+        robot
+    }
+
+    /// The paper's robot and CoGiRo: the catalogue's geometry with the paper's experimental
+    /// σ (`catalog::EXPERIMENT_SIGMA_*`), at poses across the workspace.
+    #[test]
+    fn paper_and_cogiro_files_are_the_catalogue_robots() {
+        use cdpm_core::catalog::{self, EXPERIMENT_SIGMA_ANGLE, EXPERIMENT_SIGMA_LENGTH};
+        let sigmas = |r: cdpm_core::Robot<f64, 2, 2>| {
+            r.with_sigmas(EXPERIMENT_SIGMA_LENGTH, EXPERIMENT_SIGMA_ANGLE)
+                .unwrap()
+        };
+        let paper = sigmas(catalog::paper_planar(1.0).unwrap());
+        same_as_catalogue(
+            "paper_planar",
+            paper,
+            &[[0.5, -0.6], [0.1, -1.2], [0.9, -0.3]],
+        );
+        let cogiro = catalog::cogiro::<f64>()
+            .unwrap()
+            .with_sigmas(EXPERIMENT_SIGMA_LENGTH, EXPERIMENT_SIGMA_ANGLE)
+            .unwrap();
+        let xs = [
+            [0.0, 0.0, 1.5, 0.0, 0.0, 0.0],
+            [3.0, -2.0, 2.5, 0.1, -0.15, 0.4],
+            [-4.5, 3.0, 0.8, -0.2, 0.1, -1.0],
+        ];
+        same_as_catalogue("cogiro", cogiro, &xs);
+    }
+
+    /// The four-cable file: also its pulleys (in the lengths and swivel angles), the AHRS
+    /// reading and its Imu topic.
     #[test]
     fn four_cable_pulleys_file_is_the_catalogue_robot() {
-        let robot = load(Path::new("builtin:four_cable_pulleys")).unwrap();
         let core = cdpm_core::catalog::four_cable_pulleys::<f64>().unwrap();
         let x = [0.2, -0.3, 0.7, 0.04, -0.03, 0.15];
-        let z = robot.measure(&x).unwrap();
+        let robot = same_as_catalogue("four_cable_pulleys", core, &[x]);
         let pose =
             Pose::from_coordinates(PoseModel::SpatialRigid, &SVector::<f64, 6>::from(x)).unwrap();
         let want = core.measure(&pose).unwrap();
-        for i in 0..4 {
-            assert!((z[3 * i] - want.length[i]).abs() < 1e-12, "length {i}");
-            assert!((z[3 * i + 1] - want.theta[i]).abs() < 1e-12, "theta {i}");
-            assert_eq!(robot.description().cable_sensors(i), core.sensors()[i]);
-        }
         let att = robot.measure_platform(&x).unwrap().attitude.unwrap();
         for (k, (a, w)) in att.iter().zip(&want.attitude).enumerate() {
             assert!((a - w).abs() < 1e-12, "attitude {k}");

@@ -5,6 +5,16 @@ use nalgebra::RealField;
 use crate::error::Result;
 use crate::robot::Robot;
 
+/// σ of a length in the paper's experiment (Sec. VI: about 1 cm from encoder
+/// initialisation and backlash), metres: the σ of the built-in robot files of the paper's
+/// robot and CoGiRo. The constructors here carry the core's defaults instead
+/// ([`DEFAULT_SIGMA_LENGTH`](crate::DEFAULT_SIGMA_LENGTH), the bound of Sec. V);
+/// `with_sigmas(EXPERIMENT_SIGMA_LENGTH, EXPERIMENT_SIGMA_ANGLE)` gives the files' robots.
+pub const EXPERIMENT_SIGMA_LENGTH: f64 = 0.01;
+/// σ of an angle in the paper's experiment (Sec. VI: about 2° from initialisation),
+/// radians; see [`EXPERIMENT_SIGMA_LENGTH`].
+pub const EXPERIMENT_SIGMA_ANGLE: f64 = 0.0349;
+
 /// The paper's planar robot (Fig. 4): anchors `[0, 0]` and `[d, 0]`, one point platform
 /// below them, length and in-plane angle sensors with the paper's bounds.
 pub fn paper_planar<T: RealField + Copy>(d: T) -> Result<Robot<T, 2, 2>> {

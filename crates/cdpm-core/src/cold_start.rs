@@ -116,6 +116,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             || !ok(options.step_tolerance)
             || !ok(options.cost_tolerance)
             || options.restart_cost.is_some_and(|c| !ok(c))
+            || options.sigma_tolerance.is_some_and(|c| !ok(c))
         {
             return Err(CoreError::InvalidOptions);
         }

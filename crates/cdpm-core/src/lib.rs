@@ -77,7 +77,8 @@ pub use robot::{
 };
 pub use sensors::{CableSensors, Mask, Measurements, Method};
 pub use solver::{
-    FIT_PROBABILITY, REAL_TIME_ITERATIONS, SolveReport, SolverOptions, Termination, cost_fits,
+    FIT_PROBABILITY, REAL_TIME_ITERATIONS, REAL_TIME_SIGMA_TOLERANCE, SolveReport, SolverOptions,
+    Termination, cost_fits,
 };
 pub use tracker::Tracker;
 pub use trig::atan2;

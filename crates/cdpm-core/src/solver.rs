@@ -77,7 +77,20 @@ pub struct SolverOptions<T> {
     /// `docs/performance.md` (Newton steps). The optimum is the same and the covariance is
     /// always `(AᵀW²A)⁻¹`; `false` is plain Gauss–Newton, as in the paper.
     pub newton: bool,
+    /// Converged, in addition, when the Gauss–Newton step is shorter than `sigma_tolerance`
+    /// standard deviations of the estimate: its norm under the covariance `(AᵀW²A)⁻¹`,
+    /// `√(δᵀ AᵀW²A δ)`, at most this. That bounds the step of every coordinate by this
+    /// fraction of its own σ (`|δ_j| ≤ √(δᵀ AᵀW²A δ) · σ_j`), whatever the units and the
+    /// noise level, where `step_tolerance` iterates far below the noise. The step is still
+    /// taken, so the pose ends closer than that. `None` (the default): the step and cost
+    /// tolerances only; [`SolverOptions::real_time`] uses [`REAL_TIME_SIGMA_TOLERANCE`].
+    pub sigma_tolerance: Option<T>,
 }
+
+/// [`SolverOptions::sigma_tolerance`] of [`SolverOptions::real_time`]: a step of at most a
+/// tenth of the estimate's σ ends the solve. What it saves and what it costs in accuracy is
+/// measured in `docs/performance.md` (Tracker, stopping rule).
+pub const REAL_TIME_SIGMA_TOLERANCE: f64 = 0.1;
 
 impl<T: RealField + Copy> Default for SolverOptions<T> {
     /// 50 iterations; step tolerance `√ε` (MINPACK's `xtol`: 1.5e-8 in f64, 3.5e-4 in
@@ -92,6 +105,7 @@ impl<T: RealField + Copy> Default for SolverOptions<T> {
             cost_tolerance: eps * convert::<f64, T>(100.0),
             restart_cost: Some(convert::<f64, T>(2.0)),
             newton: true,
+            sigma_tolerance: None,
         }
     }
 }
@@ -106,6 +120,7 @@ impl<T: RealField + Copy> SolverOptions<T> {
         SolverOptions {
             max_iterations: REAL_TIME_ITERATIONS,
             restart_cost: None,
+            sigma_tolerance: Some(convert::<f64, T>(REAL_TIME_SIGMA_TOLERANCE)),
             ..Self::default()
         }
     }
@@ -340,7 +355,12 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             let delta = solve(chol, &cur.g);
             let step = delta.norm();
             let tolerance = options.step_tolerance * (T::one() + pose.position.norm());
-            let small_step = step <= tolerance;
+            // δᵀg = δᵀ(AᵀW²A)δ for the undamped step (and larger when damped): the squared
+            // step in the estimate's standard deviations.
+            let within_sigma = options
+                .sigma_tolerance
+                .is_some_and(|t| delta.dot(&cur.g) <= t * t);
+            let small_step = step <= tolerance || within_sigma;
             let contracted = last_step.is_some_and(|prev| contracted(prev, step, tolerance));
             if (small_step || contracted) && damping.is_none() {
                 // Take the step without another evaluation. Cost and covariance stay those

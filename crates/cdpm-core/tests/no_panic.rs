@@ -108,6 +108,7 @@ impl Tape {
             cost_tolerance: self.f(),
             restart_cost: if self.b() { Some(self.f()) } else { None },
             newton: self.b(),
+            sigma_tolerance: if self.b() { Some(self.f()) } else { None },
         }
     }
     /// A sample: either all wild, or the robot's measurements at a plausible pose with a

@@ -4,7 +4,8 @@
 
 use cdpm_core::nalgebra::{UnitQuaternion, Vector3};
 use cdpm_core::{
-    CoreError, Degeneracy, Method, Pose, REAL_TIME_ITERATIONS, SolverOptions, Tracker, catalog,
+    CoreError, Degeneracy, Measurement, Method, Pose, REAL_TIME_ITERATIONS,
+    REAL_TIME_SIGMA_TOLERANCE, SolverOptions, Tracker, catalog,
 };
 
 fn cogiro_pose(t: f64) -> Pose<f64> {
@@ -79,7 +80,8 @@ fn garbage_costs_at_most_the_iteration_limit() {
     assert_eq!(report.restarts, 0);
 }
 
-/// Along a 1 kHz trajectory the real-time preset gives the default options' poses.
+/// Along a 1 kHz trajectory the real-time preset gives the default options' poses, to a
+/// small fraction of the estimate's σ (its stopping rule ends at a tenth of σ per step).
 #[test]
 fn real_time_tracking_matches_the_default_options() {
     let robot = catalog::cogiro::<f64>().unwrap();
@@ -92,8 +94,64 @@ fn real_time_tracking_matches_the_default_options() {
         let (a, ra) = tracker.update(&z).unwrap();
         let (b, _) = reference.update(&z).unwrap();
         assert!(ra.converged());
-        assert!((a.position - b.position).norm() < 1e-12, "{k}");
+        let cov = ra.covariance.unwrap();
+        let sigma = (0..3)
+            .map(|j| cov[(j, j)].sqrt())
+            .fold(f64::INFINITY, f64::min);
+        assert!((a.position - b.position).norm() < 1e-3 * sigma, "{k}");
         iterations += ra.iterations;
     }
     assert!(iterations <= 4 * 500, "{iterations}");
+}
+
+/// The real-time stopping rule (`sigma_tolerance`) against the step tolerance alone, on
+/// noisy 1 kHz tracking: as accurate against the truth, in fewer iterations.
+#[test]
+fn stopping_at_a_tenth_of_sigma_keeps_the_accuracy() {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    let robot = catalog::cogiro::<f64>().unwrap();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+    let unit = Normal::new(0.0, 1.0).unwrap();
+    let mut sigma_rule = Tracker::new(robot, Method::Fusion, cogiro_pose(0.0));
+    assert_eq!(
+        sigma_rule.options.sigma_tolerance,
+        Some(REAL_TIME_SIGMA_TOLERANCE)
+    );
+    let mut step_rule = sigma_rule.clone();
+    step_rule.options.sigma_tolerance = None;
+    let (mut err_sigma, mut err_step, mut it_sigma, mut it_step) = (0.0, 0.0, 0, 0);
+    let samples = 2000;
+    for k in 0..samples {
+        let truth = cogiro_pose(k as f64 * 1e-3);
+        let mut z = robot.measure(&truth).unwrap();
+        for i in 0..8 {
+            for m in Measurement::ALL {
+                let s = robot.sensors()[i].sigma(m).unwrap();
+                z.set(i, m, z.value(i, m).unwrap() + s * unit.sample(&mut rng))
+                    .unwrap();
+            }
+        }
+        let (a, ra) = sigma_rule.update(&z).unwrap();
+        let (b, rb) = step_rule.update(&z).unwrap();
+        assert!(ra.converged() && rb.converged(), "{k}: {ra:?} {rb:?}");
+        err_sigma += (a.position - truth.position).norm_squared();
+        err_step += (b.position - truth.position).norm_squared();
+        it_sigma += ra.iterations;
+        it_step += rb.iterations;
+    }
+    let (rms_sigma, rms_step) = (
+        (err_sigma / samples as f64).sqrt(),
+        (err_step / samples as f64).sqrt(),
+    );
+    // A step below σ/10 adds at most 1 % to the error variance; taking it leaves less.
+    assert!(rms_sigma <= 1.005 * rms_step, "{rms_sigma} vs {rms_step}");
+    assert!(it_sigma < it_step, "{it_sigma} vs {it_step}");
+    println!(
+        "rms {:.4} mm vs {:.4} mm; iterations {:.3} vs {:.3} per update",
+        rms_sigma * 1e3,
+        rms_step * 1e3,
+        it_sigma as f64 / samples as f64,
+        it_step as f64 / samples as f64
+    );
 }
