@@ -9,9 +9,11 @@
 pub mod calibration;
 pub mod catenary;
 pub mod dynamic;
+pub mod pose_array;
 pub mod regions;
 pub mod robot_file;
 mod samples;
+pub mod simulation;
 pub mod statics;
 pub mod tracking;
 pub mod workspace;
