@@ -163,7 +163,8 @@ impl<'a> Simulation<'a> {
         self.dropped
     }
 
-    /// The σ of the attitude sensor per platform axis, if the robot has one.
+    /// The σ of the attitude sensor per platform axis (the robot file's, which its messages
+    /// claim; [`ErrorModel::attitude_noise`] may set other noise), if the robot has one.
     pub fn attitude_sigma(&self) -> Option<[f64; 3]> {
         self.attitude_sigma
     }
@@ -210,7 +211,10 @@ impl<'a> Simulation<'a> {
         }
         // Drawn after everything else: robots without an attitude sensor keep their logs.
         let attitude = match self.attitude_sigma {
-            Some(sigma) => Some(self.attitude(&pose, sigma)?),
+            Some(sigma) => {
+                let noise = self.errors.attitude_noise.map_or(sigma, |s| [s; 3]);
+                Some(self.attitude(&pose, noise)?)
+            }
             None => None,
         };
         Ok(SimulatedSample {

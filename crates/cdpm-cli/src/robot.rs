@@ -24,23 +24,43 @@ pub fn is_builtin(spec: &Path) -> bool {
     spec.to_string_lossy().starts_with("builtin:")
 }
 
-/// Reads `--robot`: a TOML file or `builtin:<name>`.
-pub fn load(spec: &Path) -> Result<DynRobot, CliError> {
+/// The names of the built-in robots (`builtin:<name>` for `--robot`, Python's
+/// `Robot.builtin(name)`).
+pub const BUILTIN_NAMES: [&str; 3] = ["paper_planar", "cogiro", "four_cable_pulleys"];
+
+/// The robot file of a built-in robot.
+pub fn builtin_toml(name: &str) -> Option<&'static str> {
+    match name {
+        "paper_planar" => Some(PAPER_PLANAR_TOML),
+        "cogiro" => Some(COGIRO_TOML),
+        "four_cable_pulleys" => Some(FOUR_CABLE_PULLEYS_TOML),
+        _ => None,
+    }
+}
+
+/// The description of `--robot` (a TOML file or `builtin:<name>`), with the attitude sensor
+/// that an Imu topic implies.
+pub fn description(spec: &Path) -> Result<RobotDescription, CliError> {
     let s = spec.to_string_lossy();
     let desc = match s.strip_prefix("builtin:") {
-        Some("paper_planar") => RobotDescription::from_toml_str(PAPER_PLANAR_TOML, &s),
-        Some("cogiro") => RobotDescription::from_toml_str(COGIRO_TOML, &s),
-        Some("four_cable_pulleys") => RobotDescription::from_toml_str(FOUR_CABLE_PULLEYS_TOML, &s),
-        Some(other) => {
-            return Err(CliError::Usage(format!(
-                "unknown built-in robot `{other}` (there are `paper_planar`, `cogiro` and \
-                 `four_cable_pulleys`)"
-            )));
+        Some(name) => {
+            let Some(text) = builtin_toml(name) else {
+                return Err(CliError::Usage(format!(
+                    "unknown built-in robot `{name}` (there are `{}`)",
+                    BUILTIN_NAMES.join("`, `")
+                )));
+            };
+            RobotDescription::from_toml_str(text, &s)
         }
         None => RobotDescription::from_toml_file(spec),
     }
     .map_err(CliError::Robot)?;
-    let robot = DynRobot::new(with_imu(desc)).map_err(CliError::Robot)?;
+    Ok(with_imu(desc))
+}
+
+/// Reads `--robot`: a TOML file or `builtin:<name>`; warnings go to stderr.
+pub fn load(spec: &Path) -> Result<DynRobot, CliError> {
+    let robot = DynRobot::new(description(spec)?).map_err(CliError::Robot)?;
     for w in robot.warnings() {
         eprintln!("cdpm: warning: {w}");
     }

@@ -11,6 +11,7 @@ mod logs;
 mod reference;
 mod robot;
 mod robot_methods;
+mod simulate;
 mod tracking;
 
 use pyo3::prelude::*;
@@ -49,6 +50,7 @@ fn _cdpm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cli::_cli_main, m)?)?;
     m.add_function(wrap_pyfunction!(logs::read_log, m)?)?;
     m.add_function(wrap_pyfunction!(logs::fuse_log, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     m.add("STANDARD_GRAVITY", cdpm_analysis::statics::STANDARD_GRAVITY)?;
     Ok(())
 }

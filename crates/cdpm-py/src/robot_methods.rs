@@ -123,11 +123,25 @@ impl Robot {
         )
     }
 
-    /// Read a robot file (the TOML format of the CLI).
+    /// Read a robot file (the TOML format of the CLI), or a built-in robot as
+    /// `"builtin:<name>"` (as the CLI's `--robot`).
     #[staticmethod]
     fn from_toml(path: PathBuf) -> PyResult<Self> {
-        let desc = RobotDescription::from_toml_file(&path).map_err(Error::from)?;
+        let desc = cdpm_cli::robot::description(&path).map_err(Error::cli)?;
         Self::from_description(desc)
+    }
+
+    /// A built-in robot: "paper_planar", "cogiro" or "four_cable_pulleys" (the CLI's
+    /// `builtin:<name>`).
+    #[staticmethod]
+    fn builtin(name: &str) -> PyResult<Self> {
+        Self::from_toml(PathBuf::from(format!("builtin:{name}")))
+    }
+
+    /// The names that [`Robot::builtin`] takes.
+    #[staticmethod]
+    fn builtin_names() -> Vec<&'static str> {
+        cdpm_cli::robot::BUILTIN_NAMES.to_vec()
     }
 
     /// Parse robot-file TOML text.

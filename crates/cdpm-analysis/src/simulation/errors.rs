@@ -39,6 +39,10 @@ pub struct ErrorModel {
     /// σ of the ground-truth position noise of the vision system (m).
     #[cfg_attr(feature = "clap", arg(long, default_value_t = 0.001))]
     pub truth_noise: f64,
+    /// σ of the attitude sensor's noise about each platform axis, in rad; default: the σ of
+    /// the robot file's attitude sensor.
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub attitude_noise: Option<f64>,
 }
 
 impl Default for ErrorModel {
@@ -54,6 +58,7 @@ impl Default for ErrorModel {
             joint_dropout: 0.002,
             message_dropout: 0.001,
             truth_noise: 0.001,
+            attitude_noise: None,
         }
     }
 }
@@ -72,6 +77,7 @@ impl ErrorModel {
             joint_dropout: 0.0,
             message_dropout: 0.0,
             truth_noise: 0.0,
+            attitude_noise: Some(0.0),
         }
     }
 
@@ -86,6 +92,7 @@ impl ErrorModel {
             ("angle_noise", self.angle_noise),
             ("angle_resolution", self.angle_resolution),
             ("truth_noise", self.truth_noise),
+            ("attitude_noise", self.attitude_noise.unwrap_or(0.0)),
         ];
         for (name, value) in v {
             if !(value.is_finite() && value >= 0.0) {

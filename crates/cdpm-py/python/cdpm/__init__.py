@@ -30,6 +30,7 @@ from ._cdpm import (
     euler_rate_map,
     fuse_log,
     read_log,
+    simulate,
     workspace_map,
 )
 
@@ -54,5 +55,6 @@ __all__ = [
     "euler_rate_map",
     "fuse_log",
     "read_log",
+    "simulate",
     "workspace_map",
 ]

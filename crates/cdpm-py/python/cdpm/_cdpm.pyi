@@ -30,6 +30,7 @@ __all__ = [
     "euler_rate_map",
     "fuse_log",
     "read_log",
+    "simulate",
     "workspace_map",
 ]
 
@@ -151,7 +152,13 @@ class Robot:
     ) -> Robot:
         """``pulley_radius`` [m]: one value or one per cable, swivel pulleys at the anchors."""
     @staticmethod
-    def from_toml(path: _Path) -> Robot: ...
+    def from_toml(path: _Path) -> Robot:
+        """A robot file, or ``"builtin:<name>"`` for a built-in robot."""
+    @staticmethod
+    def builtin(name: Literal["paper_planar", "cogiro", "four_cable_pulleys"]) -> Robot:
+        """A built-in robot (the CLI's ``builtin:<name>``)."""
+    @staticmethod
+    def builtin_names() -> list[str]: ...
     @staticmethod
     def from_toml_str(text: str) -> Robot: ...
     @staticmethod
@@ -390,6 +397,27 @@ def fuse_log(
     sequential: bool = False,
 ) -> dict[str, Any]:
     """`cdpm fuse` in-process (GIL released): writes `output`, returns the report."""
+
+def simulate(
+    robot: Robot,
+    *,
+    samples: int = 6000,
+    rate: float = 100.0,
+    trajectory: Literal["lissajous", "circle", "steps"] = "lissajous",
+    period: float = 30.0,
+    amplitude: Optional[float] = None,
+    seed: int = 1,
+    errors: Union[None, Literal["none"], dict[str, float]] = None,
+) -> dict[str, Any]:
+    """A simulated log, what `cdpm simulate` writes, as arrays (GIL released): ``times`` (S,),
+    the true ``poses`` (S, dof), ``lengths`` (S, m), ``angles`` (S, m, 2) or (S, m) planar,
+    ``attitude`` (S, 3) (NaN = missing, dropped or lost), ``ground_truth`` (S, 3) positions
+    with the reference's noise, ``lost`` (S,), the constant sensor ``offsets`` drawn and
+    ``dropped_joints``. ``errors``: None for the paper's error model, "none" for exact
+    readings, or a dict overriding its fields (``length_offset``, ``backlash``,
+    ``length_noise``, ``length_resolution``, ``angle_offset``, ``angle_noise``,
+    ``angle_resolution``, ``joint_dropout``, ``message_dropout``, ``truth_noise``,
+    ``attitude_noise``: default the attitude sensor's σ)."""
 
 def _cli_main(argv: list[str]) -> int: ...
 def _json_default(o: Any) -> Any: ...
