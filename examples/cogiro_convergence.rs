@@ -6,11 +6,12 @@
 //! ZYX Euler angles uniform in ±20°, kept when statically feasible for CoGiRo's 91 kg
 //! platform with tensions in [10 N, 10 kN] (an LP, `cdpm_analysis::statics`).
 //! Initial guess: the true pose with every position coordinate moved by U(±1 m) and every
-//! Euler angle by U(±40°), lengths only. With `cold`: no initial guess
-//! (`Robot::solve_cold`), for lengths only, angles only and fusion. Success: within 0.1 m
-//! and 1° of the truth.
+//! Euler angle by U(±40°). With `cold`: no initial guess (`Robot::solve_cold`). Noise-free
+//! measurements; the σ the solver is given are the robot's times `scale` (`with_alpha`),
+//! which must not change the rates. Success: within 0.1 m and 1° of the truth.
 //!
-//! `cargo run --release --example cogiro_convergence -- [poses] [seed] [cold]`
+//! `cargo run --release --example cogiro_convergence -- [poses] [seed] [far|cold] [lengths|angles|fusion|all] [scale]`
+//! (defaults: 5000 1 far lengths 1; `cold` alone runs all three estimators).
 
 #[path = "../tests/support/convergence.rs"]
 mod convergence;
@@ -22,21 +23,30 @@ fn main() {
     let poses = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(5000);
     let seed = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);
     let cold = args.get(3).is_some_and(|s| s == "cold");
-    let robot = catalog::cogiro::<f64>().expect("CoGiRo is a valid robot");
-    let methods: &[Method] = if cold {
-        &Method::ALL
-    } else {
-        &[Method::Lengths]
+    let all = Method::ALL;
+    let methods: &[Method] = match args.get(4).map(String::as_str) {
+        Some("lengths") => &[Method::Lengths],
+        Some("angles") => &[Method::Angles],
+        Some("fusion") => &[Method::Fusion],
+        Some("all") => &all,
+        None if cold => &all,
+        None => &[Method::Lengths],
+        Some(other) => panic!("unknown estimator {other:?}: lengths, angles, fusion or all"),
     };
+    let scale: f64 = args.get(5).and_then(|s| s.parse().ok()).unwrap_or(1.0);
+    let robot = catalog::cogiro::<f64>()
+        .and_then(|r| r.with_alpha(scale, scale))
+        .expect("CoGiRo with a positive σ scale is a valid robot");
     for &method in methods {
         let started = std::time::Instant::now();
         let t = convergence::run_with(&robot, poses, seed, method, cold);
         let rate = 100.0 * t.success as f64 / t.feasible as f64;
-        if cold {
-            println!("CoGiRo, {}, no initial guess", method.name());
+        let start = if cold {
+            "no initial guess".to_string()
         } else {
-            println!("CoGiRo, lengths only, initial error ±1 m per axis and ±40° per ZYX angle");
-        }
+            "initial error ±1 m per axis and ±40° per ZYX angle".to_string()
+        };
+        println!("CoGiRo, {}, {start}, σ × {scale}", method.name());
         println!(
             "poses drawn {}, statically feasible {}",
             t.drawn, t.feasible

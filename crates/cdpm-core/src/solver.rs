@@ -41,6 +41,12 @@ const NEWTON_DROP: f64 = 4.0;
 /// (each of which costs about a third more).
 const NEWTON_THETA: f64 = 0.03;
 
+/// Successive failed Newton steps (contracting no better than the Gauss–Newton steps
+/// before them, or raising the cost) after which a run goes back to Gauss–Newton. One is
+/// too few: the first Newton step from a pose where Gauss–Newton was slow may still be
+/// outside Newton's quadratic region.
+const NEWTON_STRIKES: u32 = 2;
+
 /// Stopping rules and limits of the solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverOptions<T> {
@@ -72,7 +78,10 @@ pub struct SolverOptions<T> {
     /// is at most 4 × the measurements — are computed with the Hessian of eq. (19),
     /// `AᵀW²A − Σ w² r ∇²h` (the second derivatives of the measurements weighted by
     /// their residuals; [`NormalEquations::hessian`](crate::NormalEquations)), where it
-    /// is positive definite, and converge quadratically. Fast Gauss–Newton solves (fused,
+    /// is positive definite, and converge quadratically. Newton steps that contract less
+    /// than the Gauss–Newton steps before them or raise the cost are retried as
+    /// Gauss–Newton steps, and two in a row end Newton steps for the run, so the switch
+    /// never costs more than a couple of iterations over Gauss–Newton. Fast Gauss–Newton solves (fused,
     /// lengths only) never pay for the second derivatives; the iterations saved are in
     /// `docs/performance.md` (Newton steps). The optimum is the same and the covariance is
     /// always `(AᵀW²A)⁻¹`; `false` is plain Gauss–Newton, as in the paper.
@@ -314,6 +323,17 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         // Whether the steps from the current pose use the Newton matrix.
         let mut newton_base = false;
         let mut newton_mode = false;
+        // The Newton safeguard: Newton steps must contract at least as well as the
+        // Gauss–Newton steps that called for them (`gn_theta`, their ratio at the switch,
+        // or by half) and must lower the cost undamped; a rejected one is retried as an
+        // undamped Gauss–Newton step. `NEWTON_STRIKES` successive failures turn Newton
+        // steps off for the rest of this run, so the switch costs at most a couple of
+        // iterations over plain Gauss–Newton (`tests/newton_stall.rs`).
+        let mut newton_off = false;
+        let mut gn_theta = T::one();
+        let mut strikes = 0;
+        // Whether the last accepted step was an undamped Newton step.
+        let mut last_newton = false;
         let termination = loop {
             if !cur.cost.is_finite() {
                 break Termination::Diverged;
@@ -357,10 +377,22 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             // and what remains is at the noise level.
             // Pulley cables and platform sensors have no second derivatives here:
             // Gauss–Newton throughout.
-            newton_mode |= options.newton
+            if last_newton {
+                let slow = last_step.is_some_and(|prev| step > gn_theta * prev);
+                strikes = if slow { strikes + 1 } else { 0 };
+                newton_off |= strikes >= NEWTON_STRIKES;
+                newton_mode &= !newton_off;
+            }
+            if !newton_mode
+                && !newton_off
+                && options.newton
                 && !self.has_pulleys()
                 && sample.platform.rows() == 0
-                && last_step.is_some_and(|prev| step > newton_theta * prev);
+                && let Some(prev) = last_step.filter(|&prev| step > newton_theta * prev)
+            {
+                newton_mode = true;
+                gn_theta = (step / prev).max(convert(0.5));
+            }
             let drop = delta.dot(&cur.g);
             let second = newton_mode
                 && drop * convert::<f64, T>(NEWTON_DROP) <= cur.cost
@@ -381,6 +413,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                     }
                     factors.pose_changed();
                     last_step = damping.is_none().then_some(step);
+                    last_newton = newton_base && damping.is_none();
                     let lightly_damped = damping.is_light();
                     damping.lower();
                     if small_step && lightly_damped {
@@ -395,6 +428,15 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 {
                     // The cost is flat to rounding: in f32 a converged solve ends here.
                     break Termination::CostTolerance;
+                }
+                _ if newton_base && damping.is_none() => {
+                    // A Newton step that raises the cost: retried as an undamped
+                    // Gauss–Newton step from this pose (damping Newton's matrix costs
+                    // several evaluations where Gauss–Newton's step is good).
+                    strikes += 1;
+                    newton_off |= strikes >= NEWTON_STRIKES;
+                    newton_mode &= !newton_off;
+                    cur_newton = false;
                 }
                 _ => {
                     if !damping.raise() {
