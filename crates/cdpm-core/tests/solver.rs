@@ -422,11 +422,15 @@ fn tracker_warm_starts_along_a_trajectory() {
         let z = robot.measure(&truth).unwrap();
         let (pose, report) = tracker.update(&z).unwrap();
         assert!(report.converged());
-        assert!(pose_error(&pose, &truth).0 < 1e-9);
+        // The real-time preset stops at a tenth of the estimate's σ per step (noise-free,
+        // the last step then leaves far less than that).
+        let cov = report.covariance.unwrap();
+        let sigma = cov[(0, 0)].min(cov[(1, 1)]).sqrt();
+        assert!(pose_error(&pose, &truth).0 < 1e-4 * sigma, "{k}");
         total_iterations += report.iterations;
     }
-    // Warm starts from the previous millisecond converge in three Gauss–Newton steps (the
-    // third confirms the step tolerance); a cold start from (0.5, -0.5) needs more.
+    // Warm starts from the previous millisecond converge in at most three Gauss–Newton
+    // steps; a cold start from (0.5, -0.5) needs more.
     assert!(total_iterations <= 3000 + 10, "{total_iterations}");
 }
 
