@@ -15,6 +15,7 @@ pub mod robot_file;
 mod samples;
 pub mod simulation;
 pub mod statics;
+pub mod time_offset;
 
 pub mod tracking;
 pub mod workspace;

@@ -12,6 +12,7 @@ mod reference;
 mod robot;
 mod robot_methods;
 mod simulate;
+mod time_offset;
 mod tracking;
 
 use pyo3::prelude::*;

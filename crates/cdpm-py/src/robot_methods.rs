@@ -471,6 +471,24 @@ impl Robot {
         )
     }
 
+    /// The constant time offset τ between the length and the angle stream of a log
+    /// (docs/conventions.md §Time offset between streams): an angle stamped t was read at
+    /// length time t − τ. `lengths` (S_L, m) at `length_times` (S_L,), `angles` (S_A, m, 2)
+    /// or (S_A, m) planar at `angle_times` (S_A,), seconds, increasing; |τ| ≤ `max_offset`.
+    /// Returns `offset`, `sigma` [s], `cost`, `samples`, `evaluations`.
+    #[pyo3(signature = (lengths, angles, *, length_times, angle_times, max_offset=0.1))]
+    fn time_offset<'py>(
+        &self,
+        py: Python<'py>,
+        lengths: &Bound<'py, PyAny>,
+        angles: &Bound<'py, PyAny>,
+        length_times: &Bound<'py, PyAny>,
+        angle_times: &Bound<'py, PyAny>,
+        max_offset: f64,
+    ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        self.time_offset_impl(py, lengths, angles, length_times, angle_times, max_offset)
+    }
+
     /// The fixed-interval smoother (docs/conventions.md §Tracking filter): `filter` run
     /// forwards, then one Rauch–Tung–Striebel pass backwards over its linearisations, so
     /// each estimate uses every sample of its segment (a re-initialisation starts a new

@@ -244,6 +244,19 @@ class Robot:
         ``velocities`` (N, dof), ``covariances`` (N, 2 dof, 2 dof) of [pose error; velocity],
         ``rejected`` (N, M, 3) bool [length, theta, phi], ``rejected_attitude`` and
         ``rejected_tilt`` (N,) bool, ``used`` (N,) int64, ``status`` and ``errors`` (lists of N)."""
+    def time_offset(
+        self,
+        lengths: _ArrayLike,
+        angles: _ArrayLike,
+        *,
+        length_times: _ArrayLike,
+        angle_times: _ArrayLike,
+        max_offset: float = 0.1,
+    ) -> dict[str, Any]:
+        """The constant offset τ [s] between the length and the angle stream (an angle
+        stamped t was read at length time t − τ): ``offset``, ``sigma``, ``cost``,
+        ``samples``, ``evaluations``. Raises ``SolveError`` when the log cannot tell it
+        (platform at rest, τ at the edge of ±``max_offset``)."""
     def smooth(
         self,
         lengths: Optional[_ArrayLike] = None,

@@ -1,0 +1,66 @@
+//! `Robot.time_offset`: the constant time offset between the length and the angle stream of
+//! a log (`cdpm_analysis::time_offset`), arrays converted here and the GIL released while
+//! it runs.
+
+use cdpm_analysis::time_offset::{TimeOffsetError, TimeOffsetInput};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::arrays::{read, require_finite};
+use crate::errors::{Error, Kind};
+use crate::robot::Robot;
+
+fn times(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
+    let t = read(obj, name)?;
+    if t.data.len() != n || t.shape.len() > 1 {
+        return Err(Error::shape(format!(
+            "{name}: expected {n} times (shape ({n},)), got shape {}",
+            crate::arrays::fmt_shape(&t.shape)
+        ))
+        .into());
+    }
+    require_finite(&t, name)?;
+    Ok(t.data)
+}
+
+fn error(e: TimeOffsetError) -> PyErr {
+    match e {
+        TimeOffsetError::Input(m) => Error::value(m).into(),
+        other => Error::new(Kind::Solve, other.to_string()).into(),
+    }
+}
+
+impl Robot {
+    pub(crate) fn time_offset_impl<'py>(
+        &self,
+        py: Python<'py>,
+        lengths: &Bound<'py, PyAny>,
+        angles: &Bound<'py, PyAny>,
+        length_times: &Bound<'py, PyAny>,
+        angle_times: &Bound<'py, PyAny>,
+        max_offset: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let l = self.samples(Some(lengths), None)?;
+        let a = self.samples(None, Some(angles))?;
+        let lt = times(length_times, "length_times", l.n)?;
+        let at = times(angle_times, "angle_times", a.n)?;
+        let robot = &self.inner;
+        let lengths = l.lengths.unwrap_or_default();
+        let input = TimeOffsetInput {
+            length_times: &lt,
+            lengths: &lengths,
+            angle_times: &at,
+            theta: a.theta.as_deref(),
+            phi: a.phi.as_deref(),
+            max_offset,
+        };
+        let r = py.detach(|| robot.time_offset(&input)).map_err(error)?;
+        let d = PyDict::new(py);
+        d.set_item("offset", r.offset)?;
+        d.set_item("sigma", r.sigma)?;
+        d.set_item("cost", r.cost)?;
+        d.set_item("samples", r.samples)?;
+        d.set_item("evaluations", r.evaluations)?;
+        Ok(d)
+    }
+}
