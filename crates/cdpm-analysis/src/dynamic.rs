@@ -140,6 +140,7 @@ trait RobotOps: Send + Sync {
         smoothed: bool,
         out: &mut FilterOutput,
     ) -> Result<(), CoreError>;
+    fn tracking_bytes_per_sample(&self, smoothed: bool) -> usize;
     fn closed_form(
         &self,
         lengths: Option<[f64; 2]>,
@@ -327,6 +328,10 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
         out: &mut FilterOutput,
     ) -> Result<(), CoreError> {
         crate::tracking::run(self, input, smoothed, out)
+    }
+
+    fn tracking_bytes_per_sample(&self, smoothed: bool) -> usize {
+        crate::tracking::bytes_per_sample::<M, N>(smoothed)
     }
 
     fn measure(&self, pose: &[f64], out: &mut [f64]) -> Result<(), CoreError> {
@@ -939,6 +944,13 @@ impl DynRobot {
     /// are [`DynRobot::filter`]'s.
     pub fn smooth(&self, input: &FilterInput) -> Result<FilterOutput, AnyError> {
         self.track(input, true)
+    }
+
+    /// The memory [`DynRobot::filter`] (`smoothed` false) or [`DynRobot::smooth`] holds
+    /// per sample of a batch, in bytes: its [`FilterOutput`] and, for the smoother, what the
+    /// backward pass keeps of each sample until it runs. The input arrays are the caller's.
+    pub fn tracking_bytes_per_sample(&self, smoothed: bool) -> usize {
+        self.ops.tracking_bytes_per_sample(smoothed)
     }
 
     fn track(&self, input: &FilterInput, smoothed: bool) -> Result<FilterOutput, AnyError> {

@@ -67,6 +67,22 @@ impl FilterOutput {
     }
 }
 
+/// The bytes [`run`] holds per sample: the output's entries and, when `smoothed`, what the
+/// backward pass keeps.
+pub(crate) fn bytes_per_sample<const M: usize, const N: usize>(smoothed: bool) -> usize {
+    let output = size_of::<f64>() * (2 * N + 4 * N * N)
+        + size_of::<Option<FilterStatus>>()
+        + size_of::<u32>()
+        + size_of::<bool>() * (3 * M + 2)
+        + size_of::<Option<CoreError>>();
+    let kept = if smoothed {
+        size_of::<Option<smooth::Kept<N>>>()
+    } else {
+        0
+    };
+    output + kept
+}
+
 /// Run the filter over the batch (shapes checked by the caller), then the smoother
 /// backwards over it when `smoothed`.
 pub(crate) fn run<const M: usize, const N: usize>(

@@ -6,7 +6,7 @@
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use cdpm_core::Method;
+use crate::estimator::Estimator;
 
 use crate::error::CliError;
 use crate::temp_output::TempOutput;
@@ -54,7 +54,7 @@ pub struct CsvOut {
 
 impl CsvOut {
     /// Starts the CSV for `estimators` (in the order of the rows' entries) and writes its header.
-    pub fn create(target: &Path, estimators: &[Method]) -> Result<Self, CliError> {
+    pub fn create(target: &Path, estimators: &[Estimator]) -> Result<Self, CliError> {
         let err = |source| CliError::WriteFile {
             path: target.to_path_buf(),
             source,

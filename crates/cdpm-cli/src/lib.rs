@@ -9,6 +9,7 @@ mod copy_through;
 mod csv_log;
 mod csv_out;
 pub mod error;
+mod estimator;
 mod fast_encode;
 mod fault;
 mod figures;
@@ -37,6 +38,7 @@ pub mod ros2;
 mod scene;
 mod svg;
 mod temp_output;
+mod tracking_stage;
 mod verdict;
 
 use std::ffi::OsString;

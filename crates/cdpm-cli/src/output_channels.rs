@@ -5,15 +5,16 @@ use cdpm_analysis::DynRobot;
 use cdpm_core::Method;
 
 use crate::channels::MessageChannels;
+use crate::estimator::Estimator;
 use crate::foxglove::{FrameTransform, PoseInFrame, SceneUpdate};
 use crate::pipeline::{EstimatorState, OutputStage, SceneChannels};
-use crate::ros2::PoseWithCovarianceStamped;
+use crate::ros2::{PoseWithCovarianceStamped, TwistWithCovarianceStamped};
 
 /// What the estimates' channels are for.
 #[derive(Debug, Clone, Copy)]
 pub struct OutputPlan<'a> {
     /// The estimators, in the order their channels are added.
-    pub estimators: &'a [Method],
+    pub estimators: &'a [Estimator],
     /// Matched samples averaged for the initial offset of the aligned errors.
     pub align_samples: usize,
     /// The ground-truth matching tolerance \[ns\].
@@ -24,7 +25,8 @@ pub struct OutputPlan<'a> {
 
 /// Adds, per estimator, `/cdpm/<estimator>` (geometry_msgs/msg/PoseWithCovarianceStamped;
 /// `on_pose` is called with its ID) and `/cdpm/<estimator>/foxglove` (foxglove.PoseInFrame),
-/// then `/cdpm/diagnostics` (json), and with a scene period `/cdpm/scene`
+/// for the filter and smoother `/cdpm/<estimator>/twist`
+/// (geometry_msgs/msg/TwistWithCovarianceStamped, also passed to `on_pose`), then `/cdpm/diagnostics` (json), and with a scene period `/cdpm/scene`
 /// (foxglove.SceneUpdate) and `/cdpm/<estimator>/transform` (foxglove.FrameTransform);
 /// returns the output stage that writes them. The frame is the robot file's `[log]
 /// frame_id`.
@@ -40,12 +42,13 @@ pub fn output_stage<W: MessageChannels>(
         let pose_id = w.add_ros2_channel::<PoseWithCovarianceStamped>(&base)?;
         on_pose(w, pose_id);
         let fox_id = w.add_foxglove_channel::<PoseInFrame>(&format!("{base}/foxglove"))?;
-        states.push(EstimatorState::new(
-            est,
-            pose_id,
-            fox_id,
-            plan.align_samples,
-        ));
+        let mut state = EstimatorState::new(est, pose_id, fox_id, plan.align_samples);
+        if est.is_tracking() {
+            let id = w.add_ros2_channel::<TwistWithCovarianceStamped>(&format!("{base}/twist"))?;
+            on_pose(w, id);
+            state.twist_id = Some(id);
+        }
+        states.push(state);
     }
     let diag_id = w.add_json_channel("/cdpm/diagnostics", "cdpm.Diagnostics", DIAG_SCHEMA)?;
     let frame = &robot.description().log.frame_id;
@@ -64,7 +67,7 @@ fn scene_channels<W: MessageChannels>(
     w: &mut W,
     robot: &DynRobot,
     frame: &str,
-    estimators: &[Method],
+    estimators: &[Estimator],
     period_ns: u64,
 ) -> Result<SceneChannels, W::Error> {
     let scene_id = w.add_foxglove_channel::<SceneUpdate>("/cdpm/scene")?;
@@ -76,7 +79,7 @@ fn scene_channels<W: MessageChannels>(
     }
     let shown = estimators
         .iter()
-        .position(|&m| m == Method::Fusion)
+        .position(|&m| m == Estimator::Solve(Method::Fusion))
         .unwrap_or(0);
     Ok(SceneChannels::new(
         robot, frame, scene_id, transforms, shown, period_ns,
@@ -92,7 +95,9 @@ pub const DIAG_SCHEMA: &str = r##"{
     "timestamp_ns": {"type": "integer"},
     "lengths": {"$ref": "#/$defs/entry"},
     "angles": {"$ref": "#/$defs/entry"},
-    "fusion": {"$ref": "#/$defs/entry"}
+    "fusion": {"$ref": "#/$defs/entry"},
+    "filter": {"$ref": "#/$defs/entry", "description": "converged: the filter has an estimate; fits: its gate rejected no measurement of the sample; no cost, no outlier"},
+    "smoother": {"$ref": "#/$defs/entry", "description": "as filter"}
   },
   "$defs": {
     "entry": {

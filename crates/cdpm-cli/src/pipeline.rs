@@ -24,20 +24,22 @@ use std::sync::mpsc::sync_channel;
 use std::collections::BTreeMap;
 
 use cdpm_analysis::{BatchInput, BatchOutput, DynRobot};
-use cdpm_core::{Measurement, Method, PoseModel, SolverOptions};
+use cdpm_core::{FilterStatus, Measurement, Method, PoseModel, SolverOptions};
 use serde::Serialize;
 
 use crate::copy_through::Copy;
 use crate::csv_out::{CsvEstimate, CsvOut};
 use crate::error::{CliError, Stage};
+use crate::estimator::Estimator;
 use crate::fast_encode;
 use crate::foxglove;
 use crate::input::Partial;
 use crate::mcap_io::{Chunker, WriteError, WriterStopped};
 use crate::metrics::{ErrorAccumulator, Truth};
 use crate::robot;
-use crate::ros2::Time;
+use crate::ros2::{Time, TwistWithCovarianceStamped};
 use crate::scene::{self, Scene};
+use crate::tracking_stage::{Tracked, TrackedBatch};
 
 /// Segments (and batches, and results) in flight between two threads. A few, so that a
 /// stage that is briefly slower does not stall the others; few, because each holds a batch
@@ -71,6 +73,15 @@ impl Batch {
         }
         self.attitude.extend(p.attitude);
     }
+    /// Appends the samples of another batch.
+    pub fn append(&mut self, other: &Batch) {
+        self.t.extend_from_slice(&other.t);
+        self.log_time.extend_from_slice(&other.log_time);
+        self.lengths.extend_from_slice(&other.lengths);
+        self.theta.extend_from_slice(&other.theta);
+        self.phi.extend_from_slice(&other.phi);
+        self.attitude.extend_from_slice(&other.attitude);
+    }
 }
 
 /// What the reader hands on: see the module documentation.
@@ -95,6 +106,8 @@ pub use crate::outliers::OUTLIER_THRESHOLD;
 pub struct Solved {
     pub out: BatchOutput,
     pub fits: Vec<bool>,
+    /// The twists of the filter and smoother (none for the solvers).
+    pub track: Option<TrackedBatch>,
 }
 
 /// Where the [`OutputStage`] writes its encoded messages: the chunks of `cdpm fuse`'s MCAP
@@ -119,6 +132,9 @@ pub struct SolveStage<'r> {
     options: SolverOptions<f64>,
     /// The start of the next batch: the last converged pose so far.
     x0: Vec<f64>,
+    /// The filter's or smoother's estimates of the whole log, handed out instead of
+    /// solving.
+    tracked: Option<Tracked>,
 }
 
 impl<'r> SolveStage<'r> {
@@ -133,6 +149,15 @@ impl<'r> SolveStage<'r> {
             estimator,
             options,
             x0,
+            tracked: None,
+        }
+    }
+
+    /// A stage that hands out the filter's or smoother's estimates of the log.
+    pub fn tracked(robot: &'r DynRobot, tracked: Tracked) -> Self {
+        SolveStage {
+            tracked: Some(tracked),
+            ..SolveStage::new(robot, Method::Fusion, SolverOptions::default(), Vec::new())
         }
     }
 
@@ -141,11 +166,18 @@ impl<'r> SolveStage<'r> {
     /// cannot happen for batches built by [`Batch::push`]) gives an empty output, counted as
     /// failed samples by the [`OutputStage`].
     pub fn solve(&mut self, b: &Batch) -> Solved {
+        if let Some(t) = &mut self.tracked {
+            return t.next_batch(b.len());
+        }
         let out = self.estimate(b);
         let fits = (0..out.cost.len())
             .map(|k| self.robot.fits(&out, k, FIT_PROBABILITY))
             .collect();
-        Solved { out, fits }
+        Solved {
+            out,
+            fits,
+            track: None,
+        }
     }
 
     fn estimate(&mut self, b: &Batch) -> BatchOutput {
@@ -196,9 +228,11 @@ const MAX_REASONS: usize = 16;
 /// One estimator's output channels and counts.
 #[derive(Debug, Clone)]
 pub struct EstimatorState {
-    pub estimator: Method,
+    pub estimator: Estimator,
     pose_id: u16,
     fox_id: u16,
+    /// `/cdpm/<estimator>/twist` (TwistWithCovarianceStamped), for the tracking estimators.
+    pub twist_id: Option<u16>,
     pub acc: ErrorAccumulator,
     pub converged: u64,
     pub not_converged: u64,
@@ -216,11 +250,12 @@ pub struct EstimatorState {
 impl EstimatorState {
     /// An estimator writing on the output channels `pose_id` (PoseWithCovarianceStamped) and
     /// `fox_id` (PoseInFrame).
-    pub fn new(estimator: Method, pose_id: u16, fox_id: u16, align_samples: usize) -> Self {
+    pub fn new(estimator: Estimator, pose_id: u16, fox_id: u16, align_samples: usize) -> Self {
         EstimatorState {
             estimator,
             pose_id,
             fox_id,
+            twist_id: None,
             acc: ErrorAccumulator::new(align_samples),
             converged: 0,
             not_converged: 0,
@@ -263,7 +298,10 @@ impl EstimatorState {
 
 /// The estimated positions of one sample (NaN when not converged), per estimator, kept until
 /// the ground truth around its time has been read.
-type Positions = (u64, [[f64; 3]; 3]);
+type Positions = (u64, [[f64; 3]; ESTIMATORS]);
+
+/// The most estimators a run has (each at most once).
+const ESTIMATORS: usize = Estimator::ALL.len();
 
 /// Estimates waiting for their ground truth beyond which the oldest is evaluated with the
 /// truth read so far (a truth topic that stopped, or lags far behind).
@@ -394,7 +432,7 @@ impl SceneChannels {
 }
 
 impl OutputStage {
-    /// At most 3 estimators (the `Positions` arrays); `frame` is the output's frame id,
+    /// At most [`Estimator::ALL`]'s estimators (the `Positions` arrays); `frame` is the output's frame id,
     /// `diag_id` the diagnostics channel, `tolerance_ns` the ground-truth matching
     /// tolerance.
     pub fn new(
@@ -484,10 +522,11 @@ impl OutputStage {
         let buf = &mut self.buf;
         for k in 0..s {
             let (t, log_time) = (b.t[k], b.log_time[k]);
-            let mut positions = [[f64::NAN; 3]; 3];
+            let mut positions = [[f64::NAN; 3]; ESTIMATORS];
             // Entries in name order, as the diagnostics message lists them.
-            let mut diag: [Option<(usize, fast_encode::DiagFields)>; 3] = [None; 3];
-            let mut poses: [Option<EncodedPose>; 3] = [None; 3];
+            let mut diag: [Option<(usize, fast_encode::DiagFields)>; ESTIMATORS] =
+                [None; ESTIMATORS];
+            let mut poses: [Option<EncodedPose>; ESTIMATORS] = [None; ESTIMATORS];
             for (j, (st, solved)) in self.states.iter_mut().zip(outs).enumerate() {
                 if !usable[j] {
                     continue;
@@ -500,12 +539,7 @@ impl OutputStage {
                     positions[j] = pose.position;
                 }
                 poses[j] = pose;
-                let rank = match st.estimator {
-                    Method::Angles => 0,
-                    Method::Fusion => 1,
-                    Method::Lengths => 2,
-                };
-                diag[rank] = Some((j, fields));
+                diag[st.estimator.name_rank()] = Some((j, fields));
             }
             if let Some(csv) = &mut self.csv {
                 let rows = csv_entries(&poses, &diag, outs, k, self.states.len());
@@ -581,8 +615,8 @@ struct EncodedPose {
 
 /// The CSV entries of sample `k`, in `states` order: the pose written, else why there is none.
 fn csv_entries<'p>(
-    poses: &'p [Option<EncodedPose>; 3],
-    diag: &[Option<(usize, fast_encode::DiagFields)>; 3],
+    poses: &'p [Option<EncodedPose>; ESTIMATORS],
+    diag: &[Option<(usize, fast_encode::DiagFields)>; ESTIMATORS],
     outs: &[Solved],
     k: usize,
     estimators: usize,
@@ -637,7 +671,17 @@ fn encode_estimate<'o>(
         return Ok((fields, None));
     }
     if !x.iter().all(|v| v.is_finite()) {
-        st.fail(1, "the estimate is not finite".into());
+        let no_fix = solved
+            .track
+            .as_ref()
+            .is_some_and(|t| t.status[k] == Some(FilterStatus::NoFix));
+        st.fail(
+            1,
+            match no_fix {
+                true => "no fix yet (no consistent fused solve to start the filter)".into(),
+                false => "the estimate is not finite".into(),
+            },
+        );
         return Ok((fields, None));
     }
     if conv {
@@ -672,6 +716,11 @@ fn encode_estimate<'o>(
     enc.pose_msg.pose = Some(foxglove::pose(p, quat));
     foxglove::encode(&*enc.pose_msg, buf).map_err(encode_error)?;
     w.message(st.fox_id, log_time, buf)?;
+    if let (Some(id), Some(track)) = (st.twist_id, &solved.track) {
+        let twist = twist_message(enc, track, k, t);
+        let bytes = crate::ros2::encode(&twist).map_err(encode_error)?;
+        w.message(id, log_time, &bytes)?;
+    }
     let pose = EncodedPose {
         position: p,
         quaternion: quat,
@@ -680,7 +729,42 @@ fn encode_estimate<'o>(
     Ok((fields, Some(pose)))
 }
 
-/// The ROS 6×6 covariance of a pose's `N × N` one (unknown: `-1` in `[0]`).
+/// The tracking estimators' twist of sample `k` at stamp `t`: `[ṗ; ω]` in the world frame
+/// (docs/conventions.md §Tracking filter), the components the model lacks 0, as the
+/// covariance's rows and columns.
+fn twist_message(
+    enc: &Encoding<'_>,
+    track: &TrackedBatch,
+    k: usize,
+    t: u64,
+) -> TwistWithCovarianceStamped {
+    let n = enc.n;
+    let mut v = [0.0; 6];
+    for (a, &i) in enc.model.twist_indices()[..n].iter().enumerate() {
+        v[i] = track.twists[k * n + a];
+    }
+    let cov = ros_covariance(enc, &track.twist_covariance[k * n * n..(k + 1) * n * n]);
+    let vec3 = |a: &[f64]| crate::ros2::Vector3 {
+        x: a[0],
+        y: a[1],
+        z: a[2],
+    };
+    TwistWithCovarianceStamped {
+        header: crate::ros2::Header {
+            stamp: Time::from_nanos(t),
+            frame_id: enc.frame.to_string(),
+        },
+        twist: crate::ros2::TwistWithCovariance {
+            twist: crate::ros2::Twist {
+                linear: vec3(&v[..3]),
+                angular: vec3(&v[3..]),
+            },
+            covariance: cov,
+        },
+    }
+}
+
+/// The ROS 6×6 covariance of a pose's (or twist's) `N × N` one (unknown: `-1` in `[0]`).
 fn ros_covariance(enc: &Encoding<'_>, c: &[f64]) -> [f64; 36] {
     let n = enc.n;
     // The twist components the model owns, in the ROS covariance's order (x, y, z, rot X,
@@ -886,7 +970,7 @@ mod tests {
         // Without copying, and with only two estimators.
         same_both_ways(spec, &sim, |a| {
             a.no_copy = true;
-            a.estimators = vec![Method::Fusion, Method::Lengths];
+            a.estimators = vec![Method::Fusion.into(), Method::Lengths.into()];
         });
     }
 
@@ -895,9 +979,9 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let spec = "builtin:cogiro";
         let sim = simulated(dir.path(), spec, 300, false);
-        let newton = same_both_ways(spec, &sim, |a| a.estimators = vec![Method::Angles]);
+        let newton = same_both_ways(spec, &sim, |a| a.estimators = vec![Method::Angles.into()]);
         let plain = same_both_ways(spec, &sim, |a| {
-            a.estimators = vec![Method::Angles];
+            a.estimators = vec![Method::Angles.into()];
             a.gauss_newton = true;
         });
         let (n, g) = (&newton.estimators[0], &plain.estimators[0]);

@@ -1,6 +1,6 @@
 //! What `cdpm fuse` reports (`--report` writes it as JSON), per run and per estimator.
 
-use cdpm_core::Method;
+use crate::estimator::Estimator;
 use serde::Serialize;
 
 use crate::metrics::EstimatorErrors;
@@ -11,8 +11,7 @@ pub use crate::log_input::InputCounts;
 /// Results of one estimator.
 #[derive(Debug, Clone, Serialize)]
 pub struct EstimatorReport {
-    #[serde(serialize_with = "method_name")]
-    pub estimator: Method,
+    pub estimator: Estimator,
     pub converged: u64,
     pub not_converged: u64,
     pub failed: u64,
@@ -71,9 +70,4 @@ pub struct FuseReport {
     pub read_error: Option<String>,
     /// What reading the input skipped (rows and cells of a CSV log).
     pub input_warnings: Vec<String>,
-}
-
-/// Serialises an estimator as its name.
-pub(crate) fn method_name<S: serde::Serializer>(m: &Method, s: S) -> Result<S::Ok, S::Error> {
-    s.serialize_str(m.name())
 }

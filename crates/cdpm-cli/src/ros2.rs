@@ -126,7 +126,10 @@ fn lookup(type_name: &str) -> Option<(&'static str, &'static [&'static str])> {
         Pose,
         PoseStamped,
         PoseWithCovariance,
-        PoseWithCovarianceStamped
+        PoseWithCovarianceStamped,
+        Twist,
+        TwistWithCovariance,
+        TwistWithCovarianceStamped
     );
     None
 }
@@ -371,6 +374,56 @@ ros2_message!(
     "geometry_msgs/msg/PoseWithCovarianceStamped",
     ["geometry_msgs/PoseWithCovariance", "std_msgs/Header"],
     "std_msgs/Header header\nPoseWithCovariance pose\n"
+);
+
+/// `geometry_msgs/msg/Twist`: linear and angular velocity.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Twist {
+    pub linear: Vector3,
+    pub angular: Vector3,
+}
+ros2_message!(
+    Twist,
+    "geometry_msgs/msg/Twist",
+    ["geometry_msgs/Vector3"],
+    "Vector3 linear\nVector3 angular\n"
+);
+
+/// `geometry_msgs/msg/TwistWithCovariance`: the row-major 6×6 covariance of (linear x, y,
+/// z, angular x, y, z).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TwistWithCovariance {
+    pub twist: Twist,
+    #[serde(with = "fixed_array")]
+    pub covariance: [f64; 36],
+}
+
+impl Default for TwistWithCovariance {
+    fn default() -> Self {
+        Self {
+            twist: Twist::default(),
+            covariance: [0.0; 36],
+        }
+    }
+}
+ros2_message!(
+    TwistWithCovariance,
+    "geometry_msgs/msg/TwistWithCovariance",
+    ["geometry_msgs/Twist"],
+    "Twist twist\nfloat64[36] covariance\n"
+);
+
+/// `geometry_msgs/msg/TwistWithCovarianceStamped`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TwistWithCovarianceStamped {
+    pub header: Header,
+    pub twist: TwistWithCovariance,
+}
+ros2_message!(
+    TwistWithCovarianceStamped,
+    "geometry_msgs/msg/TwistWithCovarianceStamped",
+    ["geometry_msgs/TwistWithCovariance", "std_msgs/Header"],
+    "std_msgs/Header header\nTwistWithCovariance twist\n"
 );
 
 /// A CDR string read as a sequence of bytes: the length is then only a bound of the loop,

@@ -13,6 +13,7 @@ use clap::{Args, ValueEnum};
 use crate::copy_through::CopyThrough;
 use crate::csv_out::{self, CsvOut};
 use crate::error::{CliError, Stage, print_stdout};
+use crate::estimator::{Estimator, estimator_parser};
 use crate::input::Partial;
 use crate::joint_names::JointPatternArgs;
 use crate::log_input::{LogInput, OpenedLog, open_log};
@@ -25,6 +26,7 @@ use crate::pipeline::{
     self, Batch, EstimatorState, FIT_PROBABILITY, OUTLIER_THRESHOLD, OutputStage, Segment,
     SolveStage, Submit,
 };
+use crate::tracking_stage::{self, Tracked};
 use crate::{outputs, robot, verdict};
 
 /// Help text after the options.
@@ -39,7 +41,9 @@ pairing tolerance form one sample.
 Output: every input message, attachment and metadata record copied through (unless \
 --no-copy), and per estimator \
 /cdpm/<estimator> (geometry_msgs/msg/PoseWithCovarianceStamped, cdr), \
-/cdpm/<estimator>/foxglove (foxglove.PoseInFrame, protobuf), and /cdpm/diagnostics (json: \
+/cdpm/<estimator>/foxglove (foxglove.PoseInFrame, protobuf), for filter and smoother \
+/cdpm/<estimator>/twist (geometry_msgs/msg/TwistWithCovarianceStamped, cdr: [ṗ; ω] in the \
+world frame), and /cdpm/diagnostics (json: \
 converged, iterations, cost, fits, outlier per estimator); at --scene-rate (30 Hz of log time by \
 default) the robot's 3-D scene /cdpm/scene (foxglove.SceneUpdate: anchors, cables coloured by \
 their normalised residual, platform, 3-sigma position ellipsoid of the fused estimate) and \
@@ -54,6 +58,14 @@ After the solver, compression is most of the work: the defaults are zstd level 1
 chunks of Foxglove messages and diagnostics and -3 for pose chunks; higher levels give smaller files for more work, lower levels \
 and --compression none the opposite, lz4 is larger for about as much work (measured: \
 docs/performance.md in the repository).
+
+Filter and smoother (--estimators …,filter,smoother; docs/tracking.md in the repository): \
+the tracking filter over pose and twist, causal, and the smoother, which uses the whole \
+log for each estimate; both use the fusion's measurements, --process-noise sets their \
+acceleration σ. They run on every sample of the log at once, read in a first pass: the \
+log is read twice, and their estimates are held in memory (about 1.5 kB per sample for \
+the filter and 3 kB for the smoother on a spatial rigid body; over --tracking-memory the \
+run stops before any output). `cdpm live` has no smoother.
 
 Ground truth: with a geometry_msgs/msg/PoseStamped topic (default /ground_truth), the rms and \
 max position error per estimator are printed, raw (Table I of the paper) and after removing the \
@@ -92,6 +104,13 @@ impl PaperResults for Method {
     }
 }
 
+/// The paper has no filter or smoother: NaN.
+impl PaperResults for Estimator {
+    fn paper(self) -> [f64; 4] {
+        self.method().map_or([f64::NAN; 4], Method::paper)
+    }
+}
+
 /// Parses an estimator name (`lengths`, `angles`, `fusion`) for clap.
 pub(crate) fn method_parser() -> impl TypedValueParser<Value = Method> {
     clap::builder::PossibleValuesParser::new(Method::ALL.map(Method::name)).map(|s| {
@@ -124,14 +143,27 @@ pub struct FuseArgs {
     /// ending in .csv or .tsv, a CSV file of the estimates (one row per sample).
     #[arg(short, long, value_name = "OUT.mcap|OUT.csv")]
     pub output: PathBuf,
-    /// Estimators to run, comma-separated.
+    /// Estimators to run, comma-separated: per sample `lengths`, `angles`, `fusion`; across
+    /// samples `filter` (causal) and `smoother` (the whole log).
     #[arg(
         long,
-        value_parser = method_parser(),
+        value_parser = estimator_parser(),
         value_delimiter = ',',
         default_value = "lengths,angles,fusion"
     )]
-    pub estimators: Vec<Method>,
+    pub estimators: Vec<Estimator>,
+    /// σ of the acceleration the filter and smoother allow, linear \[m/s²\] and angular
+    /// \[rad/s²\] (default 1,1): larger follows manoeuvres faster and smooths less.
+    #[arg(
+        long,
+        value_name = "LIN,ANG",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
+    pub process_noise: Option<Vec<f64>>,
+    /// Memory the filter and smoother may hold for the log's estimates, MiB.
+    #[arg(long, value_name = "MIB", default_value_t = 4096)]
+    pub tracking_memory: u64,
     /// Measurement topic(s) (JointState or JSON); overrides the robot file's `[log] joint_states`.
     #[arg(long, value_name = "TOPIC")]
     pub topic: Vec<String>,
@@ -230,7 +262,8 @@ pub use crate::report::{CopyCounts, EstimatorReport, FailureCount, FuseReport, I
 
 /// What the arguments ask of the stages, checked.
 struct Plan {
-    estimators: Vec<Method>,
+    estimators: Vec<Estimator>,
+    process_noise: cdpm_core::ProcessNoise<f64>,
     x_init: Vec<f64>,
     chunk_options: ChunkOptions,
     pose_compression: ChunkCompression,
@@ -241,6 +274,7 @@ struct Plan {
 impl Plan {
     fn new(args: &FuseArgs, robot: &DynRobot) -> Result<Self, CliError> {
         let estimators = estimator_order(&args.estimators)?;
+        let process_noise = tracking_stage::process_noise(args.process_noise.as_deref())?;
         let x_init = initial_pose(robot, args.initial.as_deref())?;
         let levels = zstd::compression_level_range();
         for (flag, level) in [
@@ -263,6 +297,7 @@ impl Plan {
         };
         Ok(Plan {
             estimators,
+            process_noise,
             x_init,
             pose_compression: compression(args.pose_compression_level),
             scene_period_ns,
@@ -275,10 +310,11 @@ impl Plan {
     }
 }
 
-/// The estimators in the paper's order, each once (`--estimators`).
-pub(crate) fn estimator_order(list: &[Method]) -> Result<Vec<Method>, CliError> {
+/// The estimators in the paper's order, then filter and smoother, each once
+/// (`--estimators`).
+pub(crate) fn estimator_order(list: &[Estimator]) -> Result<Vec<Estimator>, CliError> {
     let mut estimators = list.to_vec();
-    estimators.sort_by_key(|m| Method::ALL.iter().position(|a| a == m));
+    estimators.sort_by_key(|e| e.index());
     estimators.dedup();
     if estimators.is_empty() {
         return Err(CliError::Usage("no estimator selected".into()));
@@ -356,6 +392,7 @@ fn run_stages(
     robot: &DynRobot,
     plan: &Plan,
     log: (McapFile, LogInput, u64),
+    tracked: Vec<Option<Tracked>>,
     target: &Path,
 ) -> Result<Ran, CliError> {
     let (file, input, tol) = log;
@@ -363,7 +400,13 @@ fn run_stages(
     let solvers = plan
         .estimators
         .iter()
-        .map(|&est| solve_stage(robot, est, args.gauss_newton, &plan.x_init))
+        .zip(tracked)
+        .map(|(&est, tracked)| match (est.method(), tracked) {
+            (_, Some(t)) => SolveStage::tracked(robot, t),
+            (Some(m), None) => solve_stage(robot, m, args.gauss_newton, &plan.x_init),
+            // `tracked` holds an entry for every tracking estimator.
+            (None, None) => SolveStage::tracked(robot, Tracked::empty()),
+        })
         .collect();
     let parallel = !args.sequential;
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get().min(8));
@@ -464,7 +507,15 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
         args.pairing_tolerance_ms,
     )?;
     let topics = input.topics().to_vec();
-    let ran = run_stages(args, robot, &plan, (file, input, tolerance_ns), &target)?;
+    let tracked = tracking_estimates(args, robot, &plan)?;
+    let ran = run_stages(
+        args,
+        robot,
+        &plan,
+        (file, input, tolerance_ns),
+        tracked,
+        &target,
+    )?;
     let ReadOutcome {
         input,
         error: read_error,
@@ -528,6 +579,57 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
         read_error: read_error.map(|e| e.to_string()),
         input_warnings: notes,
     })
+}
+
+/// The filter's and smoother's estimates of the whole log, per estimator of the plan (none
+/// for the solvers), from a first pass over the log; nothing to do (no pass) without them.
+fn tracking_estimates(
+    args: &FuseArgs,
+    robot: &DynRobot,
+    plan: &Plan,
+) -> Result<Vec<Option<Tracked>>, CliError> {
+    if !plan.estimators.iter().any(|e| e.is_tracking()) {
+        return Ok(plan.estimators.iter().map(|_| None).collect());
+    }
+    let opened = open_log(
+        &args.input,
+        robot.description(),
+        &args.joints,
+        &args.topic,
+        args.ground_truth.as_deref(),
+        args.pairing_tolerance_ms,
+    )?;
+    let mut all = Batch::default();
+    let hidden = indicatif::ProgressBar::hidden();
+    // The same reader as the main pass: the same samples in the same order. Where a damaged
+    // input stops is reported by the main pass.
+    read_segments(
+        &opened.file,
+        opened.input,
+        args.batch.clamp(1, 1 << 20),
+        None,
+        &hidden,
+        &mut |seg: Segment<'_>| {
+            all.append(&seg.batch);
+            true
+        },
+    );
+    let max_bytes = args.tracking_memory.saturating_mul(1 << 20);
+    plan.estimators
+        .iter()
+        .map(|e| match e {
+            Estimator::Filter | Estimator::Smoother => tracking_stage::track(
+                robot,
+                &all,
+                &plan.x_init,
+                plan.process_noise,
+                *e == Estimator::Smoother,
+                max_bytes,
+            )
+            .map(Some),
+            Estimator::Solve(_) => Ok(None),
+        })
+        .collect()
 }
 
 /// What reading left: the reader (its counts), where reading stopped if the input is
@@ -680,9 +782,9 @@ pub fn error_table(report: &FuseReport, with_paper: bool) -> String {
         let Some(err) = &e.errors else { continue };
         let mut row = vec![
             match e.estimator {
-                Method::Lengths => "lengths only".to_string(),
-                Method::Angles => "angles only".to_string(),
-                Method::Fusion => "fusion".to_string(),
+                Estimator::Solve(Method::Lengths) => "lengths only".to_string(),
+                Estimator::Solve(Method::Angles) => "angles only".to_string(),
+                e => e.name().to_string(),
             },
             f(err.raw.rms_cm),
             f(err.raw.max_cm),
@@ -902,7 +1004,9 @@ mod tests {
         assert_eq!(a.input, PathBuf::from("in.mcap"));
         assert_eq!(a.robot, PathBuf::from("builtin:cogiro"));
         assert_eq!(a.output, PathBuf::from("out.mcap"));
-        assert_eq!(a.estimators, Method::ALL.to_vec());
+        assert_eq!(a.estimators, Estimator::SOLVERS.to_vec());
+        assert!(a.process_noise.is_none());
+        assert_eq!(a.tracking_memory, 4096);
         assert!(a.topic.is_empty() && a.ground_truth.is_none() && a.initial.is_none());
         assert!(a.pairing_tolerance_ms.is_none() && a.report.is_none());
         assert_eq!(a.joints.length_joint, "cable<i>_length");

@@ -16,6 +16,8 @@ use std::time::Duration;
 
 use cdpm_analysis::DynRobot;
 use cdpm_core::Method;
+
+use crate::estimator::Estimator;
 use clap::Args;
 
 use crate::commands::fuse::{
@@ -78,7 +80,8 @@ pub struct LiveArgs {
     /// Also write every message to this MCAP file.
     #[arg(long, value_name = "OUT.mcap")]
     pub record: Option<PathBuf>,
-    /// Estimators to run, comma-separated.
+    /// Estimators to run, comma-separated (the per-sample ones; the filter and smoother are
+    /// `cdpm fuse`'s, on recorded logs).
     #[arg(
         long,
         value_parser = method_parser(),
@@ -125,7 +128,8 @@ pub fn run(args: &LiveArgs) -> Result<(), CliError> {
         None => None,
     };
     let robot = robot::load(&args.robot)?;
-    let estimators = estimator_order(&args.estimators)?;
+    let methods: Vec<Estimator> = args.estimators.iter().map(|&m| m.into()).collect();
+    let estimators = estimator_order(&methods)?;
     let x0 = initial_pose(&robot, args.initial.as_deref())?;
     let plan = OutputPlan {
         estimators: &estimators,
@@ -147,7 +151,8 @@ pub fn run(args: &LiveArgs) -> Result<(), CliError> {
     let input = spawn_input(input)?;
     let mut solvers: Vec<SolveStage<'_>> = estimators
         .iter()
-        .map(|&e| solve_stage(&robot, e, args.gauss_newton, &x0))
+        .filter_map(|e| e.method())
+        .map(|m| solve_stage(&robot, m, args.gauss_newton, &x0))
         .collect();
     let mut counts = Counts::default();
     let ended = live_loop(&input, &stop, &mut counts, |line| {

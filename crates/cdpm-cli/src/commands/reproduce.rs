@@ -218,13 +218,14 @@ fn rows_of(report: &FuseReport) -> Vec<Row> {
         .iter()
         .filter_map(|e| {
             let err = e.errors.as_ref()?;
+            let method = e.estimator.method()?;
             Some(Row {
-                estimator: label(e.estimator),
+                estimator: label(method),
                 raw_rms_cm: err.raw.rms_cm,
                 raw_max_cm: err.raw.max_cm,
                 aligned_rms_cm: err.aligned.rms_cm,
                 aligned_max_cm: err.aligned.max_cm,
-                paper_cm: e.estimator.paper(),
+                paper_cm: method.paper(),
             })
         })
         .collect()

@@ -1,0 +1,186 @@
+//! The filter and smoother estimators of `cdpm fuse` (docs/tracking.md §Command line): the
+//! analysis crate's [`DynRobot::filter`] and [`DynRobot::smooth`] run once over every
+//! sample of the log, then handed to the output stage batch by batch, in step with the
+//! per-sample solvers.
+//!
+//! The smoother needs the whole log before its first estimate, so both run on the samples
+//! of a first reading pass; the filter's estimates are causal all the same (each uses the
+//! samples up to its own), the same as a filter updated sample by sample.
+
+use cdpm_analysis::{BatchOutput, DynRobot, FilterInput, FilterOutput};
+use cdpm_core::{FilterOptions, FilterStatus, ProcessNoise, Termination};
+
+use crate::error::CliError;
+use crate::pipeline::{Batch, Solved};
+
+/// `--process-noise <lin>,<ang>`: σ of the acceleration \[m/s², rad/s²\], checked.
+pub fn process_noise(values: Option<&[f64]>) -> Result<ProcessNoise<f64>, CliError> {
+    let default = FilterOptions::<f64>::default().process_noise;
+    match values {
+        None => Ok(default),
+        Some(&[linear, angular]) if [linear, angular].iter().all(|v| v.is_finite() && *v > 0.0) => {
+            Ok(ProcessNoise { linear, angular })
+        }
+        Some(v) => Err(CliError::Usage(format!(
+            "--process-noise: two positive finite values (linear m/s², angular rad/s²), got {v:?}"
+        ))),
+    }
+}
+
+/// The filter's or smoother's estimates of a whole log, handed out in order.
+#[derive(Debug)]
+pub struct Tracked {
+    out: FilterOutput,
+    n: usize,
+    m: usize,
+    /// The first sample not handed out yet.
+    next: usize,
+}
+
+/// The part of a batch only the tracking estimators have.
+#[derive(Debug, Clone, Default)]
+pub struct TrackedBatch {
+    /// `S × N` twists in the model's twist coordinates (docs/conventions.md §Tracking filter).
+    pub twists: Vec<f64>,
+    /// `S × N × N` twist covariances.
+    pub twist_covariance: Vec<f64>,
+    pub status: Vec<Option<FilterStatus>>,
+}
+
+/// Runs the filter (`smoothed` false) or smoother over `samples`, refusing a log whose
+/// estimates would take more than `max_bytes`.
+pub fn track(
+    robot: &DynRobot,
+    samples: &Batch,
+    x0: &[f64],
+    process_noise: ProcessNoise<f64>,
+    smoothed: bool,
+    max_bytes: u64,
+) -> Result<Tracked, CliError> {
+    let s = samples.len();
+    // The estimates, and the log's samples they are computed from.
+    let input_bytes = 8 * (3 * robot.cables() + 3) + 16;
+    let per_sample = (robot.tracking_bytes_per_sample(smoothed) + input_bytes) as u64;
+    let needed = per_sample.saturating_mul(s as u64);
+    if needed > max_bytes {
+        let name = if smoothed { "smoother" } else { "filter" };
+        return Err(CliError::Data(format!(
+            "the {name} would hold {} MiB for the log's {s} samples ({per_sample} bytes each), more \
+             than --tracking-memory {} MiB: raise it, or fuse a shorter log",
+            needed.div_ceil(1 << 20),
+            max_bytes >> 20
+        )));
+    }
+    // Seconds from the first sample: full precision for the steps whatever the epoch.
+    let t0 = samples.t.first().copied().unwrap_or(0);
+    let times: Vec<f64> = samples
+        .t
+        .iter()
+        .map(|&t| {
+            if t >= t0 {
+                (t - t0) as f64 * 1e-9
+            } else {
+                -((t0 - t) as f64 * 1e-9)
+            }
+        })
+        .collect();
+    let planar = robot.model().is_planar();
+    let input = FilterInput {
+        samples: s,
+        lengths: Some(&samples.lengths),
+        theta: (!planar).then_some(&samples.theta[..]),
+        phi: Some(&samples.phi),
+        // As the solvers (`SolveStage`): only a robot that reads an Imu has the sensor.
+        attitude: robot.has_attitude().then_some(&samples.attitude[..]),
+        tilt: None,
+        times: &times,
+        x0,
+        options: FilterOptions {
+            process_noise,
+            ..FilterOptions::default()
+        },
+    };
+    let run = if smoothed {
+        robot.smooth(&input)
+    } else {
+        robot.filter(&input)
+    };
+    let out =
+        run.map_err(|e| CliError::Data(format!("the tracking filter refused the log: {e}")))?;
+    Ok(Tracked {
+        out,
+        n: robot.dof(),
+        m: robot.cables(),
+        next: 0,
+    })
+}
+
+impl Tracked {
+    /// No estimates: every batch asked of it counts as failed.
+    pub fn empty() -> Self {
+        Tracked {
+            out: FilterOutput::default(),
+            n: 0,
+            m: 0,
+            next: 0,
+        }
+    }
+
+    /// The estimates of the next `s` samples, as a solver's batch output: the pose block of
+    /// the covariance, "converged" where the filter has an estimate, no cost, no residuals
+    /// (`fits`: the gate accepted every measurement of the sample); the twists apart.
+    pub fn next_batch(&mut self, s: usize) -> Solved {
+        let (n, m) = (self.n, self.m);
+        let k0 = self.next;
+        let total = self.out.status.len();
+        if k0 + s > total {
+            // More samples than the first pass read: cannot happen (both passes read the
+            // same samples); an empty output counts them as failed.
+            return Solved::default();
+        }
+        self.next += s;
+        let o = &self.out;
+        let mut b = BatchOutput {
+            poses: o.poses[k0 * n..(k0 + s) * n].to_vec(),
+            termination: Vec::with_capacity(s),
+            iterations: vec![0; s],
+            cost: vec![f64::NAN; s],
+            covariance: Vec::with_capacity(s * n * n),
+            errors: o.errors[k0..k0 + s].to_vec(),
+            measurements: o.used[k0..k0 + s].to_vec(),
+            residuals: vec![f64::NAN; s * 3 * m],
+            attitude_residuals: vec![f64::NAN; s * 3],
+            tilt_residuals: vec![f64::NAN; s * 2],
+        };
+        let mut t = TrackedBatch {
+            twists: o.twists[k0 * n..(k0 + s) * n].to_vec(),
+            twist_covariance: Vec::with_capacity(s * n * n),
+            status: o.status[k0..k0 + s].to_vec(),
+        };
+        let mut fits = Vec::with_capacity(s);
+        let n2 = 2 * n;
+        for k in k0..k0 + s {
+            let c = &o.covariance[k * n2 * n2..(k + 1) * n2 * n2];
+            for i in 0..n {
+                b.covariance.extend_from_slice(&c[i * n2..i * n2 + n]);
+            }
+            for i in n..n2 {
+                t.twist_covariance
+                    .extend_from_slice(&c[i * n2 + n..(i + 1) * n2]);
+            }
+            let estimated = matches!(o.status[k], Some(st) if st != FilterStatus::NoFix);
+            // Not a solver's termination: marks the samples with an estimate.
+            b.termination
+                .push(estimated.then_some(Termination::StepTolerance));
+            let rejected = o.rejected[k * 3 * m..(k + 1) * 3 * m].iter().any(|&r| r)
+                || o.rejected_attitude[k]
+                || o.rejected_tilt[k];
+            fits.push(estimated && !rejected);
+        }
+        Solved {
+            out: b,
+            fits,
+            track: Some(t),
+        }
+    }
+}
