@@ -975,6 +975,27 @@ mod tests {
     }
 
     #[test]
+    fn parallel_writes_what_sequential_writes_with_filter_and_smoother() {
+        let dir = tempfile::tempdir().unwrap();
+        let spec = "builtin:cogiro";
+        let sim = simulated(dir.path(), spec, 250, false);
+        let r = same_both_ways(spec, &sim, |a| {
+            a.estimators = vec![
+                Estimator::Smoother,
+                Method::Fusion.into(),
+                Estimator::Filter,
+            ];
+        });
+        let names: Vec<&str> = r.estimators.iter().map(|e| e.estimator.name()).collect();
+        assert_eq!(names, ["fusion", "filter", "smoother"]);
+        // Every sample estimated, none failed: the batches of 37 samples are handed out in
+        // step with the samples.
+        for e in &r.estimators[1..] {
+            assert_eq!((e.converged, e.failed), (250, 0), "{}", e.estimator.name());
+        }
+    }
+
+    #[test]
     fn gauss_newton_reaches_the_same_poses_in_more_iterations() {
         let dir = tempfile::tempdir().unwrap();
         let spec = "builtin:cogiro";

@@ -1120,7 +1120,7 @@ mod tests {
                     if pose.len() == 6 {
                         pose[3..].copy_from_slice(rot);
                     }
-                    predicted_rms(&robot, &pose, e.estimator)
+                    predicted_rms(&robot, &pose, e.estimator.method().unwrap())
                 })
                 .collect();
             let lo = predicted.iter().copied().fold(f64::INFINITY, f64::min);
