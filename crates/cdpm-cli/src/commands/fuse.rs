@@ -861,7 +861,11 @@ pub fn summary_text(r: &FuseReport, with_paper: bool) -> String {
             e.not_converged.to_string(),
             e.failed.to_string(),
             e.not_fitting.to_string(),
-            format!("{:.2}", e.mean_iterations),
+            // The filter and smoother do not iterate.
+            match e.estimator.is_tracking() {
+                true => "-".to_string(),
+                false => format!("{:.2}", e.mean_iterations),
+            },
         ]);
     }
     s.push_str(&crate::format::table(
