@@ -184,3 +184,79 @@ impl Tracked {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A two-sample output of a 2-DOF robot with 1 cable, covariance entries `100 k + 10 i + j`.
+    fn output() -> Tracked {
+        let (n, s) = (2, 2);
+        let mut out = FilterOutput::default();
+        for k in 0..s {
+            out.poses.extend([k as f64, 10.0 + k as f64]);
+            out.twists.extend([0.5 * k as f64, -1.0]);
+            for i in 0..2 * n {
+                for j in 0..2 * n {
+                    out.covariance.push((100 * k + 10 * i + j) as f64);
+                }
+            }
+            out.used.push(3);
+            out.errors.push(None);
+            out.rejected_attitude.push(false);
+            out.rejected_tilt.push(false);
+        }
+        out.status = vec![Some(FilterStatus::NoFix), Some(FilterStatus::Tracking)];
+        out.rejected = vec![false, false, false, false, true, false];
+        Tracked {
+            out,
+            n,
+            m: 1,
+            next: 0,
+        }
+    }
+
+    #[test]
+    fn batches_split_the_covariance_into_its_pose_and_twist_blocks() {
+        let mut t = output();
+        let first = t.next_batch(1);
+        assert_eq!(first.out.poses, [0.0, 10.0]);
+        assert_eq!(first.out.covariance, [0.0, 1.0, 10.0, 11.0]);
+        let track = first.track.as_ref().unwrap();
+        assert_eq!(track.twist_covariance, [22.0, 23.0, 32.0, 33.0]);
+        assert_eq!(track.twists, [0.0, -1.0]);
+        // No fix: no estimate, so not "converged" and not fitting.
+        assert!(!first.out.converged(0) && first.fits == [false]);
+        let second = t.next_batch(1);
+        assert_eq!(second.out.covariance, [100.0, 101.0, 110.0, 111.0]);
+        assert_eq!(
+            second.track.unwrap().twist_covariance,
+            [122.0, 123.0, 132.0, 133.0]
+        );
+        // Tracking, but the gate rejected its length: an estimate that does not fit.
+        assert!(second.out.converged(0) && second.fits == [false]);
+        assert_eq!(second.out.measurements, [3]);
+        // Past the end: an empty output, which the output stage counts as failed.
+        assert!(t.next_batch(1).out.poses.is_empty());
+    }
+
+    #[test]
+    fn process_noise_is_two_positive_values() {
+        let d = process_noise(None).unwrap();
+        assert_eq!((d.linear, d.angular), (1.0, 1.0));
+        let p = process_noise(Some(&[3.0, 0.5])).unwrap();
+        assert_eq!((p.linear, p.angular), (3.0, 0.5));
+        for bad in [
+            &[1.0][..],
+            &[0.0, 1.0],
+            &[1.0, -1.0],
+            &[f64::NAN, 1.0],
+            &[1.0, 2.0, 3.0],
+        ] {
+            assert!(
+                matches!(process_noise(Some(bad)), Err(CliError::Usage(_))),
+                "{bad:?}"
+            );
+        }
+    }
+}

@@ -65,7 +65,7 @@ log for each estimate; both use the fusion's measurements, --process-noise sets 
 acceleration σ. They run on every sample of the log at once, read in a first pass: the \
 log is read twice, and their estimates are held in memory (about 1.5 kB per sample for \
 the filter and 3 kB for the smoother on a spatial rigid body; over --tracking-memory the \
-run stops before any output). `cdpm live` has no smoother.
+run stops before any output). `cdpm live` has neither.
 
 Ground truth: with a geometry_msgs/msg/PoseStamped topic (default /ground_truth), the rms and \
 max position error per estimator are printed, raw (Table I of the paper) and after removing the \
@@ -152,8 +152,9 @@ pub struct FuseArgs {
         default_value = "lengths,angles,fusion"
     )]
     pub estimators: Vec<Estimator>,
-    /// σ of the acceleration the filter and smoother allow, linear \[m/s²\] and angular
-    /// \[rad/s²\] (default 1,1): larger follows manoeuvres faster and smooths less.
+    /// σ of the acceleration the filter and smoother allow, linear (m/s²) and angular
+    /// (rad/s²), both positive; default 1,1. Larger follows manoeuvres faster and smooths
+    /// less.
     #[arg(
         long,
         value_name = "LIN,ANG",

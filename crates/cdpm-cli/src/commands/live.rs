@@ -46,6 +46,8 @@ other machines) with the channels `cdpm fuse` writes: per estimator /cdpm/<estim
 (geometry_msgs/msg/PoseWithCovarianceStamped, cdr), /cdpm/<estimator>/foxglove \
 (foxglove.PoseInFrame), /cdpm/diagnostics (json), and at --scene-rate (Hz of sample time) \
 /cdpm/scene (foxglove.SceneUpdate) and /cdpm/<estimator>/transform (foxglove.FrameTransform). \
+The estimators are the per-sample ones (lengths, angles, fusion): the tracking filter and the \
+smoother are `cdpm fuse`'s, on recorded logs (the smoother needs the whole log). \
 In Foxglove: Open connection, Foxglove WebSocket, the URL printed on stderr. Messages for a \
 client that cannot keep up are dropped (oldest first), never queued without bound.
 
