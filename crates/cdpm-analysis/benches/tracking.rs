@@ -4,7 +4,6 @@
 //! `cargo bench -p cdpm-analysis --bench tracking`; results in `docs/performance.md`.
 
 #[path = "../tests/support/tracking_sim.rs"]
-#[allow(dead_code)]
 mod tracking_sim;
 
 use std::time::Duration;

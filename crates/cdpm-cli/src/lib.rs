@@ -9,7 +9,7 @@ mod copy_through;
 mod csv_log;
 mod csv_out;
 pub mod error;
-mod estimator;
+pub mod estimator;
 mod fast_encode;
 mod fault;
 mod figures;

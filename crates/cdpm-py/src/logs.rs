@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use cdpm_analysis::DynRobot;
 use cdpm_cli::commands::fuse::{self, FuseArgs};
+use cdpm_cli::estimator::Estimator;
 use cdpm_cli::log_samples::{LogQuery, LogSamples, read_samples};
-use cdpm_core::Method;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -180,8 +180,8 @@ pub fn fuse_log<'py>(
     if let Some(e) = estimators {
         args.estimators = e
             .iter()
-            .map(|m| parse_method(m))
-            .collect::<Result<Vec<Method>, _>>()?;
+            .map(|m| parse_method(m).map(Estimator::from))
+            .collect::<Result<Vec<Estimator>, _>>()?;
     }
     let q = query(
         topics,
