@@ -16,6 +16,8 @@ use std::time::Duration;
 
 use cdpm_analysis::DynRobot;
 use cdpm_core::Method;
+
+use crate::estimator::Estimator;
 use clap::Args;
 
 use crate::commands::fuse::{
@@ -44,6 +46,8 @@ other machines) with the channels `cdpm fuse` writes: per estimator /cdpm/<estim
 (geometry_msgs/msg/PoseWithCovarianceStamped, cdr), /cdpm/<estimator>/foxglove \
 (foxglove.PoseInFrame), /cdpm/diagnostics (json), and at --scene-rate (Hz of sample time) \
 /cdpm/scene (foxglove.SceneUpdate) and /cdpm/<estimator>/transform (foxglove.FrameTransform). \
+The estimators are the per-sample ones (lengths, angles, fusion): the tracking filter and the \
+smoother are `cdpm fuse`'s, on recorded logs (the smoother needs the whole log). \
 In Foxglove: Open connection, Foxglove WebSocket, the URL printed on stderr. Messages for a \
 client that cannot keep up are dropped (oldest first), never queued without bound.
 
@@ -78,7 +82,8 @@ pub struct LiveArgs {
     /// Also write every message to this MCAP file.
     #[arg(long, value_name = "OUT.mcap")]
     pub record: Option<PathBuf>,
-    /// Estimators to run, comma-separated.
+    /// Estimators to run, comma-separated (the per-sample ones; the filter and smoother are
+    /// `cdpm fuse`'s, on recorded logs).
     #[arg(
         long,
         value_parser = method_parser(),
@@ -125,7 +130,8 @@ pub fn run(args: &LiveArgs) -> Result<(), CliError> {
         None => None,
     };
     let robot = robot::load(&args.robot)?;
-    let estimators = estimator_order(&args.estimators)?;
+    let methods: Vec<Estimator> = args.estimators.iter().map(|&m| m.into()).collect();
+    let estimators = estimator_order(&methods)?;
     let x0 = initial_pose(&robot, args.initial.as_deref())?;
     let plan = OutputPlan {
         estimators: &estimators,
@@ -147,7 +153,8 @@ pub fn run(args: &LiveArgs) -> Result<(), CliError> {
     let input = spawn_input(input)?;
     let mut solvers: Vec<SolveStage<'_>> = estimators
         .iter()
-        .map(|&e| solve_stage(&robot, e, args.gauss_newton, &x0))
+        .filter_map(|e| e.method())
+        .map(|m| solve_stage(&robot, m, args.gauss_newton, &x0))
         .collect();
     let mut counts = Counts::default();
     let ended = live_loop(&input, &stop, &mut counts, |line| {
