@@ -47,6 +47,18 @@ const NEWTON_THETA: f64 = 0.03;
 /// outside Newton's quadratic region.
 const NEWTON_STRIKES: u32 = 2;
 
+/// Gauss–Newton contracting by more than this ratio per step where Newton steps start
+/// cannot reach the tolerance within the iteration limit: Newton steps then stay on however
+/// they fare (angles-only CoGiRo solves at the noise level, where the pose is fixed to
+/// about 10 cm, contract by about this much).
+const NEWTON_CRAWL: f64 = 0.5;
+
+/// A Newton step within this many step tolerances of convergence is not judged by its
+/// contraction: there the steps are rounding-sized and their ratios erratic (angles-only
+/// CoGiRo solves at the noise level lost their Newton steps to such ratios and ran into
+/// the iteration limit).
+const NEWTON_ROUNDING: f64 = 1e3;
+
 /// Stopping rules and limits of the solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverOptions<T> {
@@ -80,8 +92,10 @@ pub struct SolverOptions<T> {
     /// their residuals; [`NormalEquations::hessian`](crate::NormalEquations)), where it
     /// is positive definite, and converge quadratically. Newton steps that contract less
     /// than the Gauss–Newton steps before them or raise the cost are retried as
-    /// Gauss–Newton steps, and two in a row end Newton steps for the run, so the switch
-    /// never costs more than a couple of iterations over Gauss–Newton. Fast Gauss–Newton solves (fused,
+    /// Gauss–Newton steps, and two in a row end Newton steps for the run — unless
+    /// Gauss–Newton contracts by more than half per step, too slowly to finish alone: then
+    /// they stay on, or come back once — so the switch costs at most a couple of iterations
+    /// over Gauss–Newton where Gauss–Newton converges. Fast Gauss–Newton solves (fused,
     /// lengths only) never pay for the second derivatives; the iterations saved are in
     /// `docs/performance.md` (Newton steps). The optimum is the same and the covariance is
     /// always `(AᵀW²A)⁻¹`; `false` is plain Gauss–Newton, as in the paper.
@@ -346,6 +360,11 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         // iterations over plain Gauss–Newton (`tests/newton_stall.rs`).
         let mut newton_off = false;
         let mut gn_theta = T::one();
+        // Whether Gauss–Newton contracted so slowly at the switch that it could not finish
+        // on its own: then failed Newton steps are only retried, never turned off.
+        let mut gn_crawls = false;
+        let mut rearmed = false;
+        let crawl = convert::<f64, T>(NEWTON_CRAWL);
         let mut strikes = 0;
         // Whether the last accepted step was an undamped Newton step.
         let mut last_newton = false;
@@ -398,10 +417,18 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             // Pulley cables and platform sensors have no second derivatives here:
             // Gauss–Newton throughout.
             if last_newton {
-                let slow = last_step.is_some_and(|prev| step > gn_theta * prev);
+                // Steps near the tolerance contract erratically (rounding): only a slow
+                // step well above it is a failure.
+                let slow = step > convert::<f64, T>(NEWTON_ROUNDING) * tolerance
+                    && last_step.is_some_and(|prev| step > gn_theta * prev);
                 strikes = if slow { strikes + 1 } else { 0 };
-                newton_off |= strikes >= NEWTON_STRIKES;
+                newton_off |= strikes >= NEWTON_STRIKES && !gn_crawls;
                 newton_mode &= !newton_off;
+            }
+            // Gauss–Newton crawling after Newton steps were turned off: they get one more
+            // chance (the pose may have left the region where they failed).
+            if newton_off && !rearmed && last_step.is_some_and(|prev| step > crawl * prev) {
+                (newton_off, rearmed, strikes) = (false, true, 0);
             }
             if !newton_mode
                 && !newton_off
@@ -412,6 +439,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             {
                 newton_mode = true;
                 gn_theta = (step / prev).max(convert(0.5));
+                gn_crawls = step > crawl * prev;
             }
             let drop = delta.dot(&cur.g);
             let second = newton_mode
@@ -454,7 +482,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                     // Gauss–Newton step from this pose (damping Newton's matrix costs
                     // several evaluations where Gauss–Newton's step is good).
                     strikes += 1;
-                    newton_off |= strikes >= NEWTON_STRIKES;
+                    newton_off |= strikes >= NEWTON_STRIKES && !gn_crawls;
                     newton_mode &= !newton_off;
                     cur_newton = false;
                 }
