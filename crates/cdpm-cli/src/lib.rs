@@ -2,6 +2,7 @@
 //! subcommands. `src/main.rs` only calls [`main`]; [`run`] runs a command line in-process.
 
 // Public: what the integration tests, the example and the binary use.
+mod batch;
 pub mod channels;
 mod cli;
 pub mod commands;

@@ -27,62 +27,24 @@ use cdpm_analysis::{BatchInput, BatchOutput, DynRobot};
 use cdpm_core::{FilterStatus, Measurement, Method, PoseModel, SolverOptions};
 use serde::Serialize;
 
+use crate::batch::{Batch, Solved, TrackedBatch};
 use crate::copy_through::Copy;
 use crate::csv_out::{CsvEstimate, CsvOut};
 use crate::error::{CliError, Stage};
 use crate::estimator::Estimator;
 use crate::fast_encode;
 use crate::foxglove;
-use crate::input::Partial;
 use crate::mcap_io::{Chunker, WriteError, WriterStopped};
 use crate::metrics::{ErrorAccumulator, Truth};
 use crate::robot;
 use crate::ros2::{Time, TwistWithCovarianceStamped};
 use crate::scene::{self, Scene};
-use crate::tracking_stage::{Tracked, TrackedBatch};
+use crate::tracking_stage::Tracked;
 
 /// Segments (and batches, and results) in flight between two threads. A few, so that a
 /// stage that is briefly slower does not stall the others; few, because each holds a batch
 /// of samples and their input messages.
 const DEPTH: usize = 4;
-
-/// Samples waiting for the solver, as the row-major arrays of a [`BatchInput`].
-#[derive(Debug, Default, Clone, PartialEq)]
-pub struct Batch {
-    pub t: Vec<u64>,
-    pub log_time: Vec<u64>,
-    pub lengths: Vec<f64>,
-    pub theta: Vec<f64>,
-    pub phi: Vec<f64>,
-    /// `S × 3` attitude readings (NaN: none).
-    pub attitude: Vec<f64>,
-}
-
-impl Batch {
-    pub fn len(&self) -> usize {
-        self.t.len()
-    }
-    /// Appends a sample.
-    pub fn push(&mut self, p: &Partial) {
-        self.t.push(p.t);
-        self.log_time.push(p.log_time);
-        for v in p.values.chunks_exact(3) {
-            self.lengths.push(v[0]);
-            self.theta.push(v[1]);
-            self.phi.push(v[2]);
-        }
-        self.attitude.extend(p.attitude);
-    }
-    /// Appends the samples of another batch.
-    pub fn append(&mut self, other: &Batch) {
-        self.t.extend_from_slice(&other.t);
-        self.log_time.extend_from_slice(&other.log_time);
-        self.lengths.extend_from_slice(&other.lengths);
-        self.theta.extend_from_slice(&other.theta);
-        self.phi.extend_from_slice(&other.phi);
-        self.attitude.extend_from_slice(&other.attitude);
-    }
-}
 
 /// What the reader hands on: see the module documentation.
 pub struct Segment<'a> {
@@ -100,15 +62,6 @@ pub struct Segment<'a> {
 pub use cdpm_core::FIT_PROBABILITY;
 
 pub use crate::outliers::OUTLIER_THRESHOLD;
-
-/// One estimator's results of a batch, and which estimates pass the χ² test.
-#[derive(Debug, Clone, Default)]
-pub struct Solved {
-    pub out: BatchOutput,
-    pub fits: Vec<bool>,
-    /// The twists of the filter and smoother (none for the solvers).
-    pub track: Option<TrackedBatch>,
-}
 
 /// Where the [`OutputStage`] writes its encoded messages: the chunks of `cdpm fuse`'s MCAP
 /// output, or `cdpm live`'s WebSocket server and recording.

@@ -10,8 +10,8 @@
 use cdpm_analysis::{BatchOutput, DynRobot, FilterInput, FilterOutput};
 use cdpm_core::{FilterOptions, FilterStatus, ProcessNoise, Termination};
 
+use crate::batch::{Batch, Solved, TrackedBatch};
 use crate::error::CliError;
-use crate::pipeline::{Batch, Solved};
 
 /// `--process-noise <lin>,<ang>`: σ of the acceleration \[m/s², rad/s²\], checked.
 pub fn process_noise(values: Option<&[f64]>) -> Result<ProcessNoise<f64>, CliError> {
@@ -35,16 +35,6 @@ pub struct Tracked {
     m: usize,
     /// The first sample not handed out yet.
     next: usize,
-}
-
-/// The part of a batch only the tracking estimators have.
-#[derive(Debug, Clone, Default)]
-pub struct TrackedBatch {
-    /// `S × N` twists in the model's twist coordinates (docs/conventions.md §Tracking filter).
-    pub twists: Vec<f64>,
-    /// `S × N × N` twist covariances.
-    pub twist_covariance: Vec<f64>,
-    pub status: Vec<Option<FilterStatus>>,
 }
 
 /// Runs the filter (`smoothed` false) or smoother over `samples`, refusing a log whose

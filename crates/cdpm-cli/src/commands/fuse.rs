@@ -10,6 +10,7 @@ use cdpm_core::{Method, SolverOptions};
 use clap::builder::TypedValueParser;
 use clap::{Args, ValueEnum};
 
+use crate::batch::Batch;
 use crate::copy_through::CopyThrough;
 use crate::csv_out::{self, CsvOut};
 use crate::error::{CliError, Stage, print_stdout};
@@ -23,8 +24,8 @@ use crate::mcap_io::{
 };
 use crate::output_channels::{OutputPlan, output_stage};
 use crate::pipeline::{
-    self, Batch, EstimatorState, FIT_PROBABILITY, OUTLIER_THRESHOLD, OutputStage, Segment,
-    SolveStage, Submit,
+    self, EstimatorState, FIT_PROBABILITY, OUTLIER_THRESHOLD, OutputStage, Segment, SolveStage,
+    Submit,
 };
 use crate::tracking_stage::{self, Tracked};
 use crate::{outputs, robot, verdict};

@@ -20,6 +20,7 @@ use cdpm_core::Method;
 use crate::estimator::Estimator;
 use clap::Args;
 
+use crate::batch::{Batch, Solved};
 use crate::commands::fuse::{
     estimator_order, initial_pose, method_parser, scene_period, solve_stage,
 };
@@ -29,7 +30,7 @@ use crate::live_input::{self, Event, Line, parse_line};
 use crate::live_sink::LiveSink;
 use crate::mcap_io::AtomicMcapWriter;
 use crate::output_channels::{OutputPlan, output_stage};
-use crate::pipeline::{Batch, OutputStage, SolveStage, Solved};
+use crate::pipeline::{OutputStage, SolveStage};
 use crate::{outputs, robot, temp_output};
 
 /// Help text after the options.

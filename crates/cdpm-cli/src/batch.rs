@@ -1,0 +1,64 @@
+//! The data that passes between the stages of `cdpm fuse` and `cdpm live`: the samples
+//! waiting for the estimators ([`Batch`]) and one estimator's results of them ([`Solved`]).
+
+use cdpm_analysis::BatchOutput;
+use cdpm_core::FilterStatus;
+
+use crate::input::Partial;
+
+/// Samples waiting for the solver, as the row-major arrays of a `cdpm_analysis::BatchInput`.
+#[derive(Debug, Default, Clone, PartialEq)]
+pub struct Batch {
+    pub t: Vec<u64>,
+    pub log_time: Vec<u64>,
+    pub lengths: Vec<f64>,
+    pub theta: Vec<f64>,
+    pub phi: Vec<f64>,
+    /// `S × 3` attitude readings (NaN: none).
+    pub attitude: Vec<f64>,
+}
+
+impl Batch {
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+    /// Appends a sample.
+    pub fn push(&mut self, p: &Partial) {
+        self.t.push(p.t);
+        self.log_time.push(p.log_time);
+        for v in p.values.chunks_exact(3) {
+            self.lengths.push(v[0]);
+            self.theta.push(v[1]);
+            self.phi.push(v[2]);
+        }
+        self.attitude.extend(p.attitude);
+    }
+    /// Appends the samples of another batch.
+    pub fn append(&mut self, other: &Batch) {
+        self.t.extend_from_slice(&other.t);
+        self.log_time.extend_from_slice(&other.log_time);
+        self.lengths.extend_from_slice(&other.lengths);
+        self.theta.extend_from_slice(&other.theta);
+        self.phi.extend_from_slice(&other.phi);
+        self.attitude.extend_from_slice(&other.attitude);
+    }
+}
+
+/// One estimator's results of a batch, and which estimates pass the χ² test.
+#[derive(Debug, Clone, Default)]
+pub struct Solved {
+    pub out: BatchOutput,
+    pub fits: Vec<bool>,
+    /// The twists of the filter and smoother (none for the solvers).
+    pub track: Option<TrackedBatch>,
+}
+
+/// The part of a batch only the tracking estimators have.
+#[derive(Debug, Clone, Default)]
+pub struct TrackedBatch {
+    /// `S × N` twists in the model's twist coordinates (docs/conventions.md §Tracking filter).
+    pub twists: Vec<f64>,
+    /// `S × N × N` twist covariances.
+    pub twist_covariance: Vec<f64>,
+    pub status: Vec<Option<FilterStatus>>,
+}
