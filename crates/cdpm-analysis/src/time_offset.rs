@@ -20,7 +20,8 @@
 //!
 //! Only length samples whose interpolation times stay inside the angle stream for every
 //! trial τ are used, so that every `C(τ)` sums the same samples. A platform at rest does not
-//! determine τ: an offset whose σ exceeds the range is an error, as is a minimum at its edge.
+//! determine τ: an offset whose 4σ interval is wider than the range is an error, as is a
+//! minimum at its edge.
 
 use cdpm_core::{Method, SolverOptions};
 
@@ -258,7 +259,9 @@ impl<'a> Profile<'a> {
             }
         }
         let (_, sigma) = step;
-        if !(sigma.is_finite() && sigma < max) {
+        // A 4σ interval wider than the range: the log does not tell τ (at rest, the fitted
+        // rates are the poses' noise and τ's σ only says so).
+        if !(sigma.is_finite() && 4.0 * sigma < max) {
             return Err(TimeOffsetError::Flat);
         }
         let cost = self.fused(tau)?.cost.iter().sum();
