@@ -251,7 +251,7 @@ impl<'a> Profile<'a> {
             evaluations += 1;
             step = self.step(&fused)?;
             tau += step.0;
-            if !(tau.abs() <= max) {
+            if tau.is_nan() || tau.abs() > max {
                 return Err(TimeOffsetError::AtTheEdge { max });
             }
             if step.0.abs() <= 1e-3 * step.1 {
@@ -318,7 +318,7 @@ impl<'a> Profile<'a> {
             info += perp.norm_squared();
             score += perp.dot(&res);
         }
-        if !(info > 0.0) {
+        if info.is_nan() || info <= 0.0 {
             return Err(TimeOffsetError::Flat);
         }
         // r ≈ (τ − τ₀) g⊥ + noise, so τ₀ ≈ τ − score / info.
