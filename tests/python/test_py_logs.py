@@ -116,6 +116,20 @@ def test_fuse_log_is_the_cli(robot_path, tmp_path, cdpm_bin, as_object):
     assert [e["estimator"] for e in got["estimators"]] == ["lengths", "fusion"]
 
 
+def test_fuse_log_runs_the_filter_and_smoother_as_the_cli(robot_path, tmp_path, cdpm_bin):
+    bag = write_planar_bag(tmp_path / "in.mcap", n=N)
+    py_out, cli_out = tmp_path / "py.mcap", tmp_path / "cli.mcap"
+    got = cdpm.fuse_log(bag, robot_path, py_out, estimators=["fusion", "filter", "smoother"])
+    r = subprocess.run([str(cdpm_bin), "fuse", str(bag), "--robot", str(robot_path), "-o",
+                        str(cli_out), "--estimators", "fusion,filter,smoother"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert py_out.read_bytes() == cli_out.read_bytes()
+    assert [e["estimator"] for e in got["estimators"]] == ["fusion", "filter", "smoother"]
+    with pytest.raises(cdpm.InvalidValueError, match="unknown estimator"):
+        cdpm.fuse_log(bag, robot_path, tmp_path / "o.mcap", estimators=["kalman"])
+
+
 def test_fuse_log_options(robot_path, tmp_path):
     bag = write_planar_bag(tmp_path / "in.mcap", n=50, split=True, extras=False)
     rep = cdpm.fuse_log(bag, robot_path, tmp_path / "o.mcap", topics=["/lengths", "/angles"],

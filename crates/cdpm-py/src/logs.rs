@@ -11,7 +11,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arrays::{to_numpy, to_numpy_of};
-use crate::describe::{json, parse_method};
+use crate::describe::json;
 use crate::errors::Error;
 use crate::robot::Robot;
 
@@ -180,7 +180,13 @@ pub fn fuse_log<'py>(
     if let Some(e) = estimators {
         args.estimators = e
             .iter()
-            .map(|m| parse_method(m).map(Estimator::from))
+            .map(|m| {
+                Estimator::from_name(m).ok_or_else(|| {
+                    Error::value(format!(
+                        "estimators: unknown estimator {m:?} (expected \"lengths\", \"angles\", \"fusion\", \"filter\" or \"smoother\")"
+                    ))
+                })
+            })
             .collect::<Result<Vec<Estimator>, _>>()?;
     }
     let q = query(

@@ -395,7 +395,7 @@ def fuse_log(
     robot: Union[Robot, str, os.PathLike[str]],
     output: _Path,
     *,
-    estimators: Optional[list[_Method]] = None,
+    estimators: Optional[list[Literal["lengths", "angles", "fusion", "filter", "smoother"]]] = None,
     topics: Optional[list[str]] = None,
     ground_truth: Optional[str] = None,
     pairing_tolerance_ms: Optional[float] = None,
