@@ -260,3 +260,42 @@ def test_read_log_gives_the_paired_imu_orientations(run_cdpm, tmp_path):
     err = [(truth[int(t)].inv() * Rotation.from_rotvec(p[3:])).magnitude()
            for t, p in zip(d["times_ns"][ok], est.poses[ok])]
     assert rms(err) < 1.1 * math.sqrt(3) * SIGMA_ATTITUDE, math.degrees(rms(err))
+
+
+def test_a_csv_log_with_attitude_columns_feeds_the_imu(run_cdpm, robot_file, tmp_path):
+    """The simulated log as a CSV file (time in ns, lengths, swivel angles, the Imu's
+    quaternion as imu_qx … imu_qw): fused with the columns, the orientation is as good as
+    from the MCAP log's Imu; without them, as without the Imu."""
+    log = simulate(run_cdpm, "builtin:four_cable_pulleys", tmp_path / "s.mcap", 600, *CLEAN)
+    by_topic = read_all(log)
+    truth = truth_of(by_topic)
+    imu = {stamp_ns(m): m.orientation for *_, m in by_topic["/imu/data"]}
+    rows = []
+    for *_, m in by_topic["/joint_states"]:
+        t = stamp_ns(m)
+        values = dict(zip(m.name, m.position))
+        q = imu.get(t)
+        rows.append([t] + [values.get(f"cable{i}_{k}", "") for i in range(1, 5)
+                           for k in ("length", "theta")]
+                    + ([q.x, q.y, q.z, q.w] if q else ["", "", "", ""]))
+    header = ["time"] + [f"cable{i}_{k}" for i in range(1, 5) for k in ("length", "theta")]
+
+    def write(path, with_attitude):
+        cols = header + (["imu_qx", "imu_qy", "imu_qz", "imu_qw"] if with_attitude else [])
+        with open(path, "w") as f:
+            f.write(",".join(cols) + "\n")
+            for r in rows:
+                f.write(",".join(str(v) for v in r[:len(cols)]) + "\n")
+        return path
+
+    robot = robot_file(ROBOT + '\n[log.csv]\ntime_unit = "ns"\n')
+    with_cols, _, _ = fuse(run_cdpm, write(tmp_path / "a.csv", True), robot, tmp_path / "a.mcap")
+    without_cols, _, _ = fuse(run_cdpm, write(tmp_path / "b.csv", False), robot,
+                              tmp_path / "b.mcap")
+    assert "/imu/data" in with_cols and "/imu/data" not in without_cols
+    a = orientation_errors(with_cols, truth)
+    b = orientation_errors(without_cols, truth)
+    assert len(a) >= 590 and len(b) >= 590
+    bound = math.sqrt(3) * SIGMA_ATTITUDE
+    assert rms(a.values()) < 1.1 * bound, math.degrees(rms(a.values()))
+    assert rms(b.values()) > 1.5 * bound, math.degrees(rms(b.values()))

@@ -40,6 +40,7 @@
 //! # time = "time"               # sample-time column; time_unit = "s" | "ms" | "us" | "ns"
 //! # length_unit = "m"           # or "mm"; angle_unit = "rad" or "deg"
 //! # ground_truth = ["truth_x", "truth_y", "truth_z"]  # reference position columns
+//! # attitude = ["imu_qx", "imu_qy", "imu_qz", "imu_qw"]  # attitude sensor quaternion columns
 //! # delimiter = ","             # one ASCII character ("\t" for tabs)
 //! # measurement columns: the joint names (cable1_length, cable1_theta, … or joint_length …)
 //! ```

@@ -16,8 +16,9 @@ use cdpm_analysis::robot_file::{CsvColumns, TimeUnit};
 use mcap::records::MessageHeader;
 
 use crate::error::CliError;
+use crate::imu_input;
 use crate::input::JointMap;
-use crate::ros2::{self, Header, JointState, Pose, PoseStamped, Ros2Message, Time};
+use crate::ros2::{self, Header, Imu, JointState, Pose, PoseStamped, Ros2Message, Time};
 
 /// Whether `path` names a CSV log (`.csv` or `.tsv`, any case).
 pub fn is_csv(path: &Path) -> bool {
@@ -80,6 +81,9 @@ struct Layout {
     unit: TimeUnit,
     measurements: Vec<Column>,
     truth: Option<[Column; 3]>,
+    /// The attitude quaternion's columns (x, y, z, w), when the robot reads an attitude
+    /// sensor and the header has all four.
+    attitude: Option<[Column; 4]>,
 }
 
 fn csv_error(path: &Path, line: Option<u64>, message: String) -> CliError {
@@ -96,6 +100,7 @@ impl Layout {
         header: &csv::ByteRecord,
         cols: &CsvColumns,
         map: &JointMap,
+        reads_attitude: bool,
     ) -> Result<Self, CliError> {
         let names: Vec<String> = header
             .iter()
@@ -161,11 +166,23 @@ impl Layout {
             })),
             _ => None,
         };
+        let attitude = cols.attitude.each_ref().map(|n| first.get(n.as_str()));
+        let attitude = match (attitude, reads_attitude) {
+            ([Some(&x), Some(&y), Some(&z), Some(&w)], true) => {
+                Some([x, y, z, w].map(|index| Column {
+                    index,
+                    name: names[index].clone(),
+                    scale: 1.0,
+                }))
+            }
+            _ => None,
+        };
         Ok(Layout {
             time,
             unit: cols.time_unit,
             measurements,
             truth,
+            attitude,
         })
     }
 }
@@ -232,12 +249,20 @@ struct Sink {
     w: mcap::Writer<BufWriter<File>>,
     joints: u16,
     truth: u16,
+    /// The Imu channel, for a log with attitude columns.
+    imu: Option<u16>,
     seq: u32,
     frame: String,
 }
 
 impl Sink {
-    fn new(file: File, topic: &str, gt_topic: &str, frame: &str) -> Result<Self, mcap::McapError> {
+    fn new(
+        file: File,
+        topic: &str,
+        gt_topic: &str,
+        imu_topic: Option<&str>,
+        frame: &str,
+    ) -> Result<Self, mcap::McapError> {
         let mut w = mcap::WriteOptions::new()
             .profile("ros2")
             .compression(Some(mcap::Compression::Zstd))
@@ -256,10 +281,15 @@ impl Sink {
             ros2::schema_text::<PoseStamped>(),
             gt_topic,
         )?;
+        let imu = match imu_topic {
+            Some(t) => Some(channel(Imu::TYPE_NAME, ros2::schema_text::<Imu>(), t)?),
+            None => None,
+        };
         Ok(Sink {
             w,
             joints,
             truth,
+            imu,
             seq: 0,
             frame: frame.to_string(),
         })
@@ -290,7 +320,8 @@ impl Sink {
 }
 
 /// Reads the CSV log at `path` into an unnamed temporary MCAP file (see the module
-/// documentation): JointState on `topic`, ground truth on `gt_topic`.
+/// documentation): JointState on `topic`, ground truth on `gt_topic`, the attitude columns
+/// as `sensor_msgs/msg/Imu` on the robot's Imu topic.
 pub fn csv_as_mcap(
     path: &Path,
     desc: &RobotDescription,
@@ -317,10 +348,13 @@ pub fn csv_as_mcap(
         .map_err(|e| csv_error(path, Some(1), e.to_string()))?
         .clone();
     let mut lines = Lines::default();
-    let layout = Layout::new(path, &header, &cols, map)?;
+    let imu_topic = desc.imu_topic();
+    let layout = Layout::new(path, &header, &cols, map, imu_topic.is_some())?;
     let temp = tempfile::tempfile().map_err(|e| temp_error(path, e))?;
     let mcap_error = |e: mcap::McapError| temp_error(path, std::io::Error::other(e));
-    let mut sink = Sink::new(temp, topics.0, topics.1, &desc.log.frame_id).map_err(mcap_error)?;
+    let imu_topic = imu_topic.filter(|_| layout.attitude.is_some());
+    let frame = &desc.log.frame_id;
+    let mut sink = Sink::new(temp, topics.0, topics.1, imu_topic, frame).map_err(mcap_error)?;
     let mut notes = CsvNotes {
         ground_truth: layout.truth.is_some(),
         ..CsvNotes::default()
@@ -370,6 +404,18 @@ pub fn csv_as_mcap(
                 .map(|c| value(&mut notes, line, c, &record[c.index]));
             if let [Some(x), Some(y), Some(z)] = p {
                 sink.truth(t, [x, y, z]).map_err(mcap_error)?;
+            }
+        }
+        if let (Some(att), Some(channel)) = (&layout.attitude, sink.imu) {
+            let q = att
+                .each_ref()
+                .map(|c| value(&mut notes, line, c, &record[c.index]));
+            if let [Some(x), Some(y), Some(z), Some(w)] = q {
+                // The reader refuses a quaternion far from unit norm (imu_input.rs).
+                let msg = imu_input::quaternion_message(t, frame, [x, y, z, w]);
+                let data =
+                    ros2::encode(&msg).map_err(|e| temp_error(path, std::io::Error::other(e)))?;
+                sink.write(channel, t, &data).map_err(mcap_error)?;
             }
         }
     }

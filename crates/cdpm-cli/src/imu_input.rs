@@ -50,10 +50,17 @@ pub fn orientation(msg: &Imu) -> ImuOrientation {
 /// acceleration marked as not given.
 pub fn message(t_ns: u64, frame_id: &str, reading: [f64; 3], sigma: [f64; 3]) -> Imu {
     let q = UnitQuaternion::from_scaled_axis(cdpm_core::nalgebra::Vector3::from(reading));
-    let mut covariance = [0.0; 9];
+    let mut msg = quaternion_message(t_ns, frame_id, [q.i, q.j, q.k, q.w]);
     for (k, s) in sigma.iter().enumerate() {
-        covariance[4 * k] = s * s;
+        msg.orientation_covariance[4 * k] = s * s;
     }
+    msg
+}
+
+/// The Imu message of an orientation quaternion (x, y, z, w) as given, stamped `t_ns`, its
+/// covariance unknown (zeros, as ROS has it; the robot file's σ weights it); angular velocity
+/// and linear acceleration marked as not given.
+pub fn quaternion_message(t_ns: u64, frame_id: &str, q: [f64; 4]) -> Imu {
     let mut none = [0.0; 9];
     none[0] = -1.0;
     Imu {
@@ -62,12 +69,12 @@ pub fn message(t_ns: u64, frame_id: &str, reading: [f64; 3], sigma: [f64; 3]) ->
             frame_id: frame_id.to_string(),
         },
         orientation: Quaternion {
-            x: q.i,
-            y: q.j,
-            z: q.k,
-            w: q.w,
+            x: q[0],
+            y: q[1],
+            z: q[2],
+            w: q[3],
         },
-        orientation_covariance: covariance,
+        orientation_covariance: [0.0; 9],
         angular_velocity: ros2::Vector3::default(),
         angular_velocity_covariance: none,
         linear_acceleration: ros2::Vector3::default(),

@@ -26,6 +26,11 @@ pub struct CsvColumns {
     /// capture; read when all three are in the header.
     #[serde(default = "default_truth")]
     pub ground_truth: [String; 3],
+    /// The attitude sensor's orientation columns x, y, z, w (the unit quaternion of the
+    /// sensor frame in F, as `sensor_msgs/msg/Imu` carries it); read when all four are in
+    /// the header and the robot reads an attitude sensor (docs/real-robots.md).
+    #[serde(default = "default_attitude")]
+    pub attitude: [String; 4],
     /// The field delimiter (one ASCII character; `"\t"` for tab-separated files).
     #[serde(default = "default_delimiter")]
     pub delimiter: char,
@@ -100,6 +105,14 @@ fn default_time() -> String {
 fn default_truth() -> [String; 3] {
     ["truth_x".into(), "truth_y".into(), "truth_z".into()]
 }
+fn default_attitude() -> [String; 4] {
+    [
+        "imu_qx".into(),
+        "imu_qy".into(),
+        "imu_qz".into(),
+        "imu_qw".into(),
+    ]
+}
 fn default_delimiter() -> char {
     ','
 }
@@ -112,6 +125,7 @@ impl Default for CsvColumns {
             length_unit: LengthUnit::default(),
             angle_unit: AngleUnit::default(),
             ground_truth: default_truth(),
+            attitude: default_attitude(),
             delimiter: default_delimiter(),
         }
     }

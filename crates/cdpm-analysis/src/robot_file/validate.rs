@@ -147,9 +147,15 @@ impl RobotDescription {
                 ),
             ));
         }
-        let names = std::iter::once(&csv.time).chain(&csv.ground_truth);
+        let names = std::iter::once(&csv.time)
+            .chain(&csv.ground_truth)
+            .chain(&csv.attitude);
         if let Some(empty) = names.clone().position(|n| n.trim().is_empty()) {
-            let key = if empty == 0 { "time" } else { "ground_truth" };
+            let key = match empty {
+                0 => "time",
+                1..=3 => "ground_truth",
+                _ => "attitude",
+            };
             return Err(self.invalid(at, Some(key), "column names must not be empty".into()));
         }
         Ok(())
