@@ -102,16 +102,8 @@ impl Default for CalibrationOptions {
 
 /// Robust loss on the weighted residual `e` (in units of its σ), with threshold `k` times a
 /// robust scale (1.4826 · median |e| of that kind of measurement, re-estimated every
-/// iteration).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Loss {
-    /// Plain least squares.
-    Squared,
-    /// Quadratic up to `k`, linear beyond.
-    Huber(f64),
-    /// `k²/2 · ln(1 + (e/k)²)`: redescending, stronger against gross outliers.
-    Cauchy(f64),
-}
+/// iteration): the core's [`cdpm_core::Loss`], which the fusion applies in units of σ.
+pub type Loss = cdpm_core::Loss<f64>;
 
 /// What [`calibrate`] does with directions of the parameters that the log cannot determine.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -455,23 +447,15 @@ fn residual(kind: u8, z: f64, pred: f64) -> f64 {
     }
 }
 
-/// Robust loss: `(2ρ(e), IRLS weight)`, `c` the threshold in units of σ.
+/// Robust loss: `(2ρ(e), IRLS weight)`, `c` the threshold in units of σ (the core's
+/// definitions, docs/conventions.md §Robust loss).
 fn loss(l: Loss, e: f64, c: f64) -> (f64, f64) {
-    match l {
-        Loss::Squared => (e * e, 1.0),
-        Loss::Huber(_) => {
-            let a = e.abs();
-            if a <= c {
-                (e * e, 1.0)
-            } else {
-                (2.0 * c * a - c * c, c / a)
-            }
-        }
-        Loss::Cauchy(_) => {
-            let t = (e / c) * (e / c);
-            (c * c * t.ln_1p(), 1.0 / (1.0 + t))
-        }
-    }
+    let l = match l {
+        Loss::Squared => Loss::Squared,
+        Loss::Huber(_) => Loss::Huber(c),
+        Loss::Cauchy(_) => Loss::Cauchy(c),
+    };
+    (l.cost(e), l.weight(e))
 }
 
 /// Everything the iterations need.

@@ -7,7 +7,7 @@ use nalgebra::{DMatrix, Matrix3, SVector, Vector3};
 #[cfg(doc)]
 use cdpm_core::SolveReport;
 use cdpm_core::{
-    CoreError, FIT_PROBABILITY, Measurement, Measurements, Method, Pose, PoseModel, Robot,
+    CoreError, FIT_PROBABILITY, Loss, Measurement, Measurements, Method, Pose, PoseModel, Robot,
     SolverOptions, Termination, cost_fits,
 };
 
@@ -76,6 +76,18 @@ pub struct BatchOutput {
     pub attitude_residuals: Vec<f64>,
     /// `S × 2` normalised tilt residuals (roll, pitch), NaN as `attitude_residuals`.
     pub tilt_residuals: Vec<f64>,
+    /// The final weights `ψ(e)/e` of the options' loss at the estimate
+    /// ([`cdpm_core::Weights`], docs/conventions.md §Robust loss), laid out and NaN as
+    /// `residuals`; 1 for the squared loss.
+    pub weights: Vec<f64>,
+    /// `S × 3` attitude and `S × 2` tilt weights, NaN as their residuals.
+    pub attitude_weights: Vec<f64>,
+    pub tilt_weights: Vec<f64>,
+    /// The measurements the loss flags (weight below a 5σ residual's), laid out as
+    /// `residuals`, then the attitude and tilt rows as theirs.
+    pub flagged: Vec<bool>,
+    pub attitude_flagged: Vec<bool>,
+    pub tilt_flagged: Vec<bool>,
 }
 
 impl BatchOutput {
@@ -111,6 +123,17 @@ impl BatchOutput {
         }
         best
     }
+    /// Number of flagged measurements of sample `k` (cable measurements and platform rows).
+    pub fn flagged_count(&self, k: usize, m: usize) -> usize {
+        let count = |v: &[bool], n: usize| {
+            v.get(k * n..(k + 1) * n)
+                .map_or(0, |f| f.iter().filter(|&&f| f).count())
+        };
+        count(&self.flagged, 3 * m)
+            + count(&self.attitude_flagged, 3)
+            + count(&self.tilt_flagged, 2)
+    }
+
     /// The first failed sample and its error.
     pub fn first_error(&self) -> Option<(usize, CoreError)> {
         self.errors
@@ -288,8 +311,43 @@ fn solve_sample<const M: usize, const N: usize>(
     }
 }
 
+/// The weight `loss` gives each normalised residual (NaN stays NaN) and its flag.
+fn push_weights(
+    loss: &Loss<f64>,
+    residuals: &[f64],
+    weights: &mut Vec<f64>,
+    flags: &mut Vec<bool>,
+) {
+    for &e in residuals {
+        let w = if e.is_finite() {
+            loss.weight(e)
+        } else {
+            f64::NAN
+        };
+        weights.push(w);
+        flags.push(e.is_finite() && loss.flags(w));
+    }
+}
+
 /// Appends one solved sample to `out`.
-fn push_solved<const M: usize, const N: usize>(out: &mut BatchOutput, s: Solved<M, N>) {
+fn push_solved<const M: usize, const N: usize>(
+    out: &mut BatchOutput,
+    loss: &Loss<f64>,
+    s: Solved<M, N>,
+) {
+    push_weights(loss, &s.residuals, &mut out.weights, &mut out.flagged);
+    push_weights(
+        loss,
+        &s.platform_residuals[..3],
+        &mut out.attitude_weights,
+        &mut out.attitude_flagged,
+    );
+    push_weights(
+        loss,
+        &s.platform_residuals[3..],
+        &mut out.tilt_weights,
+        &mut out.tilt_flagged,
+    );
     out.residuals.extend(s.residuals);
     out.attitude_residuals
         .extend_from_slice(&s.platform_residuals[..3]);
@@ -393,7 +451,7 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
                 .map(|k| solve_sample(self, input, k, cold(k)))
                 .collect();
             for s in solved {
-                push_solved(out, s);
+                push_solved(out, &input.options.loss, s);
             }
             return;
         }
@@ -407,7 +465,7 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
             {
                 last_good = Some(*pose);
             }
-            push_solved(out, s);
+            push_solved(out, &input.options.loss, s);
         }
     }
 
@@ -920,6 +978,12 @@ impl DynRobot {
             residuals: Vec::with_capacity(s * 3 * m),
             attitude_residuals: Vec::with_capacity(s * 3),
             tilt_residuals: Vec::with_capacity(s * 2),
+            weights: Vec::with_capacity(s * 3 * m),
+            attitude_weights: Vec::with_capacity(s * 3),
+            tilt_weights: Vec::with_capacity(s * 2),
+            flagged: Vec::with_capacity(s * 3 * m),
+            attitude_flagged: Vec::with_capacity(s * 3),
+            tilt_flagged: Vec::with_capacity(s * 2),
         };
         self.ops.estimate(input, &mut out);
         Ok(out)

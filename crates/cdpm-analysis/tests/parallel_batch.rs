@@ -161,6 +161,12 @@ fn concat(parts: Vec<BatchOutput>) -> BatchOutput {
         out.residuals.extend(p.residuals);
         out.attitude_residuals.extend(p.attitude_residuals);
         out.tilt_residuals.extend(p.tilt_residuals);
+        out.weights.extend(p.weights);
+        out.attitude_weights.extend(p.attitude_weights);
+        out.tilt_weights.extend(p.tilt_weights);
+        out.flagged.extend(p.flagged);
+        out.attitude_flagged.extend(p.attitude_flagged);
+        out.tilt_flagged.extend(p.tilt_flagged);
     }
     out
 }

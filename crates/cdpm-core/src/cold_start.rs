@@ -27,6 +27,7 @@
 use nalgebra::{Matrix3, RealField, UnitQuaternion, Vector3, convert};
 
 use crate::error::{CoreError, Measurement, Result};
+use crate::loss::Loss;
 use crate::model::Pose;
 use crate::normal::Sample;
 use crate::robot::Robot;
@@ -77,7 +78,9 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     /// lines, multilateration; see [`crate::cold_start`]'s docs), keeping the best minimum.
     ///
     /// Errors as [`Robot::solve`]'s; [`CoreError::SingularNormalMatrix`] when no start
-    /// could be built or solved from (the measurements in use do not fix the pose).
+    /// could be built or solved from (the measurements in use do not fix the pose). With a
+    /// robust `options.loss` the least-squares minimum kept is refined by
+    /// [`Robot::solve_robust`].
     pub fn solve_cold(
         &self,
         z: &Measurements<T, M>,
@@ -106,7 +109,24 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 }
             }
         }
-        search.finish()
+        let cold = search.finish()?;
+        if options.loss == Loss::Squared {
+            return Ok(cold);
+        }
+        // A robust loss refines the least-squares minimum found (conventions: Robust
+        // loss); the starts have already searched the orientations.
+        let robust = SolverOptions {
+            restart_cost: None,
+            ..*options
+        };
+        let (pose, mut report, _) = self.solve_robust(z, method, &cold.pose, &robust)?;
+        report.iterations += cold.report.iterations;
+        report.restarts = cold.report.restarts;
+        Ok(ColdSolve {
+            pose,
+            report,
+            ..cold
+        })
     }
 
     /// The solver's option checks, shared by the warm and the cold solve.
@@ -118,6 +138,9 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             || options.restart_cost.is_some_and(|c| !ok(c))
         {
             return Err(CoreError::InvalidOptions);
+        }
+        if !options.loss.is_valid() {
+            return Err(CoreError::InvalidLoss);
         }
         Ok(())
     }

@@ -106,6 +106,8 @@ pub enum CoreError {
     NonFinitePose,
     /// A solver option is out of range (tolerance ≤ 0, zero iterations …).
     InvalidOptions,
+    /// The threshold of a robust loss (Huber's `k`, Cauchy's `c`) is not finite and > 0.
+    InvalidLoss,
     /// The closed form has no solution for these measurements (circles that do not
     /// meet, parallel cable lines, an intersection behind an anchor).
     NoClosedFormSolution,
@@ -182,6 +184,9 @@ impl fmt::Display for CoreError {
             CoreError::InvalidOptions => f.write_str(
                 "solver options out of range (tolerances must be finite and > 0, max_iterations > 0)",
             ),
+            CoreError::InvalidLoss => {
+                f.write_str("robust loss threshold must be finite and > 0 (in units of sigma)")
+            }
             CoreError::NoClosedFormSolution => {
                 f.write_str("the closed form has no solution for these measurements")
             }

@@ -43,6 +43,7 @@ mod filter;
 mod jacobian;
 mod kinematics;
 mod linalg;
+mod loss;
 mod model;
 mod normal;
 mod normal_pulley;
@@ -51,6 +52,7 @@ mod platform_sensors;
 mod pulley;
 mod residuals;
 mod robot;
+mod robust;
 mod sensors;
 mod solver;
 mod tracker;
@@ -67,6 +69,7 @@ pub use filter::{
 };
 pub use jacobian::Jacobian;
 pub use kinematics::{CableGeometry, wrap_angle};
+pub use loss::{DEFAULT_CAUCHY, DEFAULT_HUBER, FLAG_RESIDUAL, Loss};
 pub use model::{Pose, PoseModel};
 pub use platform::PlatformRows;
 pub use platform_sensors::{AttitudeSensor, TiltSensor};
@@ -75,6 +78,7 @@ pub use residuals::Residuals;
 pub use robot::{
     DEFAULT_SIGMA_ANGLE, DEFAULT_SIGMA_LENGTH, REACH, Robot, SIGMA_RANGE, default_anchor_frames,
 };
+pub use robust::Weights;
 pub use sensors::{CableSensors, Mask, Measurements, Method};
 pub use solver::{
     FIT_PROBABILITY, REAL_TIME_ITERATIONS, SolveReport, SolverOptions, Termination, cost_fits,

@@ -16,6 +16,7 @@ use nalgebra::{RealField, SMatrix, convert};
 
 use crate::error::{CoreError, Result};
 use crate::linalg::{inverse, solve};
+use crate::loss::Loss;
 use crate::model::Pose;
 use crate::normal::{Normal, Sample};
 use crate::robot::Robot;
@@ -77,6 +78,10 @@ pub struct SolverOptions<T> {
     /// `docs/performance.md` (Newton steps). The optimum is the same and the covariance is
     /// always `(AᵀW²A)⁻¹`; `false` is plain Gauss–Newton, as in the paper.
     pub newton: bool,
+    /// The loss on each normalised residual (default [`Loss::Squared`], eq. (19)). Huber or
+    /// Cauchy solve by iteratively reweighted Gauss–Newton from the least-squares solution
+    /// ([`Robot::solve_robust`], conventions: Robust loss).
+    pub loss: Loss<T>,
 }
 
 impl<T: RealField + Copy> Default for SolverOptions<T> {
@@ -92,6 +97,7 @@ impl<T: RealField + Copy> Default for SolverOptions<T> {
             cost_tolerance: eps * convert::<f64, T>(100.0),
             restart_cost: Some(convert::<f64, T>(2.0)),
             newton: true,
+            loss: Loss::Squared,
         }
     }
 }
@@ -235,6 +241,11 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         initial: &Pose<T>,
         options: &SolverOptions<T>,
     ) -> Result<(Pose<T>, SolveReport<T, N>)> {
+        if options.loss != Loss::Squared {
+            return self
+                .solve_robust(z, method, initial, options)
+                .map(|(pose, report, _)| (pose, report));
+        }
         self.check_options(options)?;
         if !initial.is_finite() {
             return Err(CoreError::NonFinitePose);

@@ -12,7 +12,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use cdpm_core::nalgebra::{Matrix3, Quaternion, SVector, UnitQuaternion, Vector3};
 use cdpm_core::{
-    AttitudeSensor, CableSensors, CoreError, Filter, FilterOptions, FilterStatus, Mask,
+    AttitudeSensor, CableSensors, CoreError, Filter, FilterOptions, FilterStatus, Loss, Mask,
     Measurement, Measurements, Method, Pose, PoseModel, ProcessNoise, Robot, SolverOptions,
     TiltSensor, atan2, catalog, chi2_quantile, cost_fits, default_anchor_frames, euler_rate_map,
     euler_zyx_to_rotation, normal_quantile, rotation_to_euler_zyx, wrap_angle,
@@ -108,6 +108,11 @@ impl Tape {
             cost_tolerance: self.f(),
             restart_cost: if self.b() { Some(self.f()) } else { None },
             newton: self.b(),
+            loss: match self.i() % 3 {
+                0 => Loss::Squared,
+                1 => Loss::Huber(self.f()),
+                _ => Loss::Cauchy(self.f()),
+            },
         }
     }
     /// A sample: either all wild, or the robot's measurements at a plausible pose with a
@@ -281,6 +286,25 @@ fn exercise<const M: usize, const N: usize>(robot: &Robot<f64, M, N>, t: &mut Ta
             assert!(report.covariance.is_none_or(|c| finite(&c)));
         }
         let _ = (report.consistent(), report.fits(t.f()));
+    }
+    // The robust solve: converged means a finite pose and cost, weights in [0, 1].
+    if let Ok((p, report, w)) = robot.solve_robust(&z, method, &start, &options)
+        && report.converged()
+    {
+        assert!(
+            finite_pose(&p) && report.cost.is_finite(),
+            "solve_robust: {report:?}"
+        );
+        let all = w
+            .length
+            .iter()
+            .chain(&w.theta)
+            .chain(&w.phi)
+            .chain(&w.attitude);
+        assert!(
+            all.chain(&w.tilt).all(|&w| (0.0..=1.0).contains(&w)),
+            "{w:?}"
+        );
     }
     if t.b()
         && let Ok(cold) = robot.solve_cold(&z, method, &options)

@@ -2,9 +2,7 @@
 //! `cdpm_analysis::{regions, statics, calibration}` (through `DynRobot`). No algorithm here.
 
 use cdpm_analysis::calibration::reference::ReferenceOptions;
-use cdpm_analysis::calibration::{
-    self, Calibration, CalibrationOptions, LogData, Loss, OnUnobservable,
-};
+use cdpm_analysis::calibration::{self, Calibration, CalibrationOptions, LogData, OnUnobservable};
 use cdpm_analysis::regions::{BoxMethod, ErrorBounds, MapOptions, RegionSummary};
 use cdpm_analysis::statics::StaticsParams;
 use cdpm_analysis::{DynRobot, RobotDescription};
@@ -14,7 +12,7 @@ use pyo3::types::{PyDict, PyList};
 
 use crate::arrays::{batch_shape, fmt_shape, read, require_finite, to_numpy, to_numpy_of};
 use crate::describe::parse_method;
-use crate::errors::{Error, Result};
+use crate::errors::Error;
 use crate::robot::Robot;
 
 /// A bound argument: `b ≥ 0` (symmetric, ±b) or `(lo, hi)` with `lo ≤ hi`.
@@ -330,17 +328,6 @@ pub fn workspace_map<'py>(
     Ok(d)
 }
 
-fn loss_of(loss: &str, threshold: f64) -> Result<Loss> {
-    match loss {
-        "squared" | "linear" => Ok(Loss::Squared),
-        "huber" => Ok(Loss::Huber(threshold)),
-        "cauchy" => Ok(Loss::Cauchy(threshold)),
-        _ => Err(Error::value(format!(
-            "loss: expected 'huber', 'cauchy' or 'squared', got {loss:?}"
-        ))),
-    }
-}
-
 fn report_dict<'py>(py: Python<'py>, c: &Calibration, dof: usize) -> PyResult<Bound<'py, PyDict>> {
     let r = &c.report;
     let d = PyDict::new(py);
@@ -495,7 +482,7 @@ pub fn calibrate<'py>(
         length_scale,
         anchors,
         anchor_frames,
-        loss: loss_of(loss, loss_threshold)?,
+        loss: crate::describe::parse_loss(loss, loss_threshold)?,
         max_iterations,
         cost_tolerance,
         rank_tolerance: rank_tolerance.unwrap_or(CalibrationOptions::default().rank_tolerance),

@@ -172,3 +172,18 @@ pub fn _robot_from_json(text: &str) -> PyResult<Robot> {
     let desc = RobotDescription::from_json_str(text, "robot").map_err(Error::from)?;
     Robot::from_description(desc)
 }
+
+/// A robust loss by name (docs/conventions.md §Robust loss), its threshold in units of σ.
+pub(crate) fn parse_loss(
+    loss: &str,
+    threshold: f64,
+) -> crate::errors::Result<cdpm_core::Loss<f64>> {
+    match loss {
+        "squared" | "linear" => Ok(cdpm_core::Loss::Squared),
+        "huber" => Ok(cdpm_core::Loss::Huber(threshold)),
+        "cauchy" => Ok(cdpm_core::Loss::Cauchy(threshold)),
+        _ => Err(crate::errors::Error::value(format!(
+            "loss: expected 'huber', 'cauchy' or 'squared', got {loss:?}"
+        ))),
+    }
+}

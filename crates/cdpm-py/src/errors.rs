@@ -177,6 +177,7 @@ impl Error {
             | CoreError::InvalidAlpha { .. }
             | CoreError::NonFinitePose
             | CoreError::InvalidOptions
+            | CoreError::InvalidLoss
             | CoreError::CableIndex { .. }
             | CoreError::InvalidPlatformSensor { .. }
             | CoreError::PlatformMeasurement { .. }

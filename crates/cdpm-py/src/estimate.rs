@@ -4,7 +4,10 @@
 use std::borrow::Cow;
 
 use cdpm_analysis::{BatchInput, BatchOutput, DynRobot};
-use cdpm_core::{CoreError, Method, PoseModel, SolverOptions, Termination, cost_fits};
+use cdpm_core::{
+    CoreError, DEFAULT_CAUCHY, DEFAULT_HUBER, Loss, Method, PoseModel, SolverOptions, Termination,
+    cost_fits,
+};
 use pyo3::prelude::*;
 
 use crate::arrays::{
@@ -49,6 +52,21 @@ pub struct Estimate {
     /// (N, 2) normalised tilt residuals (roll, pitch); NaN as `attitude_residuals`.
     #[pyo3(get)]
     tilt_residuals: Py<PyAny>,
+    /// (N, M, 3) final weights ψ(e)/e of the loss at the estimate, laid out and NaN as
+    /// `residuals` (1 for loss="squared"; docs/conventions.md §Robust loss).
+    #[pyo3(get)]
+    weights: Py<PyAny>,
+    /// (N, M, 3) bool: the measurements the loss flags (weight below a 5σ residual's).
+    #[pyo3(get)]
+    flagged: Py<PyAny>,
+    /// (N, 3) and (N, 2) weights of the attitude and tilt rows, NaN as their residuals.
+    #[pyo3(get)]
+    attitude_weights: Py<PyAny>,
+    #[pyo3(get)]
+    tilt_weights: Py<PyAny>,
+    /// The loss used: "squared", "huber" or "cauchy".
+    #[pyo3(get)]
+    loss: &'static str,
     /// The estimator used.
     #[pyo3(get)]
     method: &'static str,
@@ -402,6 +420,19 @@ impl Robot {
     }
 }
 
+/// `loss=` and `loss_scale=` of `Robot.estimate`: the threshold in units of σ, by default
+/// the core's (Huber 1.345, Cauchy 2.385).
+fn loss_of(name: &str, scale: Option<f64>) -> PyResult<Loss<f64>> {
+    if let Some(k) = scale {
+        require_positive(k, "loss_scale")?;
+    }
+    let default = match name {
+        "cauchy" => DEFAULT_CAUCHY,
+        _ => DEFAULT_HUBER,
+    };
+    Ok(crate::describe::parse_loss(name, scale.unwrap_or(default))?)
+}
+
 fn sample_context(names: &str, k: usize, single: bool) -> String {
     if single {
         names.to_string()
@@ -430,6 +461,7 @@ impl Robot {
         warm_start: bool,
         on_error: &str,
         platform: PlatformArgs<'_, '_>,
+        loss: (&str, Option<f64>),
     ) -> PyResult<Estimate> {
         let raise = raises(on_error)?;
         let args =
@@ -447,6 +479,8 @@ impl Robot {
         }
         options.max_iterations = max_iter;
         options.newton = newton;
+        let (loss_name, loss_scale) = loss;
+        options.loss = loss_of(loss_name, loss_scale)?;
         for (name, v, slot) in [
             ("tol", tol, &mut options.step_tolerance),
             ("cost_tol", cost_tol, &mut options.cost_tolerance),
@@ -489,6 +523,15 @@ impl Robot {
             residuals: to_numpy(py, out.residuals, &with(&[m, 3]))?.unbind(),
             attitude_residuals: to_numpy(py, out.attitude_residuals, &with(&[3]))?.unbind(),
             tilt_residuals: to_numpy(py, out.tilt_residuals, &with(&[2]))?.unbind(),
+            weights: to_numpy(py, out.weights, &with(&[m, 3]))?.unbind(),
+            flagged: to_numpy_of(py, out.flagged, &with(&[m, 3]))?.unbind(),
+            attitude_weights: to_numpy(py, out.attitude_weights, &with(&[3]))?.unbind(),
+            tilt_weights: to_numpy(py, out.tilt_weights, &with(&[2]))?.unbind(),
+            loss: match options.loss {
+                Loss::Squared => "squared",
+                Loss::Huber(_) => "huber",
+                Loss::Cauchy(_) => "cauchy",
+            },
             method: method_name.name(),
             termination: out.termination,
             errors: out.errors,

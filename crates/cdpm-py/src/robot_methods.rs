@@ -357,7 +357,13 @@ impl Robot {
     /// sample with `warm_start=False`, and a sample after a failed one) is solved from
     /// starts built from its measurements (cable lines, multilateration; up to 21 solves,
     /// the best fitting minimum kept), the others warm-started.
-    #[pyo3(signature = (lengths=None, angles=None, *, attitude=None, tilt=None, x0=None, method="fusion", sigma_length=None, sigma_angle=None, sigma_attitude=None, sigma_tilt=None, max_iter=50, tol=None, cost_tol=None, newton=true, warm_start=true, on_error="raise"))]
+    ///
+    /// `loss`: "squared" (eq. 19), "huber" or "cauchy" — a robust loss on each normalised
+    /// residual, solved by iteratively reweighted Gauss–Newton from the least-squares pose;
+    /// `loss_scale` its threshold in units of σ (default 1.345 for Huber, 2.385 for
+    /// Cauchy). The result's `weights` are each measurement's final weight and `flagged`
+    /// those below a 5σ residual's weight (docs/conventions.md §Robust loss).
+    #[pyo3(signature = (lengths=None, angles=None, *, attitude=None, tilt=None, x0=None, method="fusion", sigma_length=None, sigma_angle=None, sigma_attitude=None, sigma_tilt=None, max_iter=50, tol=None, cost_tol=None, newton=true, warm_start=true, on_error="raise", loss="squared", loss_scale=None))]
     #[allow(clippy::too_many_arguments)]
     fn estimate(
         &self,
@@ -378,6 +384,8 @@ impl Robot {
         newton: bool,
         warm_start: bool,
         on_error: &str,
+        loss: &str,
+        loss_scale: Option<f64>,
     ) -> PyResult<Estimate> {
         self.estimate_impl(
             py,
@@ -399,6 +407,7 @@ impl Robot {
                 sigma_attitude,
                 sigma_tilt,
             },
+            (loss, loss_scale),
         )
     }
 
