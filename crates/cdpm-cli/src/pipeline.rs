@@ -209,6 +209,9 @@ pub struct EstimatorState {
     pub not_fitting: u64,
     /// Per cable, the samples whose worst measurement was flagged.
     pub flags: Vec<CableFlags>,
+    /// Measurements flagged by the robust loss's final weights, and samples with any.
+    pub loss_flagged: u64,
+    pub samples_loss_flagged: u64,
     /// Why samples failed: the solver's message, and how many samples.
     pub failures: BTreeMap<String, u64>,
 }
@@ -229,6 +232,8 @@ impl EstimatorState {
             fitting: 0,
             not_fitting: 0,
             flags: Vec::new(),
+            loss_flagged: 0,
+            samples_loss_flagged: 0,
             failures: BTreeMap::new(),
         }
     }
@@ -653,6 +658,9 @@ fn encode_estimate<'o>(
     } else {
         st.not_fitting += 1;
     }
+    let loss_flagged = out.flagged_count(k, enc.m) as u64;
+    st.loss_flagged += loss_flagged;
+    st.samples_loss_flagged += u64::from(loss_flagged > 0);
     if let Some((cable, m, r)) = out.worst_residual(k, enc.m)
         && crate::outliers::is_outlier(r)
     {

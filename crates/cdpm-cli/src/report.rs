@@ -24,6 +24,11 @@ pub struct EstimatorReport {
     /// Per cable, the samples whose worst-fitting measurement was this cable's length, θ or
     /// φ with a normalised residual above `outlier_threshold` (empty when none was).
     pub flags: Vec<CableFlags>,
+    /// Measurements flagged by the robust loss (`--loss`; final weight below a 5σ
+    /// residual's, docs/conventions.md §Robust loss), and the samples with any; 0 for the
+    /// squared loss.
+    pub loss_flagged: u64,
+    pub samples_loss_flagged: u64,
     /// Why samples failed, most frequent first.
     pub failures: Vec<FailureCount>,
     /// Against ground truth, when there is some.
@@ -63,6 +68,10 @@ pub struct FuseReport {
     pub fit_probability: f64,
     /// The normalised residual above which a measurement is flagged.
     pub outlier_threshold: f64,
+    /// The loss of every estimator: "squared", "huber" or "cauchy", and its threshold in
+    /// units of σ (none for squared).
+    pub loss: String,
+    pub loss_scale: Option<f64>,
     pub estimators: Vec<EstimatorReport>,
     /// Why the robot file probably does not match the log (empty when nothing says so).
     pub mismatch: Vec<String>,

@@ -6,7 +6,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use cdpm_analysis::DynRobot;
-use cdpm_core::{Method, SolverOptions};
+use cdpm_core::{DEFAULT_CAUCHY, DEFAULT_HUBER, Loss, Method, SolverOptions};
+
+use crate::commands::calibrate_input::LossArg;
 use clap::builder::TypedValueParser;
 use clap::{Args, ValueEnum};
 
@@ -195,6 +197,16 @@ pub struct FuseArgs {
     /// sample instead of 4); for comparison.
     #[arg(long)]
     pub gauss_newton: bool,
+    /// Loss on each normalised residual: squared (least squares, eq. 19), or huber / cauchy,
+    /// robust against a slipped cable or a jumped encoder (iteratively reweighted
+    /// Gauss–Newton; docs/conventions.md §Robust loss). The summary and report count the
+    /// measurements whose final weight flags them.
+    #[arg(long, value_enum, default_value_t = LossArg::Squared)]
+    pub loss: LossArg,
+    /// Threshold of the Huber / Cauchy loss in units of σ (default 1.345 for huber, 2.385
+    /// for cauchy).
+    #[arg(long, value_name = "K")]
+    pub loss_scale: Option<f64>,
     /// Exit 1 (and write nothing) when the robot file probably does not match the log:
     /// most of the log's joint names unused, cables without measurements, or residuals
     /// beyond what the robot's σ explain in most samples. Without it, that is a warning.
@@ -313,15 +325,35 @@ pub(crate) fn scene_period(rate: f64) -> Result<Option<u64>, CliError> {
     Ok((rate > 0.0).then(|| ((1e9 / rate).round() as u64).max(1)))
 }
 
-/// One estimator's warm-started solver over a run (`--gauss-newton`: no Newton steps).
+/// The loss of `--loss` and `--loss-scale` (a usage error for a threshold that is not
+/// finite and > 0).
+pub(crate) fn loss_of(loss: LossArg, scale: Option<f64>) -> Result<Loss<f64>, CliError> {
+    let l = match loss {
+        LossArg::Squared => Loss::Squared,
+        LossArg::Huber => Loss::Huber(scale.unwrap_or(DEFAULT_HUBER)),
+        LossArg::Cauchy => Loss::Cauchy(scale.unwrap_or(DEFAULT_CAUCHY)),
+    };
+    if !l.is_valid() || scale.is_some_and(|k| !(k.is_finite() && k > 0.0)) {
+        return Err(CliError::Usage(format!(
+            "--loss-scale {}: a threshold in units of σ, finite and > 0",
+            scale.unwrap_or(f64::NAN)
+        )));
+    }
+    Ok(l)
+}
+
+/// One estimator's warm-started solver over a run (`--gauss-newton`: no Newton steps;
+/// `loss` from `--loss`).
 pub(crate) fn solve_stage<'r>(
     robot: &'r DynRobot,
     estimator: Method,
     gauss_newton: bool,
+    loss: Loss<f64>,
     x0: &[f64],
 ) -> SolveStage<'r> {
     let options = SolverOptions {
         newton: !gauss_newton,
+        loss,
         ..SolverOptions::default()
     };
     SolveStage::new(robot, estimator, options, x0.to_vec())
@@ -360,10 +392,11 @@ fn run_stages(
 ) -> Result<Ran, CliError> {
     let (file, input, tol) = log;
     let batch = args.batch.clamp(1, 1 << 20);
+    let loss = loss_of(args.loss, args.loss_scale)?;
     let solvers = plan
         .estimators
         .iter()
-        .map(|&est| solve_stage(robot, est, args.gauss_newton, &plan.x_init))
+        .map(|&est| solve_stage(robot, est, args.gauss_newton, loss, &plan.x_init))
         .collect();
     let parallel = !args.sequential;
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get().min(8));
@@ -435,6 +468,8 @@ fn estimator_report(s: EstimatorState, has_truth: bool) -> EstimatorReport {
         fitting: s.fitting,
         not_fitting: s.not_fitting,
         flags: s.flags,
+        loss_flagged: s.loss_flagged,
+        samples_loss_flagged: s.samples_loss_flagged,
         failures,
         errors: has_truth.then(|| s.acc.finish()),
     }
@@ -447,6 +482,7 @@ fn estimator_report(s: EstimatorState, has_truth: bool) -> EstimatorReport {
 pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
     let started = Instant::now();
     let target = check_paths(args)?;
+    loss_of(args.loss, args.loss_scale)?;
     let plan = Plan::new(args, robot)?;
     let patterns = args.joints.patterns()?;
     let OpenedLog {
@@ -522,6 +558,11 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
         align_samples: args.align_samples.max(1),
         fit_probability: FIT_PROBABILITY,
         outlier_threshold: OUTLIER_THRESHOLD,
+        loss: args
+            .loss
+            .to_possible_value()
+            .map_or("squared".into(), |v| v.get_name().to_string()),
+        loss_scale: loss_of(args.loss, args.loss_scale)?.threshold(),
         estimators,
         mismatch,
         seconds: started.elapsed().as_secs_f64(),
@@ -717,10 +758,19 @@ pub fn error_table(report: &FuseReport, with_paper: bool) -> String {
     s
 }
 
-/// The flagged measurements per estimator and cable, if any.
+/// The flagged measurements per estimator and cable, if any, and the robust loss's flags.
 fn flags_text(r: &FuseReport) -> String {
     let mut s = String::new();
     for e in &r.estimators {
+        if let Some(k) = r.loss_scale {
+            s.push_str(&format!(
+                "  {}: {} loss (k = {k} σ) flagged {} measurements in {} samples\n",
+                e.estimator.name(),
+                r.loss,
+                e.loss_flagged,
+                e.samples_loss_flagged
+            ));
+        }
         let flagged: Vec<String> = e
             .flags
             .iter()

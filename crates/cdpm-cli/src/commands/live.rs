@@ -147,7 +147,7 @@ pub fn run(args: &LiveArgs) -> Result<(), CliError> {
     let input = spawn_input(input)?;
     let mut solvers: Vec<SolveStage<'_>> = estimators
         .iter()
-        .map(|&e| solve_stage(&robot, e, args.gauss_newton, &x0))
+        .map(|&e| solve_stage(&robot, e, args.gauss_newton, cdpm_core::Loss::Squared, &x0))
         .collect();
     let mut counts = Counts::default();
     let ended = live_loop(&input, &stop, &mut counts, |line| {

@@ -107,6 +107,18 @@ class Estimate:
     @property
     def tilt_residuals(self) -> _F64:
         """(N, 2) normalised tilt residuals (roll, pitch); NaN if unused."""
+    @property
+    def weights(self) -> _F64:
+        """(N, M, 3) final weights psi(e)/e of the loss, laid out as residuals; 1 for squared."""
+    @property
+    def flagged(self) -> npt.NDArray[np.bool_]:
+        """(N, M, 3) measurements the loss flags (weight below a 5 sigma residual's)."""
+    @property
+    def attitude_weights(self) -> _F64: ...
+    @property
+    def tilt_weights(self) -> _F64: ...
+    @property
+    def loss(self) -> _Loss: ...
     def fits(self, p: float = 0.999) -> npt.NDArray[np.bool_]:
         """Cost at most the p-quantile of chi-squared with (measurements - dof) degrees of freedom."""
     @property
@@ -213,6 +225,8 @@ class Robot:
         newton: bool = True,
         warm_start: bool = True,
         on_error: _OnError = "raise",
+        loss: _Loss = "squared",
+        loss_scale: Optional[float] = None,
     ) -> Estimate: ...
     def filter(
         self,
