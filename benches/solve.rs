@@ -16,7 +16,7 @@ use std::hint::black_box;
 
 use cdpm::nalgebra::{RealField, UnitQuaternion, Vector3, convert};
 use cdpm::{
-    Filter, FilterOptions, FilterStatus, Measurement, Measurements, Method, Pose, Robot,
+    Filter, FilterOptions, FilterStatus, Loss, Measurement, Measurements, Method, Pose, Robot,
     SolverOptions, Tracker, atan2, catalog,
 };
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
@@ -105,10 +105,20 @@ fn bench_robot<T: RealField + Copy, const M: usize, const N: usize>(
             newton: false,
             ..opts
         };
+        // The robust fusion (Huber, default threshold), on CoGiRo f64 only.
+        let huber = SolverOptions {
+            loss: Loss::huber(),
+            ..opts
+        };
+        let robust = (method == Method::Fusion && name == "cogiro_8cable_6dof_f64")
+            .then_some(("warm_solve_huber", huber));
         for (id, opts) in [
             ("warm_solve", opts),
             ("warm_solve_gauss_newton", gauss_newton),
-        ] {
+        ]
+        .into_iter()
+        .chain(robust)
+        {
             let mut k = 0;
             let mut prev = solution;
             group.bench_function(BenchmarkId::new(id, method.name()), |b| {
