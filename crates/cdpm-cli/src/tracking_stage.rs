@@ -141,6 +141,13 @@ impl Tracked {
             residuals: vec![f64::NAN; s * 3 * m],
             attitude_residuals: vec![f64::NAN; s * 3],
             tilt_residuals: vec![f64::NAN; s * 2],
+            // No residuals, so no loss weights (NaN as the residuals) and nothing flagged.
+            weights: vec![f64::NAN; s * 3 * m],
+            attitude_weights: vec![f64::NAN; s * 3],
+            tilt_weights: vec![f64::NAN; s * 2],
+            flagged: vec![false; s * 3 * m],
+            attitude_flagged: vec![false; s * 3],
+            tilt_flagged: vec![false; s * 2],
         };
         let mut t = TrackedBatch {
             twists: o.twists[k0 * n..(k0 + s) * n].to_vec(),

@@ -16,6 +16,7 @@ use nalgebra::{RealField, SMatrix, convert};
 
 use crate::error::{CoreError, Result};
 use crate::linalg::{inverse, solve};
+use crate::loss::Loss;
 use crate::model::Pose;
 use crate::normal::{Normal, Sample};
 use crate::robot::Robot;
@@ -108,6 +109,10 @@ pub struct SolverOptions<T> {
     /// taken, so the pose ends closer than that. `None` (the default): the step and cost
     /// tolerances only; [`SolverOptions::real_time`] uses [`REAL_TIME_SIGMA_TOLERANCE`].
     pub sigma_tolerance: Option<T>,
+    /// The loss on each normalised residual (default [`Loss::Squared`], eq. (19)). Huber or
+    /// Cauchy solve by iteratively reweighted Gauss–Newton from the least-squares solution
+    /// ([`Robot::solve_robust`], conventions: Robust loss).
+    pub loss: Loss<T>,
 }
 
 /// [`SolverOptions::sigma_tolerance`] of [`SolverOptions::real_time`]: a step of at most a
@@ -129,6 +134,7 @@ impl<T: RealField + Copy> Default for SolverOptions<T> {
             restart_cost: Some(convert::<f64, T>(2.0)),
             newton: true,
             sigma_tolerance: None,
+            loss: Loss::Squared,
         }
     }
 }
@@ -273,6 +279,11 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         initial: &Pose<T>,
         options: &SolverOptions<T>,
     ) -> Result<(Pose<T>, SolveReport<T, N>)> {
+        if options.loss != Loss::Squared {
+            return self
+                .solve_robust(z, method, initial, options)
+                .map(|(pose, report, _)| (pose, report));
+        }
         self.check_options(options)?;
         if !initial.is_finite() {
             return Err(CoreError::NonFinitePose);

@@ -6,7 +6,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use cdpm_analysis::DynRobot;
-use cdpm_core::{Method, SolverOptions};
+use cdpm_core::{DEFAULT_CAUCHY, DEFAULT_HUBER, Loss, Method, SolverOptions};
+
+use crate::commands::calibrate_input::LossArg;
 use clap::builder::TypedValueParser;
 use clap::{Args, ValueEnum};
 
@@ -229,6 +231,16 @@ pub struct FuseArgs {
     /// sample instead of 4); for comparison.
     #[arg(long)]
     pub gauss_newton: bool,
+    /// Loss on each normalised residual: squared (least squares, eq. 19), or huber / cauchy,
+    /// robust against a slipped cable or a jumped encoder (iteratively reweighted
+    /// Gauss–Newton; docs/conventions.md §Robust loss). The summary and report count the
+    /// measurements whose final weight flags them.
+    #[arg(long, value_enum, default_value_t = LossArg::Squared)]
+    pub loss: LossArg,
+    /// Threshold of the Huber / Cauchy loss in units of σ (default 1.345 for huber, 2.385
+    /// for cauchy).
+    #[arg(long, value_name = "K")]
+    pub loss_scale: Option<f64>,
     /// Exit 1 (and write nothing) when the robot file probably does not match the log:
     /// most of the log's joint names unused, cables without measurements, or residuals
     /// beyond what the robot's σ explain in most samples. Without it, that is a warning.
@@ -351,15 +363,35 @@ pub(crate) fn scene_period(rate: f64) -> Result<Option<u64>, CliError> {
     Ok((rate > 0.0).then(|| ((1e9 / rate).round() as u64).max(1)))
 }
 
-/// One estimator's warm-started solver over a run (`--gauss-newton`: no Newton steps).
+/// The loss of `--loss` and `--loss-scale` (a usage error for a threshold that is not
+/// finite and > 0).
+pub(crate) fn loss_of(loss: LossArg, scale: Option<f64>) -> Result<Loss<f64>, CliError> {
+    let l = match loss {
+        LossArg::Squared => Loss::Squared,
+        LossArg::Huber => Loss::Huber(scale.unwrap_or(DEFAULT_HUBER)),
+        LossArg::Cauchy => Loss::Cauchy(scale.unwrap_or(DEFAULT_CAUCHY)),
+    };
+    if !l.is_valid() || scale.is_some_and(|k| !(k.is_finite() && k > 0.0)) {
+        return Err(CliError::Usage(format!(
+            "--loss-scale {}: a threshold in units of σ, finite and > 0",
+            scale.unwrap_or(f64::NAN)
+        )));
+    }
+    Ok(l)
+}
+
+/// One estimator's warm-started solver over a run (`--gauss-newton`: no Newton steps;
+/// `loss` from `--loss`).
 pub(crate) fn solve_stage<'r>(
     robot: &'r DynRobot,
     estimator: Method,
     gauss_newton: bool,
+    loss: Loss<f64>,
     x0: &[f64],
 ) -> SolveStage<'r> {
     let options = SolverOptions {
         newton: !gauss_newton,
+        loss,
         ..SolverOptions::default()
     };
     SolveStage::new(robot, estimator, options, x0.to_vec())
@@ -399,13 +431,14 @@ fn run_stages(
 ) -> Result<Ran, CliError> {
     let (file, input, tol) = log;
     let batch = args.batch.clamp(1, 1 << 20);
+    let loss = loss_of(args.loss, args.loss_scale)?;
     let solvers = plan
         .estimators
         .iter()
         .zip(tracked)
         .map(|(&est, tracked)| match (est.method(), tracked) {
             (_, Some(t)) => SolveStage::tracked(robot, t),
-            (Some(m), None) => solve_stage(robot, m, args.gauss_newton, &plan.x_init),
+            (Some(m), None) => solve_stage(robot, m, args.gauss_newton, loss, &plan.x_init),
             // `tracked` holds an entry for every tracking estimator.
             (None, None) => SolveStage::tracked(robot, Tracked::empty()),
         })
@@ -480,6 +513,8 @@ fn estimator_report(s: EstimatorState, has_truth: bool) -> EstimatorReport {
         fitting: s.fitting,
         not_fitting: s.not_fitting,
         flags: s.flags,
+        loss_flagged: s.loss_flagged,
+        samples_loss_flagged: s.samples_loss_flagged,
         failures,
         errors: has_truth.then(|| s.acc.finish()),
     }
@@ -492,6 +527,7 @@ fn estimator_report(s: EstimatorState, has_truth: bool) -> EstimatorReport {
 pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
     let started = Instant::now();
     let target = check_paths(args)?;
+    loss_of(args.loss, args.loss_scale)?;
     let plan = Plan::new(args, robot)?;
     let patterns = args.joints.patterns()?;
     let OpenedLog {
@@ -575,6 +611,11 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
         align_samples: args.align_samples.max(1),
         fit_probability: FIT_PROBABILITY,
         outlier_threshold: OUTLIER_THRESHOLD,
+        loss: args
+            .loss
+            .to_possible_value()
+            .map_or("squared".into(), |v| v.get_name().to_string()),
+        loss_scale: loss_of(args.loss, args.loss_scale)?.threshold(),
         estimators,
         mismatch,
         seconds: started.elapsed().as_secs_f64(),
@@ -821,10 +862,19 @@ pub fn error_table(report: &FuseReport, with_paper: bool) -> String {
     s
 }
 
-/// The flagged measurements per estimator and cable, if any.
+/// The flagged measurements per estimator and cable, if any, and the robust loss's flags.
 fn flags_text(r: &FuseReport) -> String {
     let mut s = String::new();
     for e in &r.estimators {
+        if let Some(k) = r.loss_scale {
+            s.push_str(&format!(
+                "  {}: {} loss (k = {k} σ) flagged {} measurements in {} samples\n",
+                e.estimator.name(),
+                r.loss,
+                e.loss_flagged,
+                e.samples_loss_flagged
+            ));
+        }
         let flagged: Vec<String> = e
             .flags
             .iter()

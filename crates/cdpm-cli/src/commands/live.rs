@@ -155,7 +155,7 @@ pub fn run(args: &LiveArgs) -> Result<(), CliError> {
     let mut solvers: Vec<SolveStage<'_>> = estimators
         .iter()
         .filter_map(|e| e.method())
-        .map(|m| solve_stage(&robot, m, args.gauss_newton, &x0))
+        .map(|m| solve_stage(&robot, m, args.gauss_newton, cdpm_core::Loss::Squared, &x0))
         .collect();
     let mut counts = Counts::default();
     let ended = live_loop(&input, &stop, &mut counts, |line| {
