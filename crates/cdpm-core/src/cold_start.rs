@@ -170,7 +170,11 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     }
 
     /// The start from the cable lines, if at least two cables have their angles in use.
-    fn start_from_lines(&self, z: &Measurements<T, M>, method: Method) -> Option<Pose<T>> {
+    pub(crate) fn start_from_lines(
+        &self,
+        z: &Measurements<T, M>,
+        method: Method,
+    ) -> Option<Pose<T>> {
         let mut lines = [(Vector3::zeros(), Vector3::zeros()); M];
         let mut on = [false; M];
         let mut count = 0;

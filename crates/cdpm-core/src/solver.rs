@@ -47,6 +47,13 @@ const NEWTON_THETA: f64 = 0.03;
 /// outside Newton's quadratic region.
 const NEWTON_STRIKES: u32 = 2;
 
+/// A solve that turns the platform by more than this (radians, 2°) from its start has come
+/// from far: its minimum is checked against the cable-line start or the turned starts
+/// whatever its cost ([`SolverOptions::restart_cost`]). Warm starts turn less (a sample at
+/// 1 kHz turns a platform by well under a degree); wrong minima reached from far starts
+/// can lie a few degrees from the start (FAST, 6 cables: `tests/fast_far_starts.rs`).
+const FAR_TURN: f64 = 0.034_906_585_039_886_59;
+
 /// Stopping rules and limits of the solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverOptions<T> {
@@ -58,16 +65,29 @@ pub struct SolverOptions<T> {
     pub step_tolerance: T,
     /// Converged when an accepted step lowers the cost by at most `cost_tolerance · cost`.
     pub cost_tolerance: T,
-    /// Restart rule for rigid bodies. A minimum whose cost exceeds
-    /// `restart_cost · (measurements used)` does not fit the measurements to their σ: it
-    /// is taken for a local minimum of eq. (19), reached from a start too far in
-    /// orientation, and the solver restarts from the start turned by ±45° about each axis
-    /// of F and keeps the lowest cost. At the true pose with Gaussian noise of standard
-    /// deviation σ the cost is χ²-distributed with (used − N) degrees of freedom, so the
-    /// default factor 2 restarts about one true minimum in 10⁴ (fused 8-cable robot),
-    /// where a factor 1 would restart one in seven. What restarts buy from far starts on
-    /// CoGiRo: `examples/cogiro_convergence.rs`, results in `docs/performance.md`. `None`
-    /// disables restarts (a bounded worst-case time for hard real-time loops).
+    /// Restart rule for rigid bodies (conventions: Estimation, restarts). A converged
+    /// minimum is *suspect* when its cost exceeds `restart_cost · (measurements used)` —
+    /// it does not fit the measurements to their σ: at the true pose with Gaussian noise of
+    /// standard deviation σ the cost is χ²-distributed with (used − N) degrees of freedom,
+    /// so the default factor 2 flags about one true minimum in 10⁴ (fused 8-cable robot),
+    /// where a factor 1 would flag one in seven — and, converged or not and whatever its
+    /// cost, when the solve turned the platform by more than 2° from its start
+    /// (`FAR_TURN`): a threshold on the
+    /// cost scales with the σ the user passes (σ ten times too large makes a wrong minimum
+    /// look like a fit), the turn does not. A suspect minimum is compared with others, and
+    /// the lowest cost is kept (an order that no common scale of the σ changes):
+    /// - when the estimator uses the angles of two cables or more, the minimum from the
+    ///   cable-line start of [`Robot::solve_cold`] (the angles fix each cable's direction;
+    ///   the pose fitted to those lines does not depend on the start): the angle sensors
+    ///   discriminate between the solutions of the forward kinematics;
+    /// - without the angles (or when the lowest minimum still does not fit), the minima
+    ///   from the start turned by ±45° about each axis of F; all six after a far turn, else
+    ///   until one fits.
+    ///
+    /// Warm solves neither turn far nor miss the fit, so they cost one solve as before.
+    /// What restarts buy from far starts on CoGiRo: `examples/cogiro_convergence.rs`,
+    /// results in `docs/performance.md`. `None` disables restarts (a bounded worst-case
+    /// time for hard real-time loops).
     pub restart_cost: Option<T>,
     /// Newton steps where Gauss–Newton is slow (default `true`). Gauss–Newton converges
     /// only linearly when the residuals are not zero, at a rate that grows with the noise
@@ -264,40 +284,55 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             return Err(CoreError::NonFinitePose);
         }
         let sample = self.sample(z, method)?;
-        let used = sample.used;
         let first = self.solve_from(&sample, initial, options)?;
         let threshold = match options.restart_cost {
-            Some(c) if !self.model().is_point() => c * convert::<f64, T>(used as f64),
+            Some(c) if !self.model().is_point() => c * convert::<f64, T>(sample.used as f64),
             _ => return Ok(first),
         };
-        if !first.1.converged() || first.1.cost <= threshold {
+        // Suspect minima (conventions: Estimation, restarts): those that do not fit, and
+        // every minimum the solve turned far to reach, whatever the σ.
+        let far = initial.orientation.angle_to(&first.0.orientation) > convert(FAR_TURN);
+        if !far && (!first.1.converged() || first.1.cost <= threshold) {
             return Ok(first);
         }
         let mut best = first;
         let mut iterations = best.1.iterations;
         let mut restarts = 0;
+        let mut consider = |candidate: Result<(Pose<T>, SolveReport<T, N>)>,
+                            best: &mut (Pose<T>, SolveReport<T, N>)| {
+            // A start that is degenerate or singular is simply not a better candidate.
+            let Ok(candidate) = candidate else { return };
+            iterations += candidate.1.iterations;
+            let lower = !best.1.converged() || candidate.1.cost < best.1.cost;
+            if candidate.1.converged() && lower {
+                *best = candidate;
+            }
+        };
+        // The angles choose: the cable-line start is the measurements' own estimate of the
+        // pose, whatever the start.
+        let lines = self.start_from_lines(z, method);
+        if let Some(start) = &lines {
+            restarts += 1;
+            consider(self.solve_from(&sample, start, options), &mut best);
+        }
+        // Without the angles (or when even the lines' minimum does not fit), the start
+        // turned by ±45° about each axis; a far solve without the angles tries them all.
+        let turns = !best.1.converged() || best.1.cost > threshold || (far && lines.is_none());
         let quarter = T::frac_pi_4();
         let axes: &[usize] = if self.model().is_planar() {
             &[2]
         } else {
             &[0, 1, 2]
         };
-        'restart: for &axis in axes {
+        'restart: for &axis in axes.iter().filter(|_| turns) {
             for sign in [T::one(), -T::one()] {
                 let mut w = nalgebra::Vector3::zeros();
                 w[axis] = sign * quarter;
                 let start = initial.retract(&nalgebra::Vector3::zeros(), &w);
                 restarts += 1;
-                // A start that is degenerate or singular is simply not a better candidate.
-                let Ok(candidate) = self.solve_from(&sample, &start, options) else {
-                    continue;
-                };
-                iterations += candidate.1.iterations;
-                if candidate.1.converged() && candidate.1.cost < best.1.cost {
-                    best = candidate;
-                    if best.1.cost <= threshold {
-                        break 'restart;
-                    }
+                consider(self.solve_from(&sample, &start, options), &mut best);
+                if !far && best.1.cost <= threshold {
+                    break 'restart;
                 }
             }
         }

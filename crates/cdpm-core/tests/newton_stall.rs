@@ -105,7 +105,12 @@ fn noisy<const M: usize>(
 }
 
 fn check<const M: usize>(name: &str, robot: &Robot<f64, M, 6>, seed: u64) -> Count {
-    let newton = SolverOptions::default();
+    // Single solves: a far turn makes `Robot::solve` refine more starts (its restart rule),
+    // whose iterations it adds up; what is compared here is the Newton switch of each run.
+    let newton = SolverOptions {
+        restart_cost: None,
+        ..SolverOptions::default()
+    };
     let gauss_newton = SolverOptions {
         newton: false,
         ..newton

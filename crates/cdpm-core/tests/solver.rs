@@ -394,8 +394,11 @@ fn non_convergence_is_reported_not_raised() {
     let robot = box_robot();
     let truth = Pose::from_position(Vector3::new(0.2, 0.1, 1.0));
     let z = robot.measure(&truth).unwrap();
+    // No restarts: a far turn would have the solver refine the cable-line start too,
+    // which converges here.
     let opts = SolverOptions {
         max_iterations: 1,
+        restart_cost: None,
         ..SolverOptions::default()
     };
     let (_, report) = robot
