@@ -16,13 +16,16 @@
 //!   to its sign, and both sides are tried.
 //!
 //! Every start costs one solve (at most [`MAX_STARTS`]), so the time is bounded; nothing is
-//! allocated. Minima that fit the measurements (`cost ≤ restart_cost · measurements`, the
-//! warm solver's restart rule) and lie more than 10 σ apart are counted in
-//! [`ColdSolve::minima`]: more than one means the measurements do not tell those poses
-//! apart (lengths alone, or lengths and an attitude sensor, cannot tell a platform below
-//! coplanar anchors from its mirror image above them). Among fitting minima the lowest
-//! (against gravity) is returned, the pose of a suspended robot; otherwise the converged
-//! minimum of least cost.
+//! allocated. Converged minima that fit the measurements — at most `restart_cost ·
+//! measurements` (the warm solver's χ² rule at the σ given) and at most 4 × the least cost
+//! found (plus the cost that the step tolerance leaves; a ratio, which the σ scale does not
+//! change, so that σ set too large does not make a wrong minimum fit) or within 10⁻³ per
+//! measurement of it (near-exact second solutions) — and lie more than
+//! 10 σ apart are counted in [`ColdSolve::minima`]: more than one means the measurements do
+//! not tell those poses apart (lengths alone, or lengths and an attitude sensor, cannot
+//! tell a platform below coplanar anchors from its mirror image above them). Among fitting
+//! minima the lowest (against gravity) is returned, the pose of a suspended robot;
+//! otherwise the converged minimum of least cost.
 
 use nalgebra::{Matrix3, RealField, UnitQuaternion, Vector3, convert};
 
@@ -50,9 +53,6 @@ const TURNS: [(usize, f64); 10] = [
 
 /// The most starts a cold solve refines: the cable lines and two sides per orientation.
 pub const MAX_STARTS: usize = 1 + 2 * TURNS.len();
-
-/// Distinct fitting minima remembered (more are counted, not stored).
-const KEPT_MINIMA: usize = 4;
 
 /// Alternations of the angles-only line fit for rigid bodies.
 const LINE_FIT_ROUNDS: usize = 8;
@@ -87,7 +87,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         self.check_options(options)?;
         let sample = self.sample(z, method)?;
         let threshold = options.restart_cost.unwrap_or(convert(2.0)) * convert(sample.used as f64);
-        let mut search = Search::new(threshold);
+        let mut search = Search::new(threshold, sample.used, options.step_tolerance);
         // `None` unless the estimator uses the angles of two cables or more.
         if let Some(start) = self.start_from_lines(z, method) {
             search.refine(self, &sample, &start, options);
@@ -106,7 +106,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 }
             }
         }
-        search.finish()
+        search.finish(self)
     }
 
     /// The solver's option checks, shared by the warm and the cold solve.
@@ -365,27 +365,44 @@ fn height<T: RealField + Copy, const M: usize, const N: usize>(
     }
 }
 
-/// The refinements of a cold solve: the best result and the distinct fitting minima.
+/// A minimum fits about as well as the best one found when its cost is at most this many
+/// times the best cost (plus the cost that the step tolerance leaves): a ratio of costs,
+/// which no common scale of the σ changes. Other exact solutions of noise-free
+/// measurements cost as little as the true one; a wrong minimum costs orders of magnitude
+/// more.
+const AS_GOOD: f64 = 4.0;
+
+/// Minima whose cost exceeds the least by at most this per measurement (residuals that
+/// differ by a few hundredths of σ) are not told apart from it either, whatever the ratio:
+/// a near-exact second solution of noise-free measurements (a mirror image with pulleys or
+/// an attitude sensor) costs more than the exact one by orders of magnitude, yet far less
+/// than any noise.
+const INDISTINCT: f64 = 1e-3;
+
+/// The refinements of a cold solve: every converged minimum, kept until the best cost is
+/// known, and the least-cost unconverged result as a fallback.
 struct Search<T: RealField + Copy, const N: usize> {
     threshold: T,
-    best: Option<(Pose<T>, SolveReport<T, N>)>,
+    indistinct: T,
+    step_tolerance: T,
+    found: [Option<(Pose<T>, SolveReport<T, N>)>; MAX_STARTS],
+    fallback: Option<(Pose<T>, SolveReport<T, N>)>,
     error: Option<CoreError>,
     starts: usize,
     iterations: usize,
-    minima: [Option<(Pose<T>, SolveReport<T, N>)>; KEPT_MINIMA],
-    distinct: usize,
 }
 
 impl<T: RealField + Copy, const N: usize> Search<T, N> {
-    fn new(threshold: T) -> Self {
+    fn new(threshold: T, used: usize, step_tolerance: T) -> Self {
         Search {
             threshold,
-            best: None,
+            indistinct: convert::<f64, T>(INDISTINCT) * convert(used as f64),
+            step_tolerance,
+            found: [None; MAX_STARTS],
+            fallback: None,
             error: None,
             starts: 0,
             iterations: 0,
-            minima: [None; KEPT_MINIMA],
-            distinct: 0,
         }
     }
 
@@ -396,7 +413,7 @@ impl<T: RealField + Copy, const N: usize> Search<T, N> {
         start: &Pose<T>,
         options: &SolverOptions<T>,
     ) {
-        if !start.is_finite() {
+        if !start.is_finite() || self.starts == MAX_STARTS {
             return;
         }
         self.starts += 1;
@@ -408,57 +425,79 @@ impl<T: RealField + Copy, const N: usize> Search<T, N> {
             }
         };
         self.iterations += report.iterations;
-        let fits = |r: &SolveReport<T, N>| r.converged() && r.cost <= self.threshold;
-        let height = |p: &Pose<T>| height(robot, p);
-        let better = match &self.best {
-            None => true,
-            Some((bp, b)) => match (fits(&report), fits(b)) {
-                (true, true) => height(&pose) < height(bp),
-                (true, false) => true,
-                (false, true) => false,
-                (false, false) => {
-                    (report.converged() && !b.converged())
-                        || (report.converged() == b.converged() && report.cost < b.cost)
-                }
-            },
-        };
-        if fits(&report) {
-            self.count_minimum(robot, &pose, &report);
-        }
-        if better {
-            self.best = Some((pose, report));
+        if report.converged() {
+            if let Some(slot) = self.found.iter_mut().find(|m| m.is_none()) {
+                *slot = Some((pose, report));
+            }
+        } else if self.fallback.is_none_or(|(_, f)| report.cost < f.cost) {
+            self.fallback = Some((pose, report));
         }
     }
 
-    /// Counts `pose` as a new fitting minimum unless it lies within 10 σ (its own
-    /// covariance's, per coordinate) of one already found.
-    fn count_minimum<const M: usize>(
-        &mut self,
+    /// The cost a pose error of the step tolerance in one coordinate explains at `pose`
+    /// (`tol² (1 + ‖p‖)² Σ_k 1/C_kk`, `C` the covariance): the floor below which costs of
+    /// converged minima do not differ.
+    fn floor(&self, pose: &Pose<T>, report: &SolveReport<T, N>) -> T {
+        let tol = self.step_tolerance * (T::one() + pose.position.norm());
+        let info = report.covariance.map_or(T::zero(), |c| {
+            (0..N)
+                .map(|k| c[(k, k)])
+                .filter(|v| *v > T::zero())
+                .fold(T::zero(), |acc, v| acc + T::one() / v)
+        });
+        tol * tol * info
+    }
+
+    /// Whether `pose` lies within 10 σ (its own covariance's, per coordinate) of `other`.
+    fn same<const M: usize>(
         robot: &Robot<T, M, N>,
-        pose: &Pose<T>,
-        report: &SolveReport<T, N>,
-    ) {
+        (pose, report): &(Pose<T>, SolveReport<T, N>),
+        other: &Pose<T>,
+    ) -> bool {
         let ten: T = convert(10.0);
-        let same = |other: &Pose<T>| {
-            let d = robot.local(pose, other);
-            (0..N).all(|k| {
-                let sd = report
-                    .covariance
-                    .map_or(T::zero(), |c| c[(k, k)].max(T::zero()).sqrt());
-                d[k].abs() <= ten * sd + convert(1e-9)
+        let d = robot.local(pose, other);
+        (0..N).all(|k| {
+            let sd = report
+                .covariance
+                .map_or(T::zero(), |c| c[(k, k)].max(T::zero()).sqrt());
+            d[k].abs() <= ten * sd + convert(1e-9)
+        })
+    }
+
+    fn finish<const M: usize>(self, robot: &Robot<T, M, N>) -> Result<ColdSolve<T, N>> {
+        let found = || self.found.iter().flatten();
+        let least = found().map(|(_, r)| r.cost).fold(None, |m: Option<T>, c| {
+            Some(m.map_or(c, |m| if c < m { c } else { m }))
+        });
+        let fits = |(p, r): &(Pose<T>, SolveReport<T, N>)| {
+            least.is_some_and(|least| {
+                let close = r.cost - least <= self.indistinct;
+                r.cost <= self.threshold
+                    && (close || r.cost <= least * convert(AS_GOOD) + self.floor(p, r))
             })
         };
-        if self.minima.iter().flatten().any(|(p, _)| same(p)) {
-            return;
+        // Distinct fitting minima, the lowest (against gravity) of them, and else the
+        // converged minimum of least cost, else the unconverged one.
+        let mut distinct: [Option<&(Pose<T>, SolveReport<T, N>)>; MAX_STARTS] = [None; MAX_STARTS];
+        let mut minima = 0;
+        let mut lowest: Option<&(Pose<T>, SolveReport<T, N>)> = None;
+        for m in found().filter(|m| fits(m)) {
+            if !distinct
+                .iter()
+                .flatten()
+                .any(|d| Self::same(robot, m, &d.0))
+            {
+                distinct[minima] = Some(m);
+                minima += 1;
+            }
+            if lowest.is_none_or(|l| height(robot, &m.0) < height(robot, &l.0)) {
+                lowest = Some(m);
+            }
         }
-        if let Some(slot) = self.minima.iter_mut().find(|m| m.is_none()) {
-            *slot = Some((*pose, *report));
-        }
-        self.distinct += 1;
-    }
-
-    fn finish(self) -> Result<ColdSolve<T, N>> {
-        let Some((pose, mut report)) = self.best else {
+        let cheapest = found().fold(None, |b: Option<&(Pose<T>, SolveReport<T, N>)>, m| {
+            Some(b.map_or(m, |b| if m.1.cost < b.1.cost { m } else { b }))
+        });
+        let Some(&(pose, mut report)) = lowest.or(cheapest).or(self.fallback.as_ref()) else {
             return Err(self.error.unwrap_or(CoreError::SingularNormalMatrix));
         };
         report.iterations = self.iterations;
@@ -466,7 +505,7 @@ impl<T: RealField + Copy, const N: usize> Search<T, N> {
             pose,
             report,
             starts: self.starts,
-            minima: self.distinct,
+            minima,
         })
     }
 }

@@ -218,3 +218,31 @@ fn warm_solves_take_no_restarts() {
         }
     }
 }
+
+/// Lengths only: FAST's coplanar anchors and attachments give every pose a mirror image
+/// through the anchor plane with the same lengths; a start from nothing reports both, and
+/// returns the one below the anchors. The angles tell them apart. The counts do not depend
+/// on the σ scale.
+#[test]
+fn cold_lengths_only_reports_the_mirror_image() {
+    for (truth, _) in cases(12, 17) {
+        for scale in [1.0, 10.0, 0.1] {
+            let robot = fast(scale);
+            let z = robot.measure(&truth).unwrap();
+            for method in [Method::Lengths, Method::Angles, Method::Fusion] {
+                let c = robot
+                    .solve_cold(&z, method, &SolverOptions::default())
+                    .unwrap();
+                let case = format!("σ × {scale} {method:?} {truth:?}: {c:?}");
+                assert!(c.report.converged(), "{case}");
+                if method == Method::Lengths {
+                    assert!(c.minima >= 2, "{case}");
+                    assert!(c.pose.position.z < 270.0, "{case}");
+                } else {
+                    assert_eq!(c.minima, 1, "{case}");
+                    assert!(reached(&c.pose, &truth), "{case}");
+                }
+            }
+        }
+    }
+}
