@@ -65,9 +65,12 @@ fn check<const M: usize, const N: usize>(
         return Ok(());
     }
     let got = step::<N>(model, &x0, &x1);
+    // Both solve the same system in different orders: they agree to its condition number
+    // times the rounding (cond ≤ 1e8 here), and to 1e-9 when it is well conditioned.
+    let tolerance = (1e-9 + 10.0 * f64::EPSILON * cond) * (1.0 + expected.norm());
     prop_assert!(
-        (got - expected).norm() <= 1e-9 * (1.0 + expected.norm()),
-        "step {got} vs reference {expected}"
+        (got - expected).norm() <= tolerance,
+        "step {got} vs reference {expected} (condition {cond:e})"
     );
     // The reported cost and covariance are those at the new pose (or its linearisation
     // point when the step was the converged last one).
@@ -76,7 +79,15 @@ fn check<const M: usize, const N: usize>(
     if let Some(cov) = report.covariance.filter(|_| evaluated) {
         prop_assert!((report.cost - cost1).abs() <= 1e-9 * (1.0 + cost1));
         let hinv1 = h1.try_inverse().unwrap();
-        prop_assert!((cov - hinv1).norm() <= 1e-6 * hinv1.norm());
+        // As for the step: the inverses agree to the condition number times the rounding
+        // (the new pose may be far less well conditioned than the start).
+        let cond1 = h1.norm() * hinv1.norm();
+        let tolerance = 1e-6 + 10.0 * f64::EPSILON * cond1;
+        prop_assert!(
+            (cov - hinv1).norm() <= tolerance * hinv1.norm(),
+            "covariance off by {:e} (condition {cond1:e})",
+            (cov - hinv1).norm() / hinv1.norm()
+        );
     }
     Ok(())
 }
