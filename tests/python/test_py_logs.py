@@ -151,7 +151,7 @@ def test_bad_input_raises_typed_errors(robot_path, tmp_path):
         cdpm.read_log(bag, robot_path, topics=["/nope"])
     with pytest.raises(cdpm.LogError, match="/nope"):
         cdpm.fuse_log(bag, robot_path, tmp_path / "o.mcap", topics=["/nope"])
-    with pytest.raises(cdpm.InvalidValueError, match="method"):
+    with pytest.raises(cdpm.InvalidValueError, match="unknown estimator"):
         cdpm.fuse_log(bag, robot_path, tmp_path / "o.mcap", estimators=["kalman"])
     with pytest.raises(cdpm.InvalidValueError, match="same file"):
         cdpm.fuse_log(bag, robot_path, bag)
