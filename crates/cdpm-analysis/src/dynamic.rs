@@ -88,6 +88,10 @@ pub struct BatchOutput {
     pub flagged: Vec<bool>,
     pub attitude_flagged: Vec<bool>,
     pub tilt_flagged: Vec<bool>,
+    /// Distinct minima that fit the sample, from a solve from nothing
+    /// ([`cdpm_core::ColdSolve::minima`]: more than 1, the measurements admit other exact
+    /// solutions); 0 for a warm-started or failed sample (no search was made).
+    pub minima: Vec<u32>,
 }
 
 impl BatchOutput {
@@ -276,6 +280,8 @@ struct Solved<const M: usize, const N: usize> {
     coordinates: SVector<f64, N>,
     residuals: Vec<f64>,
     platform_residuals: [f64; 5],
+    /// [`BatchOutput::minima`] of the sample.
+    minima: u32,
 }
 
 /// Solves sample `k` of `input` from `start`.
@@ -286,11 +292,13 @@ fn solve_sample<const M: usize, const N: usize>(
     start: Result<Option<Pose<f64>>, CoreError>,
 ) -> Solved<M, N> {
     let z = sample(robot, input, k);
+    let mut minima = 0;
     let result = start.and_then(|start| match start {
         Some(s) => robot.solve(&z, input.method, &s, &input.options),
-        None => robot
-            .solve_cold(&z, input.method, &input.options)
-            .map(|c| (c.pose, c.report)),
+        None => robot.solve_cold(&z, input.method, &input.options).map(|c| {
+            minima = c.minima as u32;
+            (c.pose, c.report)
+        }),
     });
     let mut residuals = Vec::with_capacity(3 * M);
     let mut platform_residuals = [f64::NAN; 5];
@@ -309,6 +317,7 @@ fn solve_sample<const M: usize, const N: usize>(
         coordinates,
         residuals,
         platform_residuals,
+        minima,
     }
 }
 
@@ -355,6 +364,7 @@ fn push_solved<const M: usize, const N: usize>(
     out.tilt_residuals
         .extend_from_slice(&s.platform_residuals[3..]);
     out.poses.extend(s.coordinates.iter());
+    out.minima.push(if s.result.is_ok() { s.minima } else { 0 });
     match s.result {
         Ok((_, report)) => {
             out.measurements.push(report.measurements as u32);
@@ -989,6 +999,7 @@ impl DynRobot {
             flagged: Vec::with_capacity(s * 3 * m),
             attitude_flagged: Vec::with_capacity(s * 3),
             tilt_flagged: Vec::with_capacity(s * 2),
+            minima: Vec::with_capacity(s),
         };
         self.ops.estimate(input, &mut out);
         Ok(out)

@@ -167,6 +167,7 @@ fn concat(parts: Vec<BatchOutput>) -> BatchOutput {
         out.flagged.extend(p.flagged);
         out.attitude_flagged.extend(p.attitude_flagged);
         out.tilt_flagged.extend(p.tilt_flagged);
+        out.minima.extend(p.minima);
     }
     out
 }

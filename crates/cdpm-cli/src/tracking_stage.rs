@@ -148,6 +148,7 @@ impl Tracked {
             flagged: vec![false; s * 3 * m],
             attitude_flagged: vec![false; s * 3],
             tilt_flagged: vec![false; s * 2],
+            minima: vec![0; s],
         };
         let mut t = TrackedBatch {
             twists: o.twists[k0 * n..(k0 + s) * n].to_vec(),

@@ -64,6 +64,12 @@ pub struct Estimate {
     attitude_weights: Py<PyAny>,
     #[pyo3(get)]
     tilt_weights: Py<PyAny>,
+    /// (N,) int64: distinct minima that fit a sample solved from nothing (no `x0`: the
+    /// first sample, or every one without `warm_start`); more than 1 means the
+    /// measurements admit other exact solutions (docs/conventions.md §Starts from
+    /// nothing). 0 for a warm-started or failed sample.
+    #[pyo3(get)]
+    minima: Py<PyAny>,
     /// The loss used: "squared", "huber" or "cauchy".
     #[pyo3(get)]
     loss: &'static str,
@@ -513,6 +519,7 @@ impl Robot {
         let consistent: Vec<bool> = (0..s.n).map(|k| robot.consistent(&out, k)).collect();
         let m = self.inner.cables();
         let iterations: Vec<i64> = out.iterations.iter().map(|&i| i64::from(i)).collect();
+        let minima: Vec<i64> = out.minima.iter().map(|&i| i64::from(i)).collect();
         Ok(Estimate {
             poses: to_numpy(py, out.poses, &with(&[dof]))?.unbind(),
             converged: to_numpy_of(py, converged, &with(&[]))?.unbind(),
@@ -527,6 +534,7 @@ impl Robot {
             flagged: to_numpy_of(py, out.flagged, &with(&[m, 3]))?.unbind(),
             attitude_weights: to_numpy(py, out.attitude_weights, &with(&[3]))?.unbind(),
             tilt_weights: to_numpy(py, out.tilt_weights, &with(&[2]))?.unbind(),
+            minima: to_numpy_of(py, minima, &with(&[]))?.unbind(),
             loss: match options.loss {
                 Loss::Squared => "squared",
                 Loss::Huber(_) => "huber",

@@ -119,6 +119,9 @@ class Estimate:
     @property
     def tilt_weights(self) -> _F64: ...
     @property
+    def minima(self) -> npt.NDArray[np.int64]:
+        """(N,) distinct fitting minima of a sample solved from nothing (> 1: ambiguous); 0 if warm-started."""
+    @property
     def loss(self) -> _Loss: ...
     def fits(self, p: float = 0.999) -> npt.NDArray[np.bool_]:
         """Cost at most the p-quantile of chi-squared with (measurements - dof) degrees of freedom."""
