@@ -58,14 +58,14 @@ def test_planar_lengths_choose_the_pose_below_the_anchors():
 
 
 def test_minima_tell_an_ambiguous_sample():
-    """Lengths of a point below four coplanar anchors: its mirror image above fits exactly
-    as well, and the solve from nothing says so (minima 2, the pose below kept: gravity);
-    with the angles, one minimum. A warm-started sample searched nothing: 0."""
-    robot = cdpm.Robot.spatial_point([[0, 0, 3], [4, 0, 3], [4, 3, 3], [0, 3, 3]])
-    truth = np.array([[1.5, 1.0, 1.0], [1.6, 1.1, 1.0]])
-    lengths, angles = robot.measure(truth)[:2]
+    """Lengths of the paper's robot: the mirror image above the anchors fits exactly as well,
+    and the solve from nothing says so (minima 2, the pose below kept: gravity); with the
+    angles, one minimum. A warm-started sample searched nothing: 0."""
+    robot = cdpm.Robot.planar_point([[0.0, 0.0], [1.0, 0.0]])
+    truth = np.array([[0.3, -0.8], [0.35, -0.8]])
+    lengths, angles = robot.measure(truth)
     est = robot.estimate(lengths, method="lengths")
     assert est.minima.tolist() == [2, 0]
-    np.testing.assert_allclose(est.poses[0], truth[0], atol=1e-6)
+    np.testing.assert_allclose(est.poses, truth, atol=1e-9)
     fused = robot.estimate(lengths, angles, warm_start=False)
     assert fused.minima.tolist() == [1, 1]
