@@ -55,6 +55,17 @@ pub struct BatchInput<'a> {
     pub options: SolverOptions<f64>,
 }
 
+/// Index of a cable's measurement in the `[length, θ, φ]`-per-cable arrays of this module
+/// (measurements, residuals, weights): `3 cable + k`, k = 0 length, 1 θ, 2 φ.
+pub fn slot(cable: usize, m: Measurement) -> usize {
+    3 * cable
+        + match m {
+            Measurement::Length => 0,
+            Measurement::Theta => 1,
+            Measurement::Phi => 2,
+        }
+}
+
 /// Results of a batch, one entry per sample (`S × N` poses, `S × N × N` covariances).
 /// A sample that failed has NaN pose, cost and covariance and its error in `errors`.
 #[derive(Debug, Clone, Default, PartialEq)]

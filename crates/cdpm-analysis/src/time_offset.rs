@@ -25,6 +25,7 @@
 
 use cdpm_core::{Method, SolverOptions};
 
+use crate::dynamic::slot;
 use crate::{AnyError, BatchInput, DynRobot, ShapeError};
 
 /// The streams of a log: length samples and angle samples, each with its own times.
@@ -290,7 +291,7 @@ impl<'a> Profile<'a> {
             let rows = self.robot.jacobian(pose, Method::Fusion)?;
             // The rows in use at this sample (finite residual), weighted.
             let used: Vec<usize> = (0..rows.labels.len())
-                .filter(|&q| r[slot(rows.labels[q])].is_finite())
+                .filter(|&q| r[slot(rows.labels[q].0, rows.labels[q].1)].is_finite())
                 .collect();
             if used.len() <= n {
                 continue;
@@ -303,10 +304,12 @@ impl<'a> Profile<'a> {
                 if meas == cdpm_core::Measurement::Length {
                     0.0
                 } else {
-                    rows.weights[used[q]] * rate[slot((i, meas))]
+                    rows.weights[used[q]] * rate[slot(i, meas)]
                 }
             });
-            let res = nalgebra::DVector::from_fn(used.len(), |q, _| r[slot(rows.labels[used[q]])]);
+            let res = nalgebra::DVector::from_fn(used.len(), |q, _| {
+                r[slot(rows.labels[used[q]].0, rows.labels[used[q]].1)]
+            });
             // g − P g with P the projection on the span of the weighted Jacobian.
             let Some(coef) = (a.transpose() * &a)
                 .cholesky()
@@ -370,14 +373,4 @@ impl<'a> Profile<'a> {
             .map(|(p, q)| (p - q) / (2.0 * d))
             .collect())
     }
-}
-
-/// Index of a measurement in the `[length, θ, φ]`-per-cable layout.
-fn slot((cable, m): (usize, cdpm_core::Measurement)) -> usize {
-    3 * cable
-        + match m {
-            cdpm_core::Measurement::Length => 0,
-            cdpm_core::Measurement::Theta => 1,
-            cdpm_core::Measurement::Phi => 2,
-        }
 }

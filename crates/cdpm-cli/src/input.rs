@@ -246,15 +246,8 @@ impl JointStateView<'_> {
     }
 }
 
-/// Slot of a measurement in a sample's value array: `3 i + k` with k = 0 length, 1 θ, 2 φ.
-pub fn slot(cable: usize, m: Measurement) -> usize {
-    3 * cable
-        + match m {
-            Measurement::Length => 0,
-            Measurement::Theta => 1,
-            Measurement::Phi => 2,
-        }
-}
+/// Slot of a measurement in a sample's value array: the analysis crate's layout.
+pub use cdpm_analysis::dynamic::slot;
 
 /// Joint name → value slot, for one robot.
 #[derive(Debug, Clone)]

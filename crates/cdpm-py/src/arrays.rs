@@ -124,6 +124,20 @@ pub fn index_of(flat: usize, shape: &[usize]) -> String {
     )
 }
 
+/// `n` finite sample times \[s\] of the argument `name` (shape `(n,)`), else a typed error.
+pub fn read_times(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
+    let t = read(obj, name)?;
+    if t.data.len() != n || t.shape.len() > 1 {
+        return Err(Error::shape(format!(
+            "{name}: expected {n} sample times (shape ({n},)), got shape {}",
+            fmt_shape(&t.shape)
+        ))
+        .into());
+    }
+    require_finite(&t, name)?;
+    Ok(t.data)
+}
+
 /// Every value finite, else an `InvalidValueError` naming the element.
 pub fn require_finite(a: &F64Array, name: &str) -> Result<(), Error> {
     match a.data.iter().position(|v| !v.is_finite()) {

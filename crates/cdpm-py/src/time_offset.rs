@@ -6,22 +6,9 @@ use cdpm_analysis::time_offset::{TimeOffsetError, TimeOffsetInput};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::arrays::{read, require_finite};
+use crate::arrays::read_times;
 use crate::errors::{Error, Kind};
 use crate::robot::Robot;
-
-fn times(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
-    let t = read(obj, name)?;
-    if t.data.len() != n || t.shape.len() > 1 {
-        return Err(Error::shape(format!(
-            "{name}: expected {n} times (shape ({n},)), got shape {}",
-            crate::arrays::fmt_shape(&t.shape)
-        ))
-        .into());
-    }
-    require_finite(&t, name)?;
-    Ok(t.data)
-}
 
 fn error(e: TimeOffsetError) -> PyErr {
     match e {
@@ -42,8 +29,8 @@ impl Robot {
     ) -> PyResult<Bound<'py, PyDict>> {
         let l = self.samples(Some(lengths), None)?;
         let a = self.samples(None, Some(angles))?;
-        let lt = times(length_times, "length_times", l.n)?;
-        let at = times(angle_times, "angle_times", a.n)?;
+        let lt = read_times(length_times, "length_times", l.n)?;
+        let at = read_times(angle_times, "angle_times", a.n)?;
         let robot = &self.inner;
         let lengths = l.lengths.unwrap_or_default();
         let input = TimeOffsetInput {

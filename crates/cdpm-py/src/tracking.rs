@@ -7,7 +7,7 @@ use cdpm_core::{FilterOptions, ProcessNoise};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::arrays::{batch_shape, read, require_finite, require_positive, to_numpy, to_numpy_of};
+use crate::arrays::{batch_shape, read_times, require_positive, to_numpy, to_numpy_of};
 use crate::errors::Error;
 use crate::estimate::{PlatformArgs, raises};
 use crate::robot::Robot;
@@ -55,17 +55,7 @@ impl Robot {
         let args =
             self.measurement_args(lengths, angles, method, sigma_length, sigma_angle, platform)?;
         let s = &args.samples;
-        let t = read(times, "times")?;
-        if t.data.len() != s.n || t.shape.len() > 1 {
-            return Err(Error::shape(format!(
-                "times: expected {} sample times (shape ({},)), got shape {}",
-                s.n,
-                s.n,
-                crate::arrays::fmt_shape(&t.shape)
-            ))
-            .into());
-        }
-        require_finite(&t, "times")?;
+        let t = read_times(times, "times", s.n)?;
         let x0 = self.start(x0, 1)?;
         let mut options = FilterOptions::<f64> {
             method: args.method,
@@ -89,7 +79,7 @@ impl Robot {
             phi: s.phi.as_deref(),
             attitude: s.attitude.as_deref(),
             tilt: s.tilt.as_deref(),
-            times: &t.data,
+            times: &t,
             x0: &x0,
             options,
         };
