@@ -11,12 +11,13 @@ use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
+use cdpm_analysis::robot_file::{AngleUnit, CsvColumns, LengthUnit, TimeUnit};
 use cdpm_analysis::{DynRobot, RobotDescription};
 use cdpm_cli::fuzzing::{
-    JSON_SAMPLE_SCHEMA_NAME, JointMap, JointPatterns, LogInput, read_joint_state,
+    JSON_SAMPLE_SCHEMA_NAME, JointMap, JointPatterns, LogInput, csv_bytes_as_mcap, read_joint_state,
 };
 use cdpm_cli::mcap_io::{McapEvent, McapWalker, scan, summary_channels, summary_max_ids};
-use cdpm_cli::robot::COGIRO_TOML;
+use cdpm_cli::robot::{COGIRO_TOML, FOUR_CABLE_PULLEYS_TOML};
 use cdpm_cli::ros2::{self, JointState, PoseStamped, Ros2Message};
 use mcap::{Channel, Message, Schema};
 
@@ -30,6 +31,7 @@ pub const TARGETS: &[(&str, Target)] = &[
     ("joint_state", joint_state),
     ("json_sample", json_sample),
     ("robot_file", robot_file),
+    ("csv_log", csv_log),
 ];
 
 /// The reader of `fuse` and `calibrate` for the CoGiRo robot, as `open_log` builds it with
@@ -253,4 +255,65 @@ pub fn robot_file(data: &[u8]) {
     let pose = robot.default_initial_pose();
     let _ = robot.measure(&pose);
     let _ = robot.anchor_frames();
+}
+
+/// A CSV log, read as `fuse` reads one into MCAP, and that MCAP through `fuse`'s reader.
+/// The first byte chooses the robot (bit 0: CoGiRo, or the four-cable robot with an attitude
+/// sensor), the time unit (bits 1–2), mm and degrees (bit 3) and a tab delimiter (bit 4).
+pub fn csv_log(data: &[u8]) {
+    let Some((&mode, text)) = data.split_first() else {
+        return;
+    };
+    let (toml, name) = if mode & 1 == 0 {
+        (COGIRO_TOML, "builtin:cogiro")
+    } else {
+        (FOUR_CABLE_PULLEYS_TOML, "builtin:four_cable_pulleys")
+    };
+    let mut desc = RobotDescription::from_toml_str(toml, name).expect("builtin");
+    let mut cols = CsvColumns::default();
+    cols.time_unit =
+        [TimeUnit::S, TimeUnit::Ms, TimeUnit::Us, TimeUnit::Ns][usize::from(mode >> 1 & 3)];
+    if mode & 8 != 0 {
+        cols.length_unit = LengthUnit::Mm;
+        cols.angle_unit = AngleUnit::Deg;
+    }
+    if mode & 16 != 0 {
+        cols.delimiter = '\t';
+    }
+    desc.log.csv = Some(cols);
+    let map = JointMap::new(&desc, &JointPatterns::default());
+    let topics = ("/joint_states", desc.log.ground_truth.as_str());
+    let out = std::io::Cursor::new(Vec::new());
+    let path = std::path::Path::new("fuzz.csv");
+    match csv_bytes_as_mcap(text, path, &desc, &map, topics, out) {
+        Ok((mcap, notes)) => {
+            let _ = notes.warnings(path);
+            let mut input = LogInput::new(
+                map,
+                vec!["/joint_states".to_string()],
+                desc.log.ground_truth.clone(),
+                0,
+            );
+            if let Some(imu) = desc.imu_topic() {
+                input.read_imu(imu);
+            }
+            let bytes = mcap.into_inner();
+            let mut out = Vec::new();
+            for event in McapWalker::new(&bytes) {
+                match event {
+                    Ok(McapEvent::Channel(c)) => input.channel(&c),
+                    Ok(McapEvent::Message(m)) => input.message(&m, &mut out),
+                    Ok(_) => {}
+                    // What the converter writes must read back.
+                    Err(e) => panic!("the MCAP of a CSV log does not read back: {e}"),
+                }
+                let _ = input.take_truth();
+                out.clear();
+            }
+            input.finish(&mut out);
+        }
+        Err(e) => {
+            let _ = e.to_string();
+        }
+    }
 }

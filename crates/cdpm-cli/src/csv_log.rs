@@ -8,7 +8,7 @@
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
-use std::io::{BufWriter, Seek};
+use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 
 use cdpm_analysis::RobotDescription;
@@ -245,8 +245,8 @@ pub fn parse_time(field: &[u8], unit: TimeUnit) -> Result<u64, String> {
 }
 
 /// Where the converted samples go.
-struct Sink {
-    w: mcap::Writer<BufWriter<File>>,
+struct Sink<W: Write + Seek> {
+    w: mcap::Writer<BufWriter<W>>,
     joints: u16,
     truth: u16,
     /// The Imu channel, for a log with attitude columns.
@@ -255,9 +255,9 @@ struct Sink {
     frame: String,
 }
 
-impl Sink {
+impl<W: Write + Seek> Sink<W> {
     fn new(
-        file: File,
+        file: W,
         topic: &str,
         gt_topic: &str,
         imu_topic: Option<&str>,
@@ -328,8 +328,6 @@ pub fn csv_as_mcap(
     map: &JointMap,
     topics: (&str, &str),
 ) -> Result<(File, CsvNotes), CliError> {
-    let cols = desc.log.csv.clone().unwrap_or_default();
-    let delimiter = cols.delimiter_byte().unwrap_or(b',');
     let source = File::open(path).map_err(|e| csv_error(path, None, e.to_string()))?;
     let io = |e: std::io::Error| csv_error(path, None, e.to_string());
     let mapped = match source.metadata().map_err(io)?.len() {
@@ -338,6 +336,24 @@ pub fn csv_as_mcap(
         _ => Some(unsafe { memmap2::Mmap::map(&source) }.map_err(io)?),
     };
     let bytes: &[u8] = mapped.as_deref().unwrap_or(&[]);
+    let temp = tempfile::tempfile().map_err(|e| temp_error(path, e))?;
+    let (mut file, notes) = csv_bytes_as_mcap(bytes, path, desc, map, topics, temp)?;
+    file.rewind().map_err(|e| temp_error(path, e))?;
+    Ok((file, notes))
+}
+
+/// [`csv_as_mcap`] on the bytes of a CSV log (`path` names it in errors), writing the MCAP
+/// to `out`.
+pub fn csv_bytes_as_mcap<W: Write + Seek>(
+    bytes: &[u8],
+    path: &Path,
+    desc: &RobotDescription,
+    map: &JointMap,
+    topics: (&str, &str),
+    out: W,
+) -> Result<(W, CsvNotes), CliError> {
+    let cols = desc.log.csv.clone().unwrap_or_default();
+    let delimiter = cols.delimiter_byte().unwrap_or(b',');
     let mut reader = csv::ReaderBuilder::new()
         .delimiter(delimiter)
         .flexible(true)
@@ -350,11 +366,10 @@ pub fn csv_as_mcap(
     let mut lines = Lines::default();
     let imu_topic = desc.imu_topic();
     let layout = Layout::new(path, &header, &cols, map, imu_topic.is_some())?;
-    let temp = tempfile::tempfile().map_err(|e| temp_error(path, e))?;
     let mcap_error = |e: mcap::McapError| temp_error(path, std::io::Error::other(e));
     let imu_topic = imu_topic.filter(|_| layout.attitude.is_some());
     let frame = &desc.log.frame_id;
-    let mut sink = Sink::new(temp, topics.0, topics.1, imu_topic, frame).map_err(mcap_error)?;
+    let mut sink = Sink::new(out, topics.0, topics.1, imu_topic, frame).map_err(mcap_error)?;
     let mut notes = CsvNotes {
         ground_truth: layout.truth.is_some(),
         ..CsvNotes::default()
@@ -420,13 +435,12 @@ pub fn csv_as_mcap(
         }
     }
     sink.w.finish().map_err(mcap_error)?;
-    let mut file = sink
+    let out = sink
         .w
         .into_inner()
         .into_inner()
         .map_err(|e| temp_error(path, e.into_error()))?;
-    file.rewind().map_err(|e| temp_error(path, e))?;
-    Ok((file, notes))
+    Ok((out, notes))
 }
 
 /// Line numbers of records. The csv reader's own positions point at the end of the previous
