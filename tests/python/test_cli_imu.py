@@ -299,3 +299,54 @@ def test_a_csv_log_with_attitude_columns_feeds_the_imu(run_cdpm, robot_file, tmp
     bound = math.sqrt(3) * SIGMA_ATTITUDE
     assert rms(a.values()) < 1.1 * bound, math.degrees(rms(a.values()))
     assert rms(b.values()) > 1.5 * bound, math.degrees(rms(b.values()))
+
+
+def test_live_json_lines_carry_the_attitude(cdpm_bin, tmp_path):
+    """`cdpm live` on JSON lines with the simulated lengths, swivel angles and the Imu's
+    quaternion as `attitude`: the recorded fused orientation is as good as from the MCAP
+    log's Imu; the same lines without `attitude` are as without the Imu; a line whose
+    attitude is not a unit quaternion is skipped with its number."""
+    import subprocess
+
+    log = tmp_path / "s.mcap"
+    r = subprocess.run([str(cdpm_bin), "simulate", "--robot", "builtin:four_cable_pulleys",
+                        "-o", str(log), "--samples", "400", *map(str, CLEAN)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    by_topic = read_all(log)
+    truth = truth_of(by_topic)
+    imu = {stamp_ns(m): m.orientation for *_, m in by_topic["/imu/data"]}
+
+    def lines(with_attitude):
+        out = []
+        for *_, m in by_topic["/joint_states"]:
+            t = stamp_ns(m)
+            values = dict(zip(m.name, m.position))
+            sample = {"timestamp_ns": t,
+                      "lengths": [values.get(f"cable{i}_length") for i in range(1, 5)],
+                      "theta": [values.get(f"cable{i}_theta") for i in range(1, 5)]}
+            q = imu.get(t)
+            if with_attitude and q is not None:
+                sample["attitude"] = [q.x, q.y, q.z, q.w]
+            out.append(json.dumps(sample))
+        return out
+
+    def live(name, text):
+        rec = tmp_path / f"{name}.mcap"
+        r = subprocess.run([str(cdpm_bin), "live", "--robot", "builtin:four_cable_pulleys",
+                            "--bind", "127.0.0.1:0", "--estimators", "fusion", "--record",
+                            str(rec)], input="\n".join(text) + "\n", capture_output=True,
+                           text=True, timeout=120)
+        assert r.returncode == 0, r.stderr
+        return orientation_errors(read_all(rec), truth), r.stderr
+
+    with_att = lines(True)
+    broken = json.loads(with_att[5])
+    broken["attitude"] = [0.0, 0.0, 0.0, 2.0]
+    a, err = live("a", with_att[:10] + [json.dumps(broken)] + with_att[10:])
+    assert "line 11: `attitude` is not a unit quaternion" in err, err
+    b, _ = live("b", lines(False))
+    assert len(a) >= 395 and len(b) >= 395
+    bound = math.sqrt(3) * SIGMA_ATTITUDE
+    assert rms(a.values()) < 1.1 * bound, math.degrees(rms(a.values()))
+    assert rms(b.values()) > 1.5 * bound, math.degrees(rms(b.values()))

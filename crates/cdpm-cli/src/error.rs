@@ -76,8 +76,8 @@ pub enum CliError {
         message: String,
     },
     /// Arguments that clap accepts but that make no sense.
-    #[error("{0}")]
-    Usage(String),
+    #[error(transparent)]
+    Usage(#[from] UsageError),
     /// A stage of the `fuse` pipeline stopped before the end (after an error it reports
     /// itself, or a panic).
     #[error("{0} stopped")]
@@ -136,6 +136,68 @@ impl CliError {
             | CliError::OutputIsInput { .. }
             | CliError::OutputPath { .. } => EXIT_USAGE,
         }
+    }
+}
+
+/// Arguments that clap accepts but that make no sense, by kind.
+#[derive(Debug, thiserror::Error)]
+pub enum UsageError {
+    /// A flag's value is outside what the flag accepts.
+    #[error("{flag} {value}: {accepts}")]
+    Value {
+        flag: String,
+        value: String,
+        accepts: String,
+    },
+    /// `--initial` with the wrong number of coordinates, or a value that is not finite.
+    #[error("--initial: the {model} model has {n} coordinates, got {got} (finite values)")]
+    InitialPose {
+        model: &'static str,
+        n: usize,
+        got: usize,
+    },
+    /// A `builtin:` robot name that is not in the catalogue.
+    #[error("unknown built-in robot `{name}` (there are `{}`)", crate::robot::BUILTIN_NAMES.join("`, `"))]
+    UnknownBuiltin { name: String },
+    /// A socket or stream named by a flag that cannot be opened.
+    #[error("{flag} {target}: cannot {action}: {source}")]
+    Endpoint {
+        flag: &'static str,
+        target: String,
+        action: &'static str,
+        source: std::io::Error,
+    },
+    /// A flag that does not go with the others given (or nothing left to do).
+    #[error("{flag}: {why}")]
+    Combination {
+        flag: &'static str,
+        why: &'static str,
+    },
+    /// Error-region options that the region computation refuses.
+    #[error("error regions: {0}")]
+    Regions(#[from] cdpm_analysis::regions::RegionError),
+    /// Simulation parameters that the simulation refuses.
+    #[error(transparent)]
+    Simulation(#[from] cdpm_analysis::simulation::SimulationError),
+}
+
+impl UsageError {
+    /// [`UsageError::Value`] as a [`CliError`].
+    pub fn value(
+        flag: impl Into<String>,
+        value: impl std::fmt::Display,
+        accepts: impl Into<String>,
+    ) -> CliError {
+        CliError::Usage(UsageError::Value {
+            flag: flag.into(),
+            value: value.to_string(),
+            accepts: accepts.into(),
+        })
+    }
+
+    /// [`UsageError::Combination`] as a [`CliError`].
+    pub fn combination(flag: &'static str, why: &'static str) -> CliError {
+        CliError::Usage(UsageError::Combination { flag, why })
     }
 }
 

@@ -36,13 +36,22 @@ pub fn orientation(msg: &Imu) -> ImuOrientation {
         return ImuOrientation::Absent;
     }
     let Quaternion { x, y, z, w } = msg.orientation;
+    match quaternion_reading([x, y, z, w]) {
+        Some(v) => ImuOrientation::Reading(v),
+        None => ImuOrientation::Invalid,
+    }
+}
+
+/// The rotation vector \[rad\] of an orientation quaternion `[x, y, z, w]`; `None` when it
+/// is not a unit quaternion (to [`MAX_NORM_ERROR`]) or not finite.
+pub fn quaternion_reading([x, y, z, w]: [f64; 4]) -> Option<[f64; 3]> {
     let q = NQuaternion::new(w, x, y, z);
     let norm = q.norm();
     if !(norm.is_finite() && (norm - 1.0).abs() <= MAX_NORM_ERROR) {
-        return ImuOrientation::Invalid;
+        return None;
     }
     let v = UnitQuaternion::from_quaternion(q).scaled_axis();
-    ImuOrientation::Reading([v.x, v.y, v.z])
+    Some([v.x, v.y, v.z])
 }
 
 /// The Imu message of an attitude reading (a rotation vector) and its σ per axis, stamped

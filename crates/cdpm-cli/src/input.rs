@@ -43,7 +43,10 @@ pub fn json_sample_schema() -> String {
                 "description": "Sample time, ns since the epoch (default: the log time)"},
             "lengths": arr("Cable lengths [m]"),
             "theta": arr("First cable angle θ [rad] (spatial robots)"),
-            "phi": arr("Second cable angle φ [rad] (the one angle of planar robots)")
+            "phi": arr("Second cable angle φ [rad] (the one angle of planar robots)"),
+            "attitude": {"type": ["array", "null"], "items": {"type": "number"},
+                "minItems": 4, "maxItems": 4,
+                "description": "The attitude sensor's orientation in F, a unit quaternion [x, y, z, w] (as sensor_msgs/msg/Imu has it); read by robots with an attitude sensor"}
         }
     });
     serde_json::to_string_pretty(&v).unwrap_or_default()
@@ -60,6 +63,10 @@ pub struct JsonSample {
     pub theta: Option<Vec<Option<f64>>>,
     #[serde(default)]
     pub phi: Option<Vec<Option<f64>>>,
+    /// The attitude sensor's orientation in F, a unit quaternion `[x, y, z, w]`
+    /// (docs/conventions.md §Attitude and tilt).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attitude: Option<Vec<f64>>,
 }
 
 /// What [`JsonSample::to_partial`] found wrong in a message, short of failing it.
@@ -70,6 +77,8 @@ pub struct JsonSampleIssues {
     pub wrong_lengths: u8,
     /// Values that are not finite (kept as missing).
     pub nan_values: u64,
+    /// An `attitude` that is not a unit quaternion of 4 values (read as no attitude).
+    pub invalid_attitude: bool,
 }
 
 impl JsonSample {
@@ -96,6 +105,15 @@ impl JsonSample {
                 } else {
                     issues.nan_values += 1;
                 }
+            }
+        }
+        if let Some(q) = &self.attitude {
+            let reading = <[f64; 4]>::try_from(q.as_slice())
+                .ok()
+                .and_then(crate::imu_input::quaternion_reading);
+            match reading {
+                Some(v) => p.attitude = v,
+                None => issues.invalid_attitude = true,
             }
         }
         (p, issues)
@@ -413,6 +431,9 @@ impl Pairer {
                         q.values[k] = p.values[k];
                     }
                 }
+                if p.attitude.iter().all(|v| v.is_finite()) {
+                    q.attitude = p.attitude;
+                }
                 q.log_time = q.log_time.max(p.log_time);
                 self.merged += 1;
                 i
@@ -527,5 +548,42 @@ mod tests {
         assert_eq!(out.len(), 3);
         assert_eq!(out[1].t, 20_000_000);
         assert_eq!(p.incomplete, 1);
+    }
+
+    #[test]
+    fn json_attitude_is_the_quaternion_as_a_rotation_vector_and_survives_pairing() {
+        let (h, c) = (0.3_f64.cos(), 0.3_f64.sin());
+        let text = format!(
+            r#"{{"timestamp_ns": 5, "lengths": [1.0, null], "attitude": [{c}, 0, 0, {h}]}}"#
+        );
+        let j: JsonSample = serde_json::from_str(&text).unwrap();
+        let (p, issues) = j.to_partial(9, 2);
+        assert!(!issues.invalid_attitude);
+        // [sin(a/2), 0, 0, cos(a/2)] is a turn of a = 0.6 rad about x.
+        assert!((p.attitude[0] - 0.6).abs() < 1e-12 && p.attitude[1..] == [0.0, 0.0]);
+        // The lengths' half and the angles' half of a sample: the attitude of either stays.
+        let mut pairer = Pairer::new(1000, vec![true, true, false, true, true, false]);
+        let mut other = Partial::new(5, 5, 2);
+        other.given[1] = true;
+        other.given[4] = true;
+        let mut out = Vec::new();
+        pairer.push(p.clone(), &mut out);
+        pairer.push(other, &mut out);
+        let lengths_given = Partial {
+            given: vec![false, false, false, true, false, false],
+            ..Partial::new(5, 5, 2)
+        };
+        pairer.push(lengths_given, &mut out);
+        pairer.finish(&mut out);
+        assert_eq!(out.len(), 1);
+        assert_eq!(out[0].attitude, p.attitude);
+        for bad in ["[0, 0, 0, 2]", "[0, 0, 1]", "[0, 0, 0, 1, 0]"] {
+            let j: JsonSample =
+                serde_json::from_str(&format!(r#"{{"lengths": [1, 1], "attitude": {bad}}}"#))
+                    .unwrap();
+            let (p, issues) = j.to_partial(9, 2);
+            assert!(issues.invalid_attitude, "{bad}");
+            assert!(p.attitude.iter().all(|v| v.is_nan()), "{bad}");
+        }
     }
 }

@@ -52,6 +52,8 @@ pub enum LineError {
     },
     #[error("no measurement in it (every value is null or missing)")]
     Empty,
+    #[error("`attitude` is not a unit quaternion [x, y, z, w]")]
+    Attitude,
 }
 
 /// Nanoseconds since the Unix epoch now (0 before it).
@@ -84,9 +86,12 @@ pub fn parse_line(line: &Line, m: usize) -> Result<Option<Partial>, LineError> {
         }
     }
     // JSON has no NaN: every given value is finite.
-    let (p, _) = j.to_partial(line.received_ns, m);
+    let (p, issues) = j.to_partial(line.received_ns, m);
     if !p.given.contains(&true) {
         return Err(LineError::Empty);
+    }
+    if issues.invalid_attitude {
+        return Err(LineError::Attitude);
     }
     Ok(Some(p))
 }

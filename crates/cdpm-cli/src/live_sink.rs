@@ -11,7 +11,7 @@ use ::foxglove::{
 };
 
 use crate::channels::AddChannel;
-use crate::error::CliError;
+use crate::error::{CliError, UsageError};
 use crate::mcap_io::{AtomicMcapWriter, WriteError};
 use crate::pipeline::MessageSink;
 
@@ -42,7 +42,14 @@ impl LiveSink {
             .context(&self.context)
             .bind(bind.ip().to_string(), bind.port())
             .start_blocking()
-            .map_err(|e| CliError::Usage(format!("--bind {bind}: cannot serve: {e}")))?;
+            .map_err(|source| {
+                CliError::Usage(UsageError::Endpoint {
+                    flag: "--bind",
+                    target: bind.to_string(),
+                    action: "serve",
+                    source: std::io::Error::other(source),
+                })
+            })?;
         let addr = SocketAddr::new(bind.ip(), handle.port());
         Ok((handle, addr))
     }

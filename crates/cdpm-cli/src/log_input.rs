@@ -12,7 +12,7 @@ use serde::Serialize;
 
 use crate::channels::JSON_MESSAGE_ENCODING;
 use crate::csv_log;
-use crate::error::CliError;
+use crate::error::{CliError, UsageError};
 use crate::imu_input::{ImuCounts, ImuPairing};
 use crate::input::{
     JSON_SAMPLE_SCHEMA_NAME, JointMap, JsonSample, Pairer, Partial, read_joint_state,
@@ -34,6 +34,8 @@ pub struct InputCounts {
     /// Joint names not mapped to a cable (distinct names).
     pub unknown_joints: Vec<String>,
     pub nan_values: u64,
+    /// JSON samples whose `attitude` is not a unit quaternion (read without attitude).
+    pub invalid_attitudes: u64,
     /// Expected measurements absent from a sample (dropped joints or messages).
     pub missing_measurements: u64,
     /// Samples lacking some expected measurement.
@@ -159,9 +161,11 @@ pub fn open_log(
     let tolerance_ns = match pairing_tolerance_ms {
         Some(ms) if ms.is_finite() && ms >= 0.0 => (ms * 1e6) as u64,
         Some(ms) => {
-            return Err(CliError::Usage(format!(
-                "--pairing-tolerance-ms must be ≥ 0, got {ms}"
-            )));
+            return Err(UsageError::value(
+                "--pairing-tolerance-ms",
+                ms,
+                "must be ≥ 0",
+            ));
         }
         None if csv_log::is_csv(path) => 0,
         None => desc.log.pairing_tolerance_ns,
@@ -514,6 +518,7 @@ impl LogInput {
                 let (p, issues) = j.to_partial(msg.log_time, m);
                 counts.joint_count_mismatches += u64::from(issues.wrong_lengths);
                 counts.nan_values += issues.nan_values;
+                counts.invalid_attitudes += u64::from(issues.invalid_attitude);
                 self.pairer.push(p, &mut self.ready);
             }
         }

@@ -4,7 +4,7 @@ use std::path::Path;
 
 use cdpm_analysis::{DynRobot, RobotDescription};
 
-use crate::error::CliError;
+use crate::error::{CliError, UsageError};
 
 /// The paper's planar robot (anchors `[0, 0]`, `[1, 0]`, lengths and one angle per cable).
 pub const PAPER_PLANAR_TOML: &str = include_str!("../robots/paper_planar.toml");
@@ -45,10 +45,9 @@ pub fn description(spec: &Path) -> Result<RobotDescription, CliError> {
     let desc = match s.strip_prefix("builtin:") {
         Some(name) => {
             let Some(text) = builtin_toml(name) else {
-                return Err(CliError::Usage(format!(
-                    "unknown built-in robot `{name}` (there are `{}`)",
-                    BUILTIN_NAMES.join("`, `")
-                )));
+                return Err(CliError::Usage(UsageError::UnknownBuiltin {
+                    name: name.to_string(),
+                }));
             };
             RobotDescription::from_toml_str(text, &s)
         }

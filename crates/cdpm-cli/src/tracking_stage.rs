@@ -11,7 +11,7 @@ use cdpm_analysis::{BatchOutput, DynRobot, FilterInput, FilterOutput};
 use cdpm_core::{FilterOptions, FilterStatus, ProcessNoise, Termination};
 
 use crate::batch::{Batch, Solved, TrackedBatch};
-use crate::error::CliError;
+use crate::error::{CliError, UsageError};
 
 /// `--process-noise <lin>,<ang>`: σ of the acceleration \[m/s², rad/s²\], checked.
 pub fn process_noise(values: Option<&[f64]>) -> Result<ProcessNoise<f64>, CliError> {
@@ -21,9 +21,11 @@ pub fn process_noise(values: Option<&[f64]>) -> Result<ProcessNoise<f64>, CliErr
         Some(&[linear, angular]) if [linear, angular].iter().all(|v| v.is_finite() && *v > 0.0) => {
             Ok(ProcessNoise { linear, angular })
         }
-        Some(v) => Err(CliError::Usage(format!(
-            "--process-noise: two positive finite values (linear m/s², angular rad/s²), got {v:?}"
-        ))),
+        Some(v) => Err(UsageError::value(
+            "--process-noise",
+            format!("{v:?}"),
+            "two positive finite values (linear m/s², angular rad/s²)",
+        )),
     }
 }
 

@@ -11,7 +11,7 @@ use cdpm_analysis::calibration::{
     ParameterEstimate,
 };
 
-use crate::error::{CliError, print_stdout};
+use crate::error::{CliError, UsageError, print_stdout};
 use crate::format;
 use crate::robot;
 
@@ -57,30 +57,31 @@ pub use super::calibrate_input::{
 pub fn options(args: &CalibrateArgs, robot: &DynRobot) -> Result<CalibrationOptions, CliError> {
     let k = args.loss_threshold;
     if args.loss != LossArg::Squared && !(k.is_finite() && k > 0.0) {
-        return Err(CliError::Usage(format!(
-            "--loss-threshold must be > 0, got {k}"
-        )));
+        return Err(UsageError::value("--loss-threshold", k, "must be > 0"));
     }
     if args.max_iterations == 0 {
-        return Err(CliError::Usage(
-            "--max-iterations must be at least 1".into(),
+        return Err(UsageError::value(
+            "--max-iterations",
+            0,
+            "must be at least 1",
         ));
     }
     let n = robot.dof();
     let x0 = match &args.initial {
         Some(x) if x.len() == n && x.iter().all(|v| v.is_finite()) => x.clone(),
         Some(x) => {
-            return Err(CliError::Usage(format!(
-                "--initial: the {} model has {n} coordinates, got {} (finite values)",
-                robot.model().name(),
-                x.len()
-            )));
+            return Err(CliError::Usage(UsageError::InitialPose {
+                model: robot.model().name(),
+                n,
+                got: x.len(),
+            }));
         }
         None => robot::workspace_centre(robot),
     };
     if args.no_offsets && !(args.anchors || args.frames || args.scale) {
-        return Err(CliError::Usage(
-            "nothing to estimate: --no-offsets without --anchors, --frames or --scale".into(),
+        return Err(UsageError::combination(
+            "--no-offsets",
+            "nothing to estimate without --anchors, --frames or --scale",
         ));
     }
     Ok(CalibrationOptions {

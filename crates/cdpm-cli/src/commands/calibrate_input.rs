@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use cdpm_analysis::DynRobot;
 use clap::{Args, ValueEnum};
 
-use crate::error::CliError;
+use crate::error::{CliError, UsageError};
 use crate::joint_names::JointPatternArgs;
 use crate::log_input::InputCounts;
 use crate::log_samples::{self, LogQuery};
@@ -161,7 +161,7 @@ pub fn decimate(len: usize, n: usize) -> Vec<usize> {
 pub fn read_samples(args: &CalibrateArgs, robot: &DynRobot) -> Result<CalibrationData, CliError> {
     let m = robot.cables();
     if args.max_samples == Some(0) {
-        return Err(CliError::Usage("--max-samples must be at least 1".into()));
+        return Err(UsageError::value("--max-samples", 0, "must be at least 1"));
     }
     let query = LogQuery {
         joints: args.joints.clone(),

@@ -12,7 +12,7 @@ use cdpm_analysis::calibration::reference::{
 };
 
 use super::calibrate_input::{CalibrateArgs, CalibrationData, LossArg, read_samples};
-use crate::error::CliError;
+use crate::error::{CliError, UsageError};
 use crate::format;
 use crate::mcap_io::{McapEvent, McapFile};
 use crate::ros2::{self, PoseStamped};
@@ -76,13 +76,15 @@ fn check_flags(args: &CalibrateArgs) -> Result<(), CliError> {
         ),
     ];
     if let Some((flag, _)) = self_only.iter().find(|f| f.1) {
-        return Err(CliError::Usage(format!(
-            "{flag} is a self-calibration flag; with --reference-topic the offsets, the attitude mount, the reference frame, the marker pose and the clock offset are estimated"
-        )));
+        return Err(UsageError::combination(
+            flag,
+            "a self-calibration flag; with --reference-topic the offsets, the attitude mount, the reference frame, the marker pose and the clock offset are estimated",
+        ));
     }
     if crate::csv_log::is_csv(&args.input) {
-        return Err(CliError::Usage(
-            "--reference-topic needs an MCAP log (the reference's PoseStamped messages)".into(),
+        return Err(UsageError::combination(
+            "--reference-topic",
+            "needs an MCAP log (the reference's PoseStamped messages)",
         ));
     }
     Ok(())

@@ -15,7 +15,7 @@ use clap::{Args, ValueEnum};
 use crate::batch::Batch;
 use crate::copy_through::CopyThrough;
 use crate::csv_out::{self, CsvOut};
-use crate::error::{CliError, Stage, print_stdout};
+use crate::error::{CliError, Stage, UsageError, print_stdout};
 use crate::estimator::{Estimator, estimator_parser};
 use crate::input::Partial;
 use crate::joint_names::JointPatternArgs;
@@ -296,11 +296,11 @@ impl Plan {
             ("--pose-compression-level", args.pose_compression_level),
         ] {
             if !levels.contains(&level) {
-                return Err(CliError::Usage(format!(
-                    "{flag} {level}: zstd levels go from {} to {}",
-                    levels.start(),
-                    levels.end()
-                )));
+                return Err(UsageError::value(
+                    flag,
+                    level,
+                    format!("zstd levels go from {} to {}", levels.start(), levels.end()),
+                ));
             }
         }
         let scene_period_ns = scene_period(args.scene_rate)?;
@@ -331,7 +331,10 @@ pub(crate) fn estimator_order(list: &[Estimator]) -> Result<Vec<Estimator>, CliE
     estimators.sort_by_key(|e| e.index());
     estimators.dedup();
     if estimators.is_empty() {
-        return Err(CliError::Usage("no estimator selected".into()));
+        return Err(UsageError::combination(
+            "--estimators",
+            "no estimator selected",
+        ));
     }
     Ok(estimators)
 }
@@ -344,11 +347,11 @@ pub(crate) fn initial_pose(
     let n = robot.dof();
     match initial {
         Some(x) if x.len() == n && x.iter().all(|v| v.is_finite()) => Ok(x.to_vec()),
-        Some(x) => Err(CliError::Usage(format!(
-            "--initial: the {} model has {n} coordinates, got {} (finite values)",
-            robot.model().name(),
-            x.len()
-        ))),
+        Some(x) => Err(CliError::Usage(UsageError::InitialPose {
+            model: robot.model().name(),
+            n,
+            got: x.len(),
+        })),
         None => Ok(robot::workspace_centre(robot)),
     }
 }
@@ -356,9 +359,11 @@ pub(crate) fn initial_pose(
 /// The time between two scenes \[ns\] at `--scene-rate` `rate` \[Hz\]; `None` at 0.
 pub(crate) fn scene_period(rate: f64) -> Result<Option<u64>, CliError> {
     if !(rate.is_finite() && (0.0..=1e6).contains(&rate)) {
-        return Err(CliError::Usage(format!(
-            "--scene-rate {rate}: a rate from 0 (no scene) to 1e6 Hz"
-        )));
+        return Err(UsageError::value(
+            "--scene-rate",
+            rate,
+            "a rate from 0 (no scene) to 1e6 Hz",
+        ));
     }
     Ok((rate > 0.0).then(|| ((1e9 / rate).round() as u64).max(1)))
 }
@@ -372,10 +377,11 @@ pub(crate) fn loss_of(loss: LossArg, scale: Option<f64>) -> Result<Loss<f64>, Cl
         LossArg::Cauchy => Loss::Cauchy(scale.unwrap_or(DEFAULT_CAUCHY)),
     };
     if !l.is_valid() || scale.is_some_and(|k| !(k.is_finite() && k > 0.0)) {
-        return Err(CliError::Usage(format!(
-            "--loss-scale {}: a threshold in units of σ, finite and > 0",
-            scale.unwrap_or(f64::NAN)
-        )));
+        return Err(UsageError::value(
+            "--loss-scale",
+            scale.unwrap_or(f64::NAN),
+            "a threshold in units of σ, finite and > 0",
+        ));
     }
     Ok(l)
 }
@@ -945,6 +951,10 @@ pub fn summary_text(r: &FuseReport, with_paper: bool) -> String {
         "messages with mismatched joint counts",
     );
     note(c.nan_values, "non-finite values (treated as missing)");
+    note(
+        c.invalid_attitudes,
+        "attitudes that are not unit quaternions (read as none)",
+    );
     note(c.missing_measurements, "missing measurements");
     note(c.incomplete_samples, "incomplete samples");
     note(c.out_of_order_samples, "out-of-order samples");

@@ -24,7 +24,7 @@ use crate::batch::{Batch, Solved};
 use crate::commands::fuse::{
     estimator_order, initial_pose, method_parser, scene_period, solve_stage,
 };
-use crate::error::CliError;
+use crate::error::{CliError, UsageError};
 use crate::latency::Latency;
 use crate::live_input::{self, Event, Line, parse_line};
 use crate::live_sink::LiveSink;
@@ -213,8 +213,14 @@ enum Source {
 /// Opens `--input` or `--udp` (errors are usage errors, before any work).
 fn open_input(args: &LiveArgs) -> Result<Source, CliError> {
     if let Some(addr) = args.udp {
-        let socket = UdpSocket::bind(addr)
-            .map_err(|e| CliError::Usage(format!("--udp {addr}: cannot bind: {e}")))?;
+        let socket = UdpSocket::bind(addr).map_err(|source| {
+            CliError::Usage(UsageError::Endpoint {
+                flag: "--udp",
+                target: addr.to_string(),
+                action: "bind",
+                source,
+            })
+        })?;
         // Before the server's "listening" line: a client that has read that knows both.
         let addr = socket.local_addr().unwrap_or(addr);
         eprintln!("cdpm live: reading UDP datagrams on {addr}");
@@ -225,8 +231,14 @@ fn open_input(args: &LiveArgs) -> Result<Source, CliError> {
             std::io::stdin(),
         ))));
     }
-    let f = std::fs::File::open(&args.input)
-        .map_err(|e| CliError::Usage(format!("--input {}: {e}", args.input.display())))?;
+    let f = std::fs::File::open(&args.input).map_err(|source| {
+        CliError::Usage(UsageError::Endpoint {
+            flag: "--input",
+            target: args.input.display().to_string(),
+            action: "open",
+            source,
+        })
+    })?;
     Ok(Source::Stream(Box::new(std::io::BufReader::new(f))))
 }
 

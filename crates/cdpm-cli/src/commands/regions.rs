@@ -11,7 +11,7 @@ use cdpm_core::PoseModel;
 use clap::Args;
 use serde::Serialize;
 
-use crate::error::{CliError, print_stdout};
+use crate::error::{CliError, UsageError, print_stdout};
 use crate::robot;
 
 /// Help text after the options.
@@ -182,7 +182,7 @@ pub fn regions_at(
             &ErrorBounds::symmetric(length, angle),
             &MapOptions::default(),
         )
-        .map_err(|e| CliError::Usage(format!("error regions: {e}")))?;
+        .map_err(|e| CliError::Usage(e.into()))?;
     Ok(map
         .iter()
         .zip(poses)
@@ -200,17 +200,21 @@ fn range(v: &Option<Vec<f64>>, default: [f64; 2], name: &str) -> Result<[f64; 2]
     match v.as_deref() {
         None => Ok(default),
         Some([a, b]) if a.is_finite() && b.is_finite() => Ok([*a, *b]),
-        Some(_) => Err(CliError::Usage(format!(
-            "--{name} needs two finite numbers"
-        ))),
+        Some(v) => Err(UsageError::value(
+            format!("--{name}"),
+            format!("{v:?}"),
+            "needs two finite numbers",
+        )),
     }
 }
 
 /// The grid poses (full pose vectors) of `args` for `robot`.
 pub fn grid_poses(args: &RegionsArgs, robot: &DynRobot) -> Result<Vec<Vec<f64>>, CliError> {
     if args.nx == 0 || args.ny == 0 || args.nx.saturating_mul(args.ny) > 10_000 {
-        return Err(CliError::Usage(
-            "--nx and --ny must be ≥ 1 with at most 10000 grid poses".into(),
+        return Err(UsageError::value(
+            "--nx × --ny",
+            format!("{} × {}", args.nx, args.ny),
+            "each ≥ 1, with at most 10000 grid poses",
         ));
     }
     let (dx, dy) = workspace::default_grid_ranges(robot);
@@ -222,24 +226,30 @@ pub fn grid_poses(args: &RegionsArgs, robot: &DynRobot) -> Result<Vec<Vec<f64>>,
 /// Computes the report and writes the figures and regions.json into `args.out`.
 pub fn compute(args: &RegionsArgs) -> Result<RegionsReport, CliError> {
     if !(args.length_bound.is_finite() && args.length_bound > 0.0) {
-        return Err(CliError::Usage(format!(
-            "--length-bound must be > 0, got {}",
-            args.length_bound
-        )));
+        return Err(UsageError::value(
+            "--length-bound",
+            args.length_bound,
+            "must be > 0",
+        ));
     }
     if !(args.angle_bound.is_finite() && args.angle_bound > 0.0 && args.angle_bound < 90.0) {
-        return Err(CliError::Usage(format!(
-            "--angle-bound must be in (0, 90) degrees, got {}",
-            args.angle_bound
-        )));
+        return Err(UsageError::value(
+            "--angle-bound",
+            args.angle_bound,
+            "must be in (0, 90) degrees",
+        ));
     }
     if let Some(s) = args.scale
         && !(s.is_finite() && s > 0.0)
     {
-        return Err(CliError::Usage(format!("--scale must be > 0, got {s}")));
+        return Err(UsageError::value("--scale", s, "must be > 0"));
     }
     if !args.closeup.iter().all(|v| v.is_finite()) || args.closeup.len() != 2 {
-        return Err(CliError::Usage("--closeup needs two finite numbers".into()));
+        return Err(UsageError::value(
+            "--closeup",
+            format!("{:?}", args.closeup),
+            "needs two finite numbers",
+        ));
     }
     let robot = robot::load(&args.robot)?;
     let model = robot.model();

@@ -15,7 +15,7 @@ use serde::Serialize;
 use crate::commands::fuse::{self, FuseArgs, FuseReport, PaperResults as _};
 use crate::commands::regions::{self, RegionsArgs, RegionsReport};
 use crate::commands::simulate::{self, ErrorModel, SimulateArgs};
-use crate::error::{CliError, print_stdout};
+use crate::error::{CliError, UsageError, print_stdout};
 use crate::robot;
 use cdpm_core::Method as Estimator;
 
@@ -140,19 +140,25 @@ const EFFECTOR_KG: f64 = 0.115;
 /// Runs the whole reproduction; writes every file but README.md/results.json.
 pub fn compute(args: &ReproduceArgs) -> Result<Results, CliError> {
     if args.seeds == 0 || args.seeds > 1000 {
-        return Err(CliError::Usage("--seeds must be in 1..=1000".into()));
+        return Err(UsageError::value(
+            "--seeds",
+            args.seeds,
+            "must be in 1..=1000",
+        ));
     }
     if args.samples < 10 {
-        return Err(CliError::Usage("--samples must be ≥ 10".into()));
+        return Err(UsageError::value("--samples", args.samples, "must be ≥ 10"));
     }
     if !(args.catenary_step.is_finite() && args.catenary_step >= 0.001 && args.catenary_step <= 0.2)
     {
-        return Err(CliError::Usage(
-            "--catenary-step must be in [0.001, 0.2] m".into(),
+        return Err(UsageError::value(
+            "--catenary-step",
+            args.catenary_step,
+            "must be in [0.001, 0.2] m",
         ));
     }
     if args.grid == 0 || args.grid > 100 {
-        return Err(CliError::Usage("--grid must be in 1..=100".into()));
+        return Err(UsageError::value("--grid", args.grid, "must be in 1..=100"));
     }
     std::fs::create_dir_all(&args.out).map_err(|source| CliError::WriteFile {
         path: args.out.clone(),

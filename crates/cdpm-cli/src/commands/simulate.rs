@@ -14,7 +14,7 @@ use serde::Serialize;
 pub use cdpm_analysis::simulation::{ErrorModel, SensorOffsets, Trajectory};
 
 use crate::channels::{MessageChannels as _, WriteMessages as _};
-use crate::error::{CliError, print_stdout};
+use crate::error::{CliError, UsageError, print_stdout};
 use crate::imu_input;
 use crate::input::{JSON_SAMPLE_SCHEMA_NAME, JsonSample, json_sample_schema};
 use crate::mcap_io::AtomicMcapWriter;
@@ -189,9 +189,9 @@ fn usage_error(e: SimulationError) -> CliError {
                 "split_jitter" => ("split-jitter-ms".to_string(), value * 1e3),
                 n => (n.replace('_', "-"), value),
             };
-            CliError::Usage(format!("--{flag} must be {expected}, got {value}"))
+            UsageError::value(format!("--{flag}"), value, format!("must be {expected}"))
         }
-        other => CliError::Usage(other.to_string()),
+        other => CliError::Usage(other.into()),
     }
 }
 
@@ -273,6 +273,7 @@ impl Channels {
                 lengths: Some(r.length.clone()),
                 theta: (!self.planar).then(|| r.theta.clone()),
                 phi: Some(r.phi.clone()),
+                attitude: None,
             };
             let data = serde_json::to_vec(&j).unwrap_or_default();
             w.write_raw(self.main, t_ns, t_ns, &data)?;
