@@ -270,16 +270,23 @@ pub fn csv_log(data: &[u8]) {
         (FOUR_CABLE_PULLEYS_TOML, "builtin:four_cable_pulleys")
     };
     let mut desc = RobotDescription::from_toml_str(toml, name).expect("builtin");
-    let mut cols = CsvColumns::default();
-    cols.time_unit =
-        [TimeUnit::S, TimeUnit::Ms, TimeUnit::Us, TimeUnit::Ns][usize::from(mode >> 1 & 3)];
-    if mode & 8 != 0 {
-        cols.length_unit = LengthUnit::Mm;
-        cols.angle_unit = AngleUnit::Deg;
-    }
-    if mode & 16 != 0 {
-        cols.delimiter = '\t';
-    }
+    let units = [TimeUnit::S, TimeUnit::Ms, TimeUnit::Us, TimeUnit::Ns];
+    let mm_deg = mode & 8 != 0;
+    let cols = CsvColumns {
+        time_unit: units[usize::from(mode >> 1 & 3)],
+        length_unit: if mm_deg {
+            LengthUnit::Mm
+        } else {
+            LengthUnit::M
+        },
+        angle_unit: if mm_deg {
+            AngleUnit::Deg
+        } else {
+            AngleUnit::Rad
+        },
+        delimiter: if mode & 16 != 0 { '\t' } else { ',' },
+        ..CsvColumns::default()
+    };
     desc.log.csv = Some(cols);
     let map = JointMap::new(&desc, &JointPatterns::default());
     let topics = ("/joint_states", desc.log.ground_truth.as_str());
