@@ -113,7 +113,8 @@ pub struct CalibrateArgs {
     #[arg(long)]
     pub strict: bool,
     /// Calibrate against the reference poses (geometry_msgs/msg/PoseStamped of a marker) on
-    /// this topic: sensor offsets, reference frame, marker pose and clock offset.
+    /// this topic: sensor offsets, the attitude sensor's mount (from the Imu topic of a robot
+    /// with one), reference frame, marker pose and clock offset.
     #[arg(long, value_name = "TOPIC")]
     pub reference_topic: Option<String>,
     /// With --reference-topic: the share of the samples (the earliest) that is fitted; the
@@ -138,6 +139,9 @@ pub struct CalibrationData {
     pub lengths: Vec<f64>,
     pub theta: Vec<f64>,
     pub phi: Vec<f64>,
+    /// `samples × 3`: the attitude reading (rotation vector \[rad\]) paired with each sample,
+    /// NaN without one (robots with an attitude sensor).
+    pub attitude: Vec<f64>,
     /// What reading skipped (rows and cells of a CSV log).
     pub warnings: Vec<String>,
 }
@@ -189,11 +193,14 @@ pub fn read_samples(args: &CalibrateArgs, robot: &DynRobot) -> Result<Calibratio
         lengths: Vec::with_capacity(keep.len() * m),
         theta: Vec::with_capacity(keep.len() * m),
         phi: Vec::with_capacity(keep.len() * m),
+        attitude: Vec::with_capacity(keep.len() * 3),
         warnings: log.warnings.clone(),
     };
     for &j in &keep {
         let k = in_window[j];
         d.times_ns.push(log.times_ns[k]);
+        d.attitude
+            .extend_from_slice(&log.attitude[3 * k..3 * (k + 1)]);
         let v = &log.values[3 * m * k..3 * m * (k + 1)];
         for i in 0..m {
             d.lengths.push(v[3 * i]);

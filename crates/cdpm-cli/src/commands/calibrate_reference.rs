@@ -133,7 +133,8 @@ pub fn calibrate(
         lengths: Some(&data.lengths),
         theta: (!planar).then_some(&data.theta[..]),
         phi: Some(&data.phi),
-        attitude: None,
+        // The Imu's orientations: the mount is then estimated with the rest.
+        attitude: robot.has_attitude().then_some(&data.attitude[..]),
         reference_times: &rt,
         reference: &rp,
     };
