@@ -304,6 +304,9 @@ pub fn csv_log(data: &[u8]) {
             if let Some(imu) = desc.imu_topic() {
                 input.read_imu(imu);
             }
+            if let Some(tilt) = desc.tilt_topic() {
+                input.read_tilt(tilt);
+            }
             let bytes = mcap.into_inner();
             let mut out = Vec::new();
             for event in McapWalker::new(&bytes) {

@@ -33,6 +33,7 @@
 //! joint_states = ["/joint_states"]  # JointState (or JSON) topics; lengths and angles may be apart
 //! ground_truth = "/ground_truth"    # geometry_msgs/msg/PoseStamped reference poses
 //! # imu = "/imu/data"           # sensor_msgs/msg/Imu orientations (default /imu/data with an attitude sensor)
+//! # tilt = "/tilt"              # sensor_msgs/msg/Imu whose roll and pitch are the inclinometer's (default /tilt with a tilt sensor)
 //! # frame_id = "world"          # frame_id of the estimated poses
 //! # pairing_tolerance_ns = 500000  # messages this close in time form one sample
 //!
@@ -41,6 +42,7 @@
 //! # length_unit = "m"           # or "mm"; angle_unit = "rad" or "deg"
 //! # ground_truth = ["truth_x", "truth_y", "truth_z"]  # reference position columns
 //! # attitude = ["imu_qx", "imu_qy", "imu_qz", "imu_qw"]  # attitude sensor quaternion columns
+//! # tilt = ["tilt_roll", "tilt_pitch"]  # inclinometer roll and pitch columns (angle_unit)
 //! # delimiter = ","             # one ASCII character ("\t" for tabs)
 //! # measurement columns: the joint names (cable1_length, cable1_theta, … or joint_length …)
 //! ```
@@ -265,6 +267,10 @@ pub struct LogMapping {
     /// (see [`RobotDescription::imu_topic`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub imu: Option<String>,
+    /// `sensor_msgs/msg/Imu` messages whose orientation's roll and pitch are the
+    /// inclinometer's reading (see [`RobotDescription::tilt_topic`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tilt: Option<String>,
     /// `frame_id` written into the estimated poses.
     #[serde(default = "default_frame")]
     pub frame_id: String,
@@ -284,6 +290,8 @@ fn default_ground_truth() -> String {
 }
 /// The Imu topic of a robot with an attitude sensor whose `[log]` names none.
 pub const DEFAULT_IMU_TOPIC: &str = "/imu/data";
+/// The inclinometer's topic of a robot with a tilt sensor whose `[log]` names none.
+pub const DEFAULT_TILT_TOPIC: &str = "/tilt";
 
 fn default_frame() -> String {
     "world".into()
@@ -298,6 +306,7 @@ impl Default for LogMapping {
             joint_states: default_joint_topics(),
             ground_truth: default_ground_truth(),
             imu: None,
+            tilt: None,
             frame_id: default_frame(),
             pairing_tolerance_ns: default_pairing(),
             csv: None,
@@ -550,6 +559,17 @@ impl RobotDescription {
         match (&self.log.imu, &self.attitude) {
             (Some(t), _) => Some(t),
             (None, Some(_)) => Some(DEFAULT_IMU_TOPIC),
+            (None, None) => None,
+        }
+    }
+
+    /// The topic of the `sensor_msgs/msg/Imu` messages whose orientation's roll and pitch
+    /// (docs/conventions.md §Attitude and tilt) are the inclinometer's readings: `[log]
+    /// tilt`, else [`DEFAULT_TILT_TOPIC`] for a robot with a tilt sensor, else none.
+    pub fn tilt_topic(&self) -> Option<&str> {
+        match (&self.log.tilt, &self.tilt) {
+            (Some(t), _) => Some(t),
+            (None, Some(_)) => Some(DEFAULT_TILT_TOPIC),
             (None, None) => None,
         }
     }

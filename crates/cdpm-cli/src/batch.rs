@@ -16,6 +16,8 @@ pub struct Batch {
     pub phi: Vec<f64>,
     /// `S × 3` attitude readings (NaN: none).
     pub attitude: Vec<f64>,
+    /// `S × 2` tilt readings, roll and pitch (NaN: none).
+    pub tilt: Vec<f64>,
 }
 
 impl Batch {
@@ -32,6 +34,7 @@ impl Batch {
             self.phi.push(v[2]);
         }
         self.attitude.extend(p.attitude);
+        self.tilt.extend(p.tilt);
     }
     /// Appends the samples of another batch.
     pub fn append(&mut self, other: &Batch) {
@@ -41,6 +44,7 @@ impl Batch {
         self.theta.extend_from_slice(&other.theta);
         self.phi.extend_from_slice(&other.phi);
         self.attitude.extend_from_slice(&other.attitude);
+        self.tilt.extend_from_slice(&other.tilt);
     }
 }
 

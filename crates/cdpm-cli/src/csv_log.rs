@@ -84,6 +84,9 @@ struct Layout {
     /// The attitude quaternion's columns (x, y, z, w), when the robot reads an attitude
     /// sensor and the header has all four.
     attitude: Option<[Column; 4]>,
+    /// The inclinometer's roll and pitch columns, when the robot reads a tilt sensor and the
+    /// header has both.
+    tilt: Option<[Column; 2]>,
 }
 
 fn csv_error(path: &Path, line: Option<u64>, message: String) -> CliError {
@@ -100,8 +103,9 @@ impl Layout {
         header: &csv::ByteRecord,
         cols: &CsvColumns,
         map: &JointMap,
-        reads_attitude: bool,
+        reads: (bool, bool),
     ) -> Result<Self, CliError> {
+        let (reads_attitude, reads_tilt) = reads;
         let names: Vec<String> = header
             .iter()
             .map(|f| String::from_utf8_lossy(f).trim().to_string())
@@ -157,32 +161,29 @@ impl Layout {
                 holds: format!("the header has: {}", listed()),
             });
         }
-        let truth = cols.ground_truth.each_ref().map(|n| first.get(n.as_str()));
-        let truth = match truth {
-            [Some(&x), Some(&y), Some(&z)] => Some([x, y, z].map(|index| Column {
-                index,
-                name: names[index].clone(),
-                scale: length,
-            })),
-            _ => None,
+        // A group of columns is read when all of its columns are in the header.
+        let group = |wanted: &[String], scale: f64| -> Option<Vec<Column>> {
+            wanted
+                .iter()
+                .map(|n| {
+                    first.get(n.as_str()).map(|&index| Column {
+                        index,
+                        name: names[index].clone(),
+                        scale,
+                    })
+                })
+                .collect()
         };
-        let attitude = cols.attitude.each_ref().map(|n| first.get(n.as_str()));
-        let attitude = match (attitude, reads_attitude) {
-            ([Some(&x), Some(&y), Some(&z), Some(&w)], true) => {
-                Some([x, y, z, w].map(|index| Column {
-                    index,
-                    name: names[index].clone(),
-                    scale: 1.0,
-                }))
-            }
-            _ => None,
-        };
+        fn fixed<const K: usize>(v: Option<Vec<Column>>) -> Option<[Column; K]> {
+            v.and_then(|v| v.try_into().ok())
+        }
         Ok(Layout {
             time,
             unit: cols.time_unit,
             measurements,
-            truth,
-            attitude,
+            truth: fixed(group(&cols.ground_truth, length)),
+            attitude: fixed(group(&cols.attitude, 1.0).filter(|_| reads_attitude)),
+            tilt: fixed(group(&cols.tilt, angle).filter(|_| reads_tilt)),
         })
     }
 }
@@ -251,6 +252,8 @@ struct Sink<W: Write + Seek> {
     truth: u16,
     /// The Imu channel, for a log with attitude columns.
     imu: Option<u16>,
+    /// The inclinometer's Imu channel, for a log with tilt columns.
+    tilt: Option<u16>,
     seq: u32,
     frame: String,
 }
@@ -260,9 +263,10 @@ impl<W: Write + Seek> Sink<W> {
         file: W,
         topic: &str,
         gt_topic: &str,
-        imu_topic: Option<&str>,
+        platform_topics: [Option<&str>; 2],
         frame: &str,
     ) -> Result<Self, mcap::McapError> {
+        let [imu_topic, tilt_topic] = platform_topics;
         let mut w = mcap::WriteOptions::new()
             .profile("ros2")
             .compression(Some(mcap::Compression::Zstd))
@@ -281,15 +285,18 @@ impl<W: Write + Seek> Sink<W> {
             ros2::schema_text::<PoseStamped>(),
             gt_topic,
         )?;
-        let imu = match imu_topic {
-            Some(t) => Some(channel(Imu::TYPE_NAME, ros2::schema_text::<Imu>(), t)?),
-            None => None,
+        let mut imu_channel = |topic: Option<&str>| match topic {
+            Some(t) => channel(Imu::TYPE_NAME, ros2::schema_text::<Imu>(), t).map(Some),
+            None => Ok(None),
         };
+        let imu = imu_channel(imu_topic)?;
+        let tilt = imu_channel(tilt_topic)?;
         Ok(Sink {
             w,
             joints,
             truth,
             imu,
+            tilt,
             seq: 0,
             frame: frame.to_string(),
         })
@@ -304,6 +311,34 @@ impl<W: Write + Seek> Sink<W> {
             publish_time: t,
         };
         self.w.write_to_known_channel(&header, data)
+    }
+
+    /// The row's attitude and tilt as Imu messages, when the log has their columns.
+    fn platform(
+        &mut self,
+        layout: &Layout,
+        cells: &mut impl FnMut(&Column) -> Option<f64>,
+        t: u64,
+    ) -> Result<(), mcap::McapError> {
+        let mut quaternions = [None, None];
+        if let (Some(att), Some(channel)) = (&layout.attitude, self.imu)
+            && let [Some(x), Some(y), Some(z), Some(w)] = att.each_ref().map(&mut *cells)
+        {
+            // The reader refuses a quaternion far from unit norm (imu_input.rs).
+            quaternions[0] = Some((channel, [x, y, z, w]));
+        }
+        if let (Some(tilt), Some(channel)) = (&layout.tilt, self.tilt)
+            && let [Some(roll), Some(pitch)] = tilt.each_ref().map(&mut *cells)
+        {
+            quaternions[1] = Some((channel, imu_input::tilt_orientation([roll, pitch])));
+        }
+        for (channel, q) in quaternions.into_iter().flatten() {
+            let msg = imu_input::quaternion_message(t, &self.frame, q);
+            let data =
+                ros2::encode(&msg).map_err(|e| mcap::McapError::Io(std::io::Error::other(e)))?;
+            self.write(channel, t, &data)?;
+        }
+        Ok(())
     }
 
     fn truth(&mut self, t: u64, p: [f64; 3]) -> Result<(), mcap::McapError> {
@@ -364,12 +399,23 @@ pub fn csv_bytes_as_mcap<W: Write + Seek>(
         .map_err(|e| csv_error(path, Some(1), e.to_string()))?
         .clone();
     let mut lines = Lines::default();
-    let imu_topic = desc.imu_topic();
-    let layout = Layout::new(path, &header, &cols, map, imu_topic.is_some())?;
+    let (imu_topic, tilt_topic) = (desc.imu_topic(), desc.tilt_topic());
+    let reads = (imu_topic.is_some(), tilt_topic.is_some());
+    let layout = Layout::new(path, &header, &cols, map, reads)?;
     let mcap_error = |e: mcap::McapError| temp_error(path, std::io::Error::other(e));
     let imu_topic = imu_topic.filter(|_| layout.attitude.is_some());
+    let tilt_topic = tilt_topic.filter(|_| layout.tilt.is_some());
+    if imu_topic.is_some() && imu_topic == tilt_topic {
+        return Err(csv_error(
+            path,
+            Some(1),
+            "attitude and tilt columns need different topics ([log] imu and tilt in the robot file)"
+                .into(),
+        ));
+    }
     let frame = &desc.log.frame_id;
-    let mut sink = Sink::new(out, topics.0, topics.1, imu_topic, frame).map_err(mcap_error)?;
+    let mut sink =
+        Sink::new(out, topics.0, topics.1, [imu_topic, tilt_topic], frame).map_err(mcap_error)?;
     let mut notes = CsvNotes {
         ground_truth: layout.truth.is_some(),
         ..CsvNotes::default()
@@ -421,18 +467,8 @@ pub fn csv_bytes_as_mcap<W: Write + Seek>(
                 sink.truth(t, [x, y, z]).map_err(mcap_error)?;
             }
         }
-        if let (Some(att), Some(channel)) = (&layout.attitude, sink.imu) {
-            let q = att
-                .each_ref()
-                .map(|c| value(&mut notes, line, c, &record[c.index]));
-            if let [Some(x), Some(y), Some(z), Some(w)] = q {
-                // The reader refuses a quaternion far from unit norm (imu_input.rs).
-                let msg = imu_input::quaternion_message(t, frame, [x, y, z, w]);
-                let data =
-                    ros2::encode(&msg).map_err(|e| temp_error(path, std::io::Error::other(e)))?;
-                sink.write(channel, t, &data).map_err(mcap_error)?;
-            }
-        }
+        let mut cells = |c: &Column| value(&mut notes, line, c, &record[c.index]);
+        sink.platform(&layout, &mut cells, t).map_err(mcap_error)?;
     }
     sink.w.finish().map_err(mcap_error)?;
     let out = sink

@@ -4,7 +4,9 @@
 //!
 //! The Imu's `orientation` is taken as the attitude sensor's frame `R_s` in F (the Imu's
 //! world frame is the robot's fixed frame); the core removes the mounting rotation of the
-//! robot file's `attitude = { mount = … }`.
+//! robot file's `attitude = { mount = … }`. An inclinometer's topic is read the same way,
+//! its reading being the roll and pitch of that orientation (its yaw is ignored; the mount
+//! is the file's `tilt = { mount = … }`).
 
 use std::collections::VecDeque;
 
@@ -40,6 +42,27 @@ pub fn orientation(msg: &Imu) -> ImuOrientation {
         Some(v) => ImuOrientation::Reading(v),
         None => ImuOrientation::Invalid,
     }
+}
+
+/// The inclinometer reading (roll, pitch \[rad\], docs/conventions.md §Attitude and tilt) of
+/// a sensor frame given as a rotation vector in F; `None` where roll is undefined (the
+/// sensor's x axis vertical).
+pub fn tilt_of(rotation_vector: [f64; 3]) -> Option<[f64; 2]> {
+    let q = UnitQuaternion::from_scaled_axis(cdpm_core::nalgebra::Vector3::from(rotation_vector));
+    // The core's own tilt model at the identity mount: the reading of a sensor whose frame
+    // is `q`.
+    let sensor = cdpm_core::TiltSensor {
+        sigma: [1.0; 2],
+        mount: UnitQuaternion::identity(),
+    };
+    sensor.reading(&q, 1e-12).map(|(v, _)| v)
+}
+
+/// The rotation vector of a sensor frame whose roll and pitch are `tilt` (yaw 0): the
+/// orientation an Imu message carries for an inclinometer reading.
+pub fn tilt_orientation([roll, pitch]: [f64; 2]) -> [f64; 4] {
+    let q = UnitQuaternion::from_euler_angles(roll, pitch, 0.0);
+    [q.i, q.j, q.k, q.w]
 }
 
 /// The rotation vector \[rad\] of an orientation quaternion `[x, y, z, w]`; `None` when it
@@ -91,18 +114,32 @@ pub fn quaternion_message(t_ns: u64, frame_id: &str, q: [f64; 4]) -> Imu {
     }
 }
 
-/// What was read on the Imu topic.
+/// What an Imu topic is read for.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Reads {
+    /// The orientation: the attitude sensor's reading.
+    #[default]
+    Attitude,
+    /// The orientation's roll and pitch: the inclinometer's reading.
+    Tilt,
+}
+
+/// What was read on an Imu topic.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct ImuCounts {
-    /// The topic read (none: the robot has no attitude sensor and its file names no topic).
+    /// The topic read (none: the robot has no such sensor and its file names no topic).
     pub topic: Option<String>,
+    pub reads: Reads,
     pub messages: u64,
     /// Messages without an orientation (`orientation_covariance[0] == -1`), ignored.
     pub without_orientation: u64,
     /// Messages that could not be decoded or whose orientation is not a unit quaternion.
     pub invalid: u64,
-    /// Samples given an Imu orientation.
+    /// Samples given an attitude reading from this topic.
     pub samples_with_attitude: u64,
+    /// Samples given a tilt reading (roll, pitch) from this topic.
+    pub samples_with_tilt: u64,
 }
 
 impl ImuCounts {
@@ -111,10 +148,14 @@ impl ImuCounts {
         let Some(topic) = &self.topic else {
             return Vec::new();
         };
+        let (what, paired) = match self.reads {
+            Reads::Attitude => ("attitude", self.samples_with_attitude),
+            Reads::Tilt => ("tilt", self.samples_with_tilt),
+        };
         let mut w = Vec::new();
         if self.messages == 0 {
             w.push(format!(
-                "no sensor_msgs/msg/Imu message on {topic}: the samples have no attitude reading"
+                "no sensor_msgs/msg/Imu message on {topic}: the samples have no {what} reading"
             ));
             return w;
         }
@@ -130,7 +171,7 @@ impl ImuCounts {
                 self.invalid
             ));
         }
-        let missing = samples.saturating_sub(self.samples_with_attitude);
+        let missing = samples.saturating_sub(paired);
         if missing > 0 {
             w.push(format!(
                 "{missing} of {samples} samples have no Imu orientation on {topic} within the pairing tolerance"
@@ -155,7 +196,7 @@ pub struct ImuPairing {
 }
 
 impl ImuPairing {
-    pub fn new(topic: String, tolerance_ns: u64, window_ns: u64) -> Self {
+    pub fn new(topic: String, reads: Reads, tolerance_ns: u64, window_ns: u64) -> Self {
         ImuPairing {
             readings: Truth::default(),
             held: VecDeque::new(),
@@ -164,6 +205,7 @@ impl ImuPairing {
             newest_sample: 0,
             counts: ImuCounts {
                 topic: Some(topic),
+                reads,
                 ..ImuCounts::default()
             },
         }
@@ -176,7 +218,14 @@ impl ImuPairing {
             self.counts.invalid += 1;
             return;
         };
-        match orientation(&msg) {
+        let reading = match (orientation(&msg), self.counts.reads) {
+            (ImuOrientation::Reading(v), Reads::Tilt) => match tilt_of(v) {
+                Some([roll, pitch]) => ImuOrientation::Reading([roll, pitch, 0.0]),
+                None => ImuOrientation::Invalid,
+            },
+            (o, _) => o,
+        };
+        match reading {
             ImuOrientation::Reading(v) => {
                 let t = msg
                     .header
@@ -214,8 +263,16 @@ impl ImuPairing {
                 break;
             };
             if let Some(v) = self.readings.nearest(p.t, tol) {
-                p.attitude = v;
-                self.counts.samples_with_attitude += 1;
+                match self.counts.reads {
+                    Reads::Attitude => {
+                        p.attitude = v;
+                        self.counts.samples_with_attitude += 1;
+                    }
+                    Reads::Tilt => {
+                        p.tilt = [v[0], v[1]];
+                        self.counts.samples_with_tilt += 1;
+                    }
+                }
             }
             // Readings that no later sample can be paired with (samples come out nearly in
             // time order; a window's worth of slack for those that do not).
@@ -264,7 +321,7 @@ mod tests {
     #[test]
     fn samples_get_the_nearest_reading_within_the_tolerance() {
         let ms = 1_000_000;
-        let mut p = ImuPairing::new("/imu".into(), 2 * ms, 50 * ms);
+        let mut p = ImuPairing::new("/imu".into(), Reads::Attitude, 2 * ms, 50 * ms);
         let mut out = Vec::new();
         p.message(&imu(10 * ms, [0.1, 0.0, 0.0]), 0);
         p.message(&imu(13 * ms, [0.2, 0.0, 0.0]), 0);
@@ -299,7 +356,7 @@ mod tests {
 
     #[test]
     fn undecodable_and_orientationless_messages_are_counted() {
-        let mut p = ImuPairing::new("/imu".into(), 0, 0);
+        let mut p = ImuPairing::new("/imu".into(), Reads::Attitude, 0, 0);
         p.message(&[0, 1, 0, 0, 1, 2], 0);
         let mut m = message(5, "imu", [0.0; 3], [0.01; 3]);
         m.orientation_covariance[0] = -1.0;
@@ -311,5 +368,39 @@ mod tests {
             "{w:?}"
         );
         assert!(w.iter().any(|s| s.contains("3 of 3 samples")), "{w:?}");
+    }
+
+    #[test]
+    fn a_tilt_topic_gives_roll_and_pitch_whatever_the_yaw() {
+        // The orientation of a tilt reading reads back as that reading.
+        for (roll, pitch) in [(0.1, -0.2), (-1.2, 0.7), (0.0, 0.0), (2.5, -1.4)] {
+            let q = tilt_orientation([roll, pitch]);
+            let v = quaternion_reading(q).unwrap();
+            let [r, p] = tilt_of(v).unwrap();
+            assert!(
+                (r - roll).abs() < 1e-12 && (p - pitch).abs() < 1e-12,
+                "{roll} {pitch}"
+            );
+        }
+        // An Imu turned 1 rad about the vertical, then rolled and pitched: the yaw is not in
+        // the reading (ZYX: R = Rz(yaw) Ry(pitch) Rx(roll)).
+        let q = UnitQuaternion::from_euler_angles(0.1, -0.2, 1.0);
+        let v = q.scaled_axis();
+        let mut p = ImuPairing::new("/tilt".into(), Reads::Tilt, 0, 0);
+        p.message(&imu(7, [v.x, v.y, v.z]), 0);
+        p.hold(Partial::new(7, 0, 1));
+        let mut out = Vec::new();
+        p.release(&mut out, true);
+        assert!((out[0].tilt[0] - 0.1).abs() < 1e-12 && (out[0].tilt[1] + 0.2).abs() < 1e-12);
+        assert!(out[0].attitude.iter().all(|a| a.is_nan()));
+        assert_eq!(
+            (p.counts.samples_with_tilt, p.counts.samples_with_attitude),
+            (1, 0)
+        );
+        // The x axis vertical: roll is undefined, not a reading.
+        let up =
+            UnitQuaternion::from_euler_angles(0.0, -std::f64::consts::FRAC_PI_2, 0.0).scaled_axis();
+        p.message(&imu(9, [up.x, up.y, up.z]), 0);
+        assert_eq!(p.counts.invalid, 1);
     }
 }

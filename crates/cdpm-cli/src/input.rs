@@ -46,7 +46,10 @@ pub fn json_sample_schema() -> String {
             "phi": arr("Second cable angle φ [rad] (the one angle of planar robots)"),
             "attitude": {"type": ["array", "null"], "items": {"type": "number"},
                 "minItems": 4, "maxItems": 4,
-                "description": "The attitude sensor's orientation in F, a unit quaternion [x, y, z, w] (as sensor_msgs/msg/Imu has it); read by robots with an attitude sensor"}
+                "description": "The attitude sensor's orientation in F, a unit quaternion [x, y, z, w] (as sensor_msgs/msg/Imu has it); read by robots with an attitude sensor"},
+            "tilt": {"type": ["array", "null"], "items": {"type": "number"},
+                "minItems": 2, "maxItems": 2,
+                "description": "The inclinometer's roll and pitch [rad]; read by robots with a tilt sensor"}
         }
     });
     serde_json::to_string_pretty(&v).unwrap_or_default()
@@ -67,6 +70,9 @@ pub struct JsonSample {
     /// (docs/conventions.md §Attitude and tilt).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub attitude: Option<Vec<f64>>,
+    /// The inclinometer's roll and pitch \[rad\] (docs/conventions.md §Attitude and tilt).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tilt: Option<Vec<f64>>,
 }
 
 /// What [`JsonSample::to_partial`] found wrong in a message, short of failing it.
@@ -79,6 +85,8 @@ pub struct JsonSampleIssues {
     pub nan_values: u64,
     /// An `attitude` that is not a unit quaternion of 4 values (read as no attitude).
     pub invalid_attitude: bool,
+    /// A `tilt` that is not 2 finite values (read as no tilt).
+    pub invalid_tilt: bool,
 }
 
 impl JsonSample {
@@ -114,6 +122,12 @@ impl JsonSample {
             match reading {
                 Some(v) => p.attitude = v,
                 None => issues.invalid_attitude = true,
+            }
+        }
+        if let Some(t) = &self.tilt {
+            match <[f64; 2]>::try_from(t.as_slice()) {
+                Ok(v) if v.iter().all(|x| x.is_finite()) => p.tilt = v,
+                _ => issues.invalid_tilt = true,
             }
         }
         (p, issues)
@@ -354,6 +368,8 @@ pub struct Partial {
     /// The attitude sensor's reading paired with the sample (a rotation vector, rad;
     /// [`crate::imu_input`]), NaN when none is.
     pub attitude: [f64; 3],
+    /// The inclinometer's roll and pitch paired with the sample (rad), NaN when none is.
+    pub tilt: [f64; 2],
 }
 
 impl Partial {
@@ -365,6 +381,7 @@ impl Partial {
             values: vec![f64::NAN; 3 * m],
             given: vec![false; 3 * m],
             attitude: [f64::NAN; 3],
+            tilt: [f64::NAN; 2],
         }
     }
     fn overlaps(&self, other: &Partial) -> bool {
@@ -433,6 +450,9 @@ impl Pairer {
                 }
                 if p.attitude.iter().all(|v| v.is_finite()) {
                     q.attitude = p.attitude;
+                }
+                if p.tilt.iter().all(|v| v.is_finite()) {
+                    q.tilt = p.tilt;
                 }
                 q.log_time = q.log_time.max(p.log_time);
                 self.merged += 1;

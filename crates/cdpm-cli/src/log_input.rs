@@ -13,7 +13,7 @@ use serde::Serialize;
 use crate::channels::JSON_MESSAGE_ENCODING;
 use crate::csv_log;
 use crate::error::{CliError, UsageError};
-use crate::imu_input::{ImuCounts, ImuPairing};
+use crate::imu_input::{ImuCounts, ImuPairing, Reads};
 use crate::input::{
     JSON_SAMPLE_SCHEMA_NAME, JointMap, JsonSample, Pairer, Partial, read_joint_state,
 };
@@ -36,6 +36,8 @@ pub struct InputCounts {
     pub nan_values: u64,
     /// JSON samples whose `attitude` is not a unit quaternion (read without attitude).
     pub invalid_attitudes: u64,
+    /// JSON samples whose `tilt` is not two finite values (read without tilt).
+    pub invalid_tilts: u64,
     /// Expected measurements absent from a sample (dropped joints or messages).
     pub missing_measurements: u64,
     /// Samples lacking some expected measurement.
@@ -60,6 +62,8 @@ pub struct InputCounts {
     pub channels: Vec<ChannelCount>,
     /// The Imu topic's messages and the samples paired with one.
     pub imu: ImuCounts,
+    /// The inclinometer's Imu topic, when the robot reads one.
+    pub tilt: ImuCounts,
     /// Per cable and measurement (`[length, θ, φ]` per cable), the samples that carried a
     /// value.
     #[serde(skip)]
@@ -187,6 +191,9 @@ pub fn open_log(
     if let Some(imu) = desc.imu_topic() {
         input.read_imu(imu);
     }
+    if let Some(tilt) = desc.tilt_topic() {
+        input.read_tilt(tilt);
+    }
     if discover {
         input.discover(summary_channels(file.bytes()).as_deref());
     }
@@ -272,6 +279,9 @@ pub struct LogInput {
     pairer: Pairer,
     /// The Imu reader, when the robot reads one: samples wait in it for their attitude.
     imu: Option<ImuPairing>,
+    /// The inclinometer's reader, when the robot reads one: samples then wait in it for
+    /// their tilt.
+    tilt: Option<ImuPairing>,
     ready: Vec<Partial>,
     last_t: Option<u64>,
 }
@@ -303,6 +313,7 @@ impl LogInput {
             seen_topics: HashSet::new(),
             pairer,
             imu: None,
+            tilt: None,
             ready: Vec::new(),
             last_t: None,
         }
@@ -313,7 +324,21 @@ impl LogInput {
     pub fn read_imu(&mut self, topic: &str) {
         let tol = self.pairer.tolerance_ns();
         let window = self.pairer.window_ns();
-        self.imu = Some(ImuPairing::new(topic.to_string(), tol, window));
+        self.imu = Some(ImuPairing::new(
+            topic.to_string(),
+            Reads::Attitude,
+            tol,
+            window,
+        ));
+    }
+
+    /// Reads the inclinometer's roll and pitch from the orientations of the
+    /// `sensor_msgs/msg/Imu` messages on `topic` (the attitude's topic too, if it is the
+    /// same), paired with the samples as the attitude is.
+    pub fn read_tilt(&mut self, topic: &str) {
+        let tol = self.pairer.tolerance_ns();
+        let window = self.pairer.window_ns();
+        self.tilt = Some(ImuPairing::new(topic.to_string(), Reads::Tilt, tol, window));
     }
 
     /// The configured measurement topics.
@@ -361,11 +386,11 @@ impl LogInput {
                     ));
                     Role::Other
                 })
-        } else if let Some(imu) = self
-            .imu
-            .as_ref()
-            .and_then(|i| i.counts.topic.as_ref())
-            .filter(|t| **t == c.topic)
+        } else if let Some(imu) = [&self.imu, &self.tilt]
+            .into_iter()
+            .flatten()
+            .filter_map(|i| i.counts.topic.as_ref())
+            .find(|t| **t == c.topic)
         {
             if encoding == ros2::MESSAGE_ENCODING && ros2::is_type::<Imu>(schema) {
                 Role::Imu
@@ -434,8 +459,10 @@ impl LogInput {
         match role {
             Role::Other => {}
             Role::Imu => {
-                if let Some(imu) = &mut self.imu {
-                    imu.message(&msg.data, msg.log_time);
+                for reader in [&mut self.imu, &mut self.tilt].into_iter().flatten() {
+                    if reader.counts.topic.as_deref() == Some(msg.channel.topic.as_str()) {
+                        reader.message(&msg.data, msg.log_time);
+                    }
                 }
             }
             Role::Truth => match ros2::decode::<PoseStamped>(&msg.data) {
@@ -519,6 +546,7 @@ impl LogInput {
                 counts.joint_count_mismatches += u64::from(issues.wrong_lengths);
                 counts.nan_values += issues.nan_values;
                 counts.invalid_attitudes += u64::from(issues.invalid_attitude);
+                counts.invalid_tilts += u64::from(issues.invalid_tilt);
                 self.pairer.push(p, &mut self.ready);
             }
         }
@@ -527,11 +555,12 @@ impl LogInput {
     /// Moves the ready samples to `out`, counting them (and, while reading, the
     /// out-of-order ones).
     fn drain(&mut self, out: &mut Vec<Partial>, order: bool) {
-        if let Some(imu) = &mut self.imu {
+        // Attitude, then tilt: each holds the samples until its readings around them are in.
+        for reader in [&mut self.imu, &mut self.tilt].into_iter().flatten() {
             for p in self.ready.drain(..) {
-                imu.hold(p);
+                reader.hold(p);
             }
-            imu.release(&mut self.ready, !order);
+            reader.release(&mut self.ready, !order);
         }
         for p in self.ready.drain(..) {
             if order {
@@ -572,6 +601,9 @@ impl LogInput {
         self.counts.incomplete_samples = self.pairer.incomplete;
         if let Some(imu) = &self.imu {
             self.counts.imu = imu.counts.clone();
+        }
+        if let Some(tilt) = &self.tilt {
+            self.counts.tilt = tilt.counts.clone();
         }
         self.counts.paired_messages = self.pairer.merged;
         self.counts.unknown_joints = std::mem::take(&mut self.unknown).into_iter().collect();

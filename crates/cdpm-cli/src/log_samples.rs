@@ -58,6 +58,9 @@ pub struct LogSamples {
     /// with each sample (the nearest within the pairing tolerance); NaN where none is or the
     /// robot reads no Imu.
     pub attitude: Vec<f64>,
+    /// `samples × 2`: the tilt reading (roll, pitch \[rad\]) paired with each sample; NaN
+    /// where none is or the robot reads no inclinometer.
+    pub tilt: Vec<f64>,
     /// `samples × 3`: the ground-truth position matched to each sample (the nearest in time
     /// within the pairing tolerance, as `fuse` matches it); NaN where none is.
     pub truth: Vec<f64>,
@@ -140,6 +143,7 @@ pub fn read_samples(
         cables: m,
         times_ns: samples.iter().map(|p| p.t).collect(),
         attitude: samples.iter().flat_map(|p| p.attitude).collect(),
+        tilt: samples.iter().flat_map(|p| p.tilt).collect(),
         values: samples.into_iter().flat_map(|p| p.values).collect(),
         truth: matched,
         truth_times_ns: truth_read.iter().map(|s| s.0).collect(),

@@ -147,7 +147,7 @@ impl<'r> SolveStage<'r> {
             // A robot that reads an Imu has the attitude sensor (see `robot::with_imu`); the
             // rest would take NaN readings as a sensor of default σ, rebuilt every batch.
             attitude: self.robot.has_attitude().then_some(&b.attitude[..]),
-            tilt: None,
+            tilt: self.robot.has_tilt().then_some(&b.tilt[..]),
             x0: &self.x0,
             warm_start: true,
             method: self.estimator,

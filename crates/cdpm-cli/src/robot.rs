@@ -69,10 +69,14 @@ pub fn load(spec: &Path) -> Result<DynRobot, CliError> {
 /// The description with the attitude sensor that an Imu topic (`[log] imu`) implies: a
 /// file naming the topic without an `attitude` section gets the default σ (0.5° per axis)
 /// and the identity mount, as Python's `attitude=` readings do on such a robot
-/// (docs/conventions.md §Attitude and tilt).
+/// (docs/conventions.md §Attitude and tilt); the same for the inclinometer of a `[log]
+/// tilt` topic without a `tilt` section (0.1° for roll and pitch).
 pub fn with_imu(mut desc: RobotDescription) -> RobotDescription {
     if desc.log.imu.is_some() && desc.attitude.is_none() {
         desc.attitude = Some(cdpm_analysis::robot_file::PlatformSensorDescription::default());
+    }
+    if desc.log.tilt.is_some() && desc.tilt.is_none() {
+        desc.tilt = Some(cdpm_analysis::robot_file::PlatformSensorDescription::default());
     }
     desc
 }

@@ -84,7 +84,7 @@ pub fn track(
         phi: Some(&samples.phi),
         // As the solvers (`SolveStage`): only a robot that reads an Imu has the sensor.
         attitude: robot.has_attitude().then_some(&samples.attitude[..]),
-        tilt: None,
+        tilt: robot.has_tilt().then_some(&samples.tilt[..]),
         times: &times,
         x0,
         options: FilterOptions {

@@ -173,6 +173,14 @@ pub fn nothing_solved(
             counts.imu.messages
         ));
     }
+    if let Some(topic) = &counts.tilt.topic
+        && counts.tilt.samples_with_tilt == 0
+    {
+        reasons.push(format!(
+            "no sample has a tilt reading ({} sensor_msgs/msg/Imu messages on {topic})",
+            counts.tilt.messages
+        ));
+    }
     for e in estimators {
         if let Some(f) = e.failures.first() {
             reasons.push(format!(

@@ -99,6 +99,7 @@ fn samples_dict<'py>(py: Python<'py>, s: LogSamples, planar: bool) -> PyResult<B
         d.set_item("angles", to_numpy(py, tp, &[n, m, 2])?)?;
     }
     d.set_item("attitude", to_numpy(py, s.attitude.clone(), &[n, 3])?)?;
+    d.set_item("tilt", to_numpy(py, s.tilt.clone(), &[n, 2])?)?;
     d.set_item("ground_truth", to_numpy(py, s.truth.clone(), &[n, 3])?)?;
     let g = s.truth_times_ns.len();
     let gt_ns: Vec<i64> = s.truth_times_ns.iter().map(|&t| t as i64).collect();
@@ -116,7 +117,9 @@ fn samples_dict<'py>(py: Python<'py>, s: LogSamples, planar: bool) -> PyResult<B
 /// `times` [s] and `times_ns` (S,), `lengths` (S, m), `angles` (S, m, 2) θ, φ for spatial
 /// robots or (S, m) φ for planar ones (NaN = missing; as logged, offsets not removed; what
 /// `Robot.estimate` takes), `attitude` (S, 3) the paired Imu orientations of a robot that
-/// reads an Imu (rotation vectors, `Robot.estimate`'s `attitude`; NaN = none),
+/// reads an Imu (rotation vectors, `Robot.estimate`'s `attitude`; NaN = none), `tilt`
+/// (S, 2) the paired inclinometer roll and pitch of a robot that reads one (`Robot.estimate`'s
+/// `tilt`; NaN = none),
 /// `ground_truth` (S, 3) matched positions (NaN = none), every
 /// ground-truth message (`ground_truth_times_ns`, `ground_truth_positions`), and `counts`.
 #[pyfunction]

@@ -31,6 +31,10 @@ pub struct CsvColumns {
     /// the header and the robot reads an attitude sensor (docs/real-robots.md).
     #[serde(default = "default_attitude")]
     pub attitude: [String; 4],
+    /// The inclinometer's roll and pitch columns (in `angle_unit`); read when both are in
+    /// the header and the robot reads a tilt sensor.
+    #[serde(default = "default_tilt")]
+    pub tilt: [String; 2],
     /// The field delimiter (one ASCII character; `"\t"` for tab-separated files).
     #[serde(default = "default_delimiter")]
     pub delimiter: char,
@@ -113,6 +117,9 @@ fn default_attitude() -> [String; 4] {
         "imu_qw".into(),
     ]
 }
+fn default_tilt() -> [String; 2] {
+    ["tilt_roll".into(), "tilt_pitch".into()]
+}
 fn default_delimiter() -> char {
     ','
 }
@@ -126,6 +133,7 @@ impl Default for CsvColumns {
             angle_unit: AngleUnit::default(),
             ground_truth: default_truth(),
             attitude: default_attitude(),
+            tilt: default_tilt(),
             delimiter: default_delimiter(),
         }
     }

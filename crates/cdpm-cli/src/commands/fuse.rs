@@ -955,6 +955,10 @@ pub fn summary_text(r: &FuseReport, with_paper: bool) -> String {
         c.invalid_attitudes,
         "attitudes that are not unit quaternions (read as none)",
     );
+    note(
+        c.invalid_tilts,
+        "tilts that are not two finite values (read as none)",
+    );
     note(c.missing_measurements, "missing measurements");
     note(c.incomplete_samples, "incomplete samples");
     note(c.out_of_order_samples, "out-of-order samples");
@@ -996,7 +1000,9 @@ pub fn write_report(path: &Path, r: &FuseReport) -> Result<(), CliError> {
 /// The warnings of a finished run, for stderr.
 pub fn warnings(r: &FuseReport) -> String {
     let mut s = String::new();
-    let imu = r.input_counts.imu.warnings(r.input_counts.samples);
+    let samples = r.input_counts.samples;
+    let mut imu = r.input_counts.imu.warnings(samples);
+    imu.extend(r.input_counts.tilt.warnings(samples));
     for w in r.input_warnings.iter().chain(&imu) {
         s.push_str(&format!("cdpm: warning: {w}\n"));
     }

@@ -274,6 +274,7 @@ impl Channels {
                 theta: (!self.planar).then(|| r.theta.clone()),
                 phi: Some(r.phi.clone()),
                 attitude: None,
+                tilt: None,
             };
             let data = serde_json::to_vec(&j).unwrap_or_default();
             w.write_raw(self.main, t_ns, t_ns, &data)?;

@@ -405,7 +405,8 @@ def read_log(
     theta_joint: Optional[str] = None,
     phi_joint: Optional[str] = None,
 ) -> dict[str, Any]:
-    """An MCAP or CSV log's samples as `cdpm fuse` reads them: times, lengths, angles, ground truth, counts."""
+    """An MCAP or CSV log's samples as `cdpm fuse` reads them: times, lengths, angles, the paired
+    ``attitude`` (S, 3) and ``tilt`` (S, 2) readings (NaN = none), ground truth, counts."""
 
 def fuse_log(
     input: _Path,
