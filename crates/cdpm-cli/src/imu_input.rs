@@ -227,12 +227,7 @@ impl ImuPairing {
         };
         match reading {
             ImuOrientation::Reading(v) => {
-                let t = msg
-                    .header
-                    .stamp
-                    .to_nanos()
-                    .filter(|&t| t > 0)
-                    .unwrap_or(log_time);
+                let t = msg.header.time_or(log_time);
                 self.readings.push(t, v);
             }
             ImuOrientation::Absent => self.counts.without_orientation += 1,

@@ -468,12 +468,7 @@ impl LogInput {
             Role::Truth => match ros2::decode::<PoseStamped>(&msg.data) {
                 Ok(p) => {
                     counts.ground_truth_messages += 1;
-                    let t = p
-                        .header
-                        .stamp
-                        .to_nanos()
-                        .filter(|&t| t > 0)
-                        .unwrap_or(msg.log_time);
+                    let t = p.header.time_or(msg.log_time);
                     let q = p.pose.position;
                     self.truth.push((t, [q.x, q.y, q.z]));
                 }

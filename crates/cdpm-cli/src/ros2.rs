@@ -188,6 +188,14 @@ pub struct Header {
     #[serde(deserialize_with = "cdr_string")]
     pub frame_id: String,
 }
+impl Header {
+    /// The message's time: its stamp, or `log_time` when the stamp is zero or before the
+    /// epoch (publishers that leave it unset).
+    pub fn time_or(&self, log_time: u64) -> u64 {
+        self.stamp.to_nanos().filter(|&t| t > 0).unwrap_or(log_time)
+    }
+}
+
 ros2_message!(
     Header,
     "std_msgs/msg/Header",

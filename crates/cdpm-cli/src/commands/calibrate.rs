@@ -66,18 +66,7 @@ pub fn options(args: &CalibrateArgs, robot: &DynRobot) -> Result<CalibrationOpti
             "must be at least 1",
         ));
     }
-    let n = robot.dof();
-    let x0 = match &args.initial {
-        Some(x) if x.len() == n && x.iter().all(|v| v.is_finite()) => x.clone(),
-        Some(x) => {
-            return Err(CliError::Usage(UsageError::InitialPose {
-                model: robot.model().name(),
-                n,
-                got: x.len(),
-            }));
-        }
-        None => robot::workspace_centre(robot),
-    };
+    let x0 = robot::initial_pose(robot, args.initial.as_deref())?;
     if args.no_offsets && !(args.anchors || args.frames || args.scale) {
         return Err(UsageError::combination(
             "--no-offsets",

@@ -36,12 +36,7 @@ fn read_reference(path: &Path, topic: &str) -> Result<(Vec<u64>, Vec<[f64; 7]>),
         }
         match ros2::decode::<PoseStamped>(&msg.data) {
             Ok(p) => {
-                let t = p
-                    .header
-                    .stamp
-                    .to_nanos()
-                    .filter(|&t| t > 0)
-                    .unwrap_or(msg.log_time);
+                let t = p.header.time_or(msg.log_time);
                 let (x, q) = (p.pose.position, p.pose.orientation);
                 poses.push((t, [x.x, x.y, x.z, q.x, q.y, q.z, q.w]));
             }

@@ -16,6 +16,7 @@ use crate::batch::Batch;
 use crate::copy_through::CopyThrough;
 use crate::csv_out::{self, CsvOut};
 use crate::error::{CliError, Stage, UsageError, print_stdout};
+pub(crate) use crate::robot::initial_pose;
 use crate::estimator::{Estimator, estimator_parser};
 use crate::input::Partial;
 use crate::joint_names::JointPatternArgs;
@@ -337,23 +338,6 @@ pub(crate) fn estimator_order(list: &[Estimator]) -> Result<Vec<Estimator>, CliE
         ));
     }
     Ok(estimators)
-}
-
-/// The estimators' start pose: `--initial`, checked, else below the anchors' centroid.
-pub(crate) fn initial_pose(
-    robot: &DynRobot,
-    initial: Option<&[f64]>,
-) -> Result<Vec<f64>, CliError> {
-    let n = robot.dof();
-    match initial {
-        Some(x) if x.len() == n && x.iter().all(|v| v.is_finite()) => Ok(x.to_vec()),
-        Some(x) => Err(CliError::Usage(UsageError::InitialPose {
-            model: robot.model().name(),
-            n,
-            got: x.len(),
-        })),
-        None => Ok(robot::workspace_centre(robot)),
-    }
 }
 
 /// The time between two scenes \[ns\] at `--scene-rate` `rate` \[Hz\]; `None` at 0.
