@@ -10,7 +10,8 @@
 //!
 //! Reading: every chunk decompressed and its CRC checked, every message visited. Writing:
 //! every message of the input written again (zstd level 1, 1 MiB chunks, chunks compressed
-//! on two threads), from messages read beforehand into memory.
+//! on two threads), from messages read beforehand into memory. Each prints its wall time and
+//! the process's CPU time (user + system, all threads).
 
 use std::time::Instant;
 
@@ -117,11 +118,21 @@ fn write_crate(m: &Messages<'_>, out: &str) {
     w.finish().expect("finished");
 }
 
+/// User + system CPU time of the process so far \[s\] (all threads): less affected by other
+/// jobs on the machine than the wall time.
+fn cpu_seconds() -> f64 {
+    // SAFETY: getrusage writes the struct it is given.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) };
+    let s = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    s(u.ru_utime) + s(u.ru_stime)
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let (what, input) = (args[0].as_str(), args[1].as_str());
     let file = McapFile::open(input).expect("input");
-    let t = Instant::now();
+    let (t, cpu) = (Instant::now(), cpu_seconds());
     match what {
         "read-cdpm" => {
             let (n, b) = read_cdpm(&file);
@@ -133,20 +144,25 @@ fn main() {
         }
         "write-cdpm" | "write-crate" => {
             let m = load(&file);
-            let t = Instant::now();
+            let (t, cpu) = (Instant::now(), cpu_seconds());
             if what == "write-cdpm" {
                 write_cdpm(&m, &args[2]);
             } else {
                 write_crate(&m, &args[2]);
             }
             println!(
-                "{what}: {} messages in {:.2} s",
+                "{what}: {} messages in {:.2} s wall, {:.2} s CPU",
                 m.messages.len(),
-                t.elapsed().as_secs_f64()
+                t.elapsed().as_secs_f64(),
+                cpu_seconds() - cpu
             );
             return;
         }
         _ => panic!("read-cdpm | read-crate | write-cdpm | write-crate"),
     }
-    println!("{:.2} s", t.elapsed().as_secs_f64());
+    println!(
+        "{:.2} s wall, {:.2} s CPU",
+        t.elapsed().as_secs_f64(),
+        cpu_seconds() - cpu
+    );
 }
