@@ -98,6 +98,7 @@ fn write_cdpm(m: &Messages<'_>, out: &str) {
 fn write_crate(m: &Messages<'_>, out: &str) {
     let opts = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
+        .compression_level(1)
         .chunk_size(Some(1 << 20))
         .compression_threads(2);
     let mut w =

@@ -85,10 +85,7 @@ pub use cdpm_analysis::pose_array::position_quaternion as to_position_quaternion
 pub use cdpm_analysis::workspace::{workspace_centre, workspace_scale};
 
 /// The estimators' start pose: `--initial`, checked, else below the anchors' centroid.
-pub fn initial_pose(
-    robot: &DynRobot,
-    initial: Option<&[f64]>,
-) -> Result<Vec<f64>, CliError> {
+pub fn initial_pose(robot: &DynRobot, initial: Option<&[f64]>) -> Result<Vec<f64>, CliError> {
     let n = robot.dof();
     match initial {
         Some(x) if x.len() == n && x.iter().all(|v| v.is_finite()) => Ok(x.to_vec()),

@@ -16,7 +16,6 @@ use crate::batch::Batch;
 use crate::copy_through::CopyThrough;
 use crate::csv_out::{self, CsvOut};
 use crate::error::{CliError, Stage, UsageError, print_stdout};
-pub(crate) use crate::robot::initial_pose;
 use crate::estimator::{Estimator, estimator_parser};
 use crate::input::Partial;
 use crate::joint_names::JointPatternArgs;
@@ -30,6 +29,7 @@ use crate::pipeline::{
     self, EstimatorState, FIT_PROBABILITY, OUTLIER_THRESHOLD, OutputStage, Segment, SolveStage,
     Submit,
 };
+pub(crate) use crate::robot::initial_pose;
 use crate::tracking_stage::{self, Tracked};
 use crate::{outputs, robot, verdict};
 

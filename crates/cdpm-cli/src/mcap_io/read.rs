@@ -10,6 +10,13 @@
 //! [`ReadError`] saying where (byte offset, last good log time) and what was wrong, then ends.
 //! A file without footer (a recording killed mid-way) is reported as such after its last
 //! complete record. The summary section is not needed and not trusted: indexes are skipped.
+//!
+//! **Why not the mcap crate's `LinearReader`.** On the 1-hour log it reads as fast as this
+//! walker (docs/performance.md §MCAP reading and writing), but it yields either a chunk's raw
+//! record or the records inside it, not both: `cdpm fuse` copies chunks into its output
+//! compressed as they are while reading their messages ([`McapWalker::with_chunk_ends`]). Its
+//! errors do not say where in the file they are, which the damage report above needs. Record
+//! bodies are decoded by the crate's `parse_record`.
 
 use std::collections::HashMap;
 use std::fs::File;

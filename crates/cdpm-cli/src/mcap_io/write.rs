@@ -9,7 +9,10 @@
 //! the summary (schemas, channels, statistics, chunk indexes, summary offsets) and the footer,
 //! then moves the temporary file onto the output path, like `AtomicMcapWriter`: a failed or
 //! interrupted write leaves no partial file under the output's name. The file does not
-//! depend on the number of threads.
+//! depend on the number of threads. Measured on the 1-hour log, it takes about half the CPU
+//! time of the crate's writer at the same level, chunk size and threads, for a file of the same
+//! size (docs/performance.md §MCAP reading and writing); `mcap_io/write_tests.rs` checks its
+//! files with the crate's reader.
 //!
 //! The layout follows the mcap crate's (every message indexed, the summary repeating every
 //! schema and channel), with two differences: schema and channel records are written outside
