@@ -377,7 +377,7 @@ pub fn csv_as_mcap(
     Ok((file, notes))
 }
 
-/// [`csv_as_mcap`] on the bytes of a CSV log (`path` names it in errors), writing the MCAP
+/// `csv_as_mcap` on the bytes of a CSV log (`path` names it in errors), writing the MCAP
 /// to `out`.
 pub fn csv_bytes_as_mcap<W: Write + Seek>(
     bytes: &[u8],
