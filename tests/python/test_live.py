@@ -309,3 +309,46 @@ def test_an_address_in_use_is_a_usage_error(cdpm_bin, robot):
                            timeout=TIMEOUT)
     assert r.returncode == 2, r.stderr
     assert f"--bind 127.0.0.1:{port}: cannot serve" in r.stderr, r.stderr
+
+
+def test_the_live_filter_is_the_library_filter(cdpm_bin, robot, tmp_path):
+    """`--estimators fusion,filter`: the tracking filter updated line by line gives, in the
+    recording, the poses and twists of `Robot.filter` over the same samples (times from the
+    first sample, the same start)."""
+    import cdpm
+    from mcap_ros2.decoder import DecoderFactory
+
+    lines, _ = samples(seed=6)
+    rec = tmp_path / "filter.mcap"
+    r = subprocess.run([str(cdpm_bin), "live", "--robot", str(robot), "--bind", "127.0.0.1:0",
+                        "--estimators", "fusion,filter", "--initial", "0.5,-0.5",
+                        "--process-noise", "2,1", "--record", str(rec)],
+                       input="\n".join(lines) + "\n", capture_output=True, text=True,
+                       timeout=TIMEOUT)
+    assert r.returncode == 0, r.stderr
+    decode = DecoderFactory()
+    got = {}
+    with open(rec, "rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages(
+                topics=["/cdpm/filter", "/cdpm/filter/twist"]):
+            m = decode.decoder_for("cdr", schema)(message.data)
+            t = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+            if channel.topic == "/cdpm/filter":
+                got.setdefault(t, {})["pose"] = [m.pose.pose.position.x, m.pose.pose.position.y]
+            else:
+                got.setdefault(t, {})["twist"] = [m.twist.twist.linear.x, m.twist.twist.linear.y]
+    rows = [json.loads(line) for line in lines]
+    times = [row["timestamp_ns"] for row in rows]
+    lengths = np.array([row["lengths"] for row in rows])
+    phi = np.array([row["phi"] for row in rows])
+    lib = cdpm.Robot.from_toml(robot).filter(
+        lengths, phi, times=[(t - times[0]) * 1e-9 for t in times], x0=[0.5, -0.5],
+        process_noise=(2.0, 1.0))
+    assert sorted(got) == times
+    for k, t in enumerate(times):
+        np.testing.assert_allclose(got[t]["pose"], lib["poses"][k], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(got[t]["twist"], lib["velocities"][k], rtol=0, atol=1e-12)
+    # The smoother needs the whole log: not a live estimator.
+    r = subprocess.run([str(cdpm_bin), "live", "--robot", str(robot), "--estimators", "smoother"],
+                       input="", capture_output=True, text=True, timeout=TIMEOUT)
+    assert r.returncode == 2 and "smoother" in r.stderr, r.stderr

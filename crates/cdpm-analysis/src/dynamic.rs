@@ -13,8 +13,10 @@ use cdpm_core::{
 
 mod observability;
 mod platform;
+mod stream;
 
 pub use platform::PlatformReadings;
+pub use stream::FilterStream;
 
 use crate::regions::{self, ErrorBounds, MapEntry, MapOptions, RegionError, RowSet};
 use crate::robot_file::{RobotDescription, RobotFileError};
@@ -179,6 +181,11 @@ trait RobotOps: Send + Sync {
         out: &mut FilterOutput,
     ) -> Result<(), CoreError>;
     fn tracking_bytes_per_sample(&self, smoothed: bool) -> usize;
+    fn filter_stream(
+        &self,
+        x0: &[f64],
+        options: cdpm_core::FilterOptions<f64>,
+    ) -> Result<Box<dyn crate::tracking::FilterStep>, CoreError>;
     fn closed_form(
         &self,
         lengths: Option<[f64; 2]>,
@@ -411,6 +418,14 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
 
     fn tracking_bytes_per_sample(&self, smoothed: bool) -> usize {
         crate::tracking::bytes_per_sample::<M, N>(smoothed)
+    }
+
+    fn filter_stream(
+        &self,
+        x0: &[f64],
+        options: cdpm_core::FilterOptions<f64>,
+    ) -> Result<Box<dyn crate::tracking::FilterStep>, CoreError> {
+        Ok(Box::new(crate::tracking::Stepper::new(self, x0, options)?))
     }
 
     fn measure(&self, pose: &[f64], out: &mut [f64]) -> Result<(), CoreError> {

@@ -20,6 +20,7 @@ pub mod time_offset;
 pub mod tracking;
 pub mod workspace;
 
+pub use dynamic::FilterStream;
 pub use dynamic::{
     AnyError, BatchInput, BatchOutput, Corrected, DynRobot, Geometry, PlatformReadings, Rows,
     ShapeError,

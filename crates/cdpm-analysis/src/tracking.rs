@@ -91,28 +91,65 @@ pub(crate) fn run<const M: usize, const N: usize>(
     smoothed: bool,
     out: &mut FilterOutput,
 ) -> Result<(), CoreError> {
-    let x0 = nalgebra::SVector::<f64, N>::from_column_slice(&input.x0[..N]);
-    let start = Pose::from_coordinates(robot.model(), &x0)?;
-    let mut filter = Filter::new(*robot, input.options, start)?;
+    let mut stepper = Stepper::new(robot, input.x0, input.options)?;
     let s = input.samples;
     out.poses.reserve(s * N);
     out.twists.reserve(s * N);
     out.covariance.reserve(s * 4 * N * N);
     let mut kept = Vec::with_capacity(if smoothed { s } else { 0 });
     for k in 0..s {
+        let kept_k = stepper.step(input, k, out);
+        if smoothed {
+            kept.push(kept_k);
+        }
+    }
+    if smoothed {
+        smooth::smooth(robot, &kept, out);
+    }
+    Ok(())
+}
+
+/// A filter and its robot: one sample at a time into a [`FilterOutput`].
+pub(crate) struct Stepper<const M: usize, const N: usize> {
+    robot: Robot<f64, M, N>,
+    filter: Filter<f64, M, N>,
+}
+
+impl<const M: usize, const N: usize> Stepper<M, N> {
+    /// A filter that starts with a fused solve from `x0` (`N` values).
+    pub(crate) fn new(
+        robot: &Robot<f64, M, N>,
+        x0: &[f64],
+        options: FilterOptions<f64>,
+    ) -> Result<Self, CoreError> {
+        let x0 = nalgebra::SVector::<f64, N>::from_column_slice(&x0[..N]);
+        let start = Pose::from_coordinates(robot.model(), &x0)?;
+        Ok(Stepper {
+            robot: *robot,
+            filter: Filter::new(*robot, options, start)?,
+        })
+    }
+
+    /// Folds in sample `k` of `input` and appends its estimate (or its refusal) to `out`;
+    /// what the smoother keeps of it.
+    pub(crate) fn step(
+        &mut self,
+        input: &FilterInput,
+        k: usize,
+        out: &mut FilterOutput,
+    ) -> Option<smooth::Kept<N>> {
+        let robot = &self.robot;
         let platform = PlatformArrays {
             attitude: input.attitude,
             tilt: input.tilt,
         };
         let z = measurements_at(robot, input.lengths, input.theta, input.phi, platform, k);
-        match filter.update(&z, input.times[k]) {
+        match self.filter.update(&z, input.times[k]) {
             Ok(r) => {
-                if smoothed {
-                    kept.push((r.status != FilterStatus::NoFix).then(|| smooth::Kept {
-                        pose: r.pose,
-                        prediction: filter.prediction().copied(),
-                    }));
-                }
+                let kept = (r.status != FilterStatus::NoFix).then(|| smooth::Kept {
+                    pose: r.pose,
+                    prediction: self.filter.prediction().copied(),
+                });
                 out.poses.extend(robot.coordinates(&r.pose).iter());
                 out.twists.extend(r.twist.iter());
                 for i in 0..2 * N {
@@ -135,11 +172,9 @@ pub(crate) fn run<const M: usize, const N: usize>(
                 out.rejected_attitude.push(r.rejected.attitude);
                 out.rejected_tilt.push(r.rejected.tilt);
                 out.errors.push(None);
+                kept
             }
             Err(e) => {
-                if smoothed {
-                    kept.push(None);
-                }
                 out.poses.extend(std::iter::repeat_n(f64::NAN, N));
                 out.twists.extend(std::iter::repeat_n(f64::NAN, N));
                 out.covariance
@@ -150,11 +185,24 @@ pub(crate) fn run<const M: usize, const N: usize>(
                 out.rejected_attitude.push(false);
                 out.rejected_tilt.push(false);
                 out.errors.push(Some(e));
+                None
             }
         }
     }
-    if smoothed {
-        smooth::smooth(robot, &kept, out);
+}
+
+/// The filter going on across calls, for the dynamic robot (see
+/// [`DynRobot::filter_stream`](crate::DynRobot::filter_stream)).
+pub(crate) trait FilterStep: Send {
+    /// Folds in every sample of `input` (shapes checked by the caller) and appends their
+    /// estimates to `out`.
+    fn update(&mut self, input: &FilterInput, out: &mut FilterOutput);
+}
+
+impl<const M: usize, const N: usize> FilterStep for Stepper<M, N> {
+    fn update(&mut self, input: &FilterInput, out: &mut FilterOutput) {
+        for k in 0..input.samples {
+            self.step(input, k, out);
+        }
     }
-    Ok(())
 }

@@ -5,9 +5,10 @@
 //!
 //! The smoother needs the whole log before its first estimate, so both run on the samples
 //! of a first reading pass; the filter's estimates are causal all the same (each uses the
-//! samples up to its own), the same as a filter updated sample by sample.
+//! samples up to its own), the same as a filter updated sample by sample. `cdpm live` runs
+//! the filter sample by sample ([`LiveFilter`]) and has no smoother.
 
-use cdpm_analysis::{BatchOutput, DynRobot, FilterInput, FilterOutput};
+use cdpm_analysis::{BatchOutput, DynRobot, FilterInput, FilterOutput, FilterStream};
 use cdpm_core::{FilterOptions, FilterStatus, ProcessNoise, Termination};
 
 use crate::batch::{Batch, Solved, TrackedBatch};
@@ -65,17 +66,7 @@ pub fn track(
     }
     // Seconds from the first sample: full precision for the steps whatever the epoch.
     let t0 = samples.t.first().copied().unwrap_or(0);
-    let times: Vec<f64> = samples
-        .t
-        .iter()
-        .map(|&t| {
-            if t >= t0 {
-                (t - t0) as f64 * 1e-9
-            } else {
-                -((t0 - t) as f64 * 1e-9)
-            }
-        })
-        .collect();
+    let times: Vec<f64> = samples.t.iter().map(|&t| seconds_from(t0, t)).collect();
     let planar = robot.model().is_planar();
     let input = FilterInput {
         samples: s,
@@ -105,6 +96,72 @@ pub fn track(
         m: robot.cables(),
         next: 0,
     })
+}
+
+/// The filter of `cdpm live`: each batch (a line's sample) folded in as it comes.
+pub struct LiveFilter<'r> {
+    robot: &'r DynRobot,
+    stream: FilterStream<'r>,
+    /// The first sample's time \[ns\]: filter times are seconds from it.
+    t0: Option<u64>,
+}
+
+impl<'r> LiveFilter<'r> {
+    pub fn new(
+        robot: &'r DynRobot,
+        x0: &[f64],
+        process_noise: ProcessNoise<f64>,
+    ) -> Result<Self, CliError> {
+        let options = FilterOptions {
+            process_noise,
+            ..FilterOptions::default()
+        };
+        let stream = robot
+            .filter_stream(x0, options)
+            .map_err(|e| CliError::Data(format!("the tracking filter cannot start: {e}")))?;
+        Ok(LiveFilter {
+            robot,
+            stream,
+            t0: None,
+        })
+    }
+
+    /// The filter's estimates of `batch`, as [`Tracked::next_batch`] hands them out.
+    pub fn next(&mut self, batch: &Batch) -> Solved {
+        let t0 = *self.t0.get_or_insert(batch.t.first().copied().unwrap_or(0));
+        let times: Vec<f64> = batch.t.iter().map(|&t| seconds_from(t0, t)).collect();
+        let planar = self.robot.model().is_planar();
+        let input = FilterInput {
+            samples: batch.len(),
+            lengths: Some(&batch.lengths),
+            theta: (!planar).then_some(&batch.theta[..]),
+            phi: Some(&batch.phi),
+            attitude: self.robot.has_attitude().then_some(&batch.attitude[..]),
+            tilt: self.robot.has_tilt().then_some(&batch.tilt[..]),
+            times: &times,
+            x0: &[],
+            options: FilterOptions::default(),
+        };
+        // The shapes are the batch's own: an error here would be a bug; no estimate then.
+        let out = self.stream.update(&input).unwrap_or_default();
+        let mut tracked = Tracked {
+            out,
+            n: self.robot.dof(),
+            m: self.robot.cables(),
+            next: 0,
+        };
+        tracked.next_batch(batch.len())
+    }
+}
+
+/// `t` \[ns\] as seconds from `t0`, negative before it: full precision for the steps
+/// whatever the epoch.
+fn seconds_from(t0: u64, t: u64) -> f64 {
+    if t >= t0 {
+        (t - t0) as f64 * 1e-9
+    } else {
+        -((t0 - t) as f64 * 1e-9)
+    }
 }
 
 impl Tracked {

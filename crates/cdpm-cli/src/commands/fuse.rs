@@ -9,7 +9,6 @@ use cdpm_analysis::DynRobot;
 use cdpm_core::{DEFAULT_CAUCHY, DEFAULT_HUBER, Loss, Method, SolverOptions};
 
 use crate::commands::calibrate_input::LossArg;
-use clap::builder::TypedValueParser;
 use clap::{Args, ValueEnum};
 
 use crate::batch::Batch;
@@ -113,16 +112,6 @@ impl PaperResults for Estimator {
     fn paper(self) -> [f64; 4] {
         self.method().map_or([f64::NAN; 4], Method::paper)
     }
-}
-
-/// Parses an estimator name (`lengths`, `angles`, `fusion`) for clap.
-pub(crate) fn method_parser() -> impl TypedValueParser<Value = Method> {
-    clap::builder::PossibleValuesParser::new(Method::ALL.map(Method::name)).map(|s| {
-        Method::ALL
-            .into_iter()
-            .find(|m| m.name() == s)
-            .expect("clap accepts only these names")
-    })
 }
 
 /// Output chunk compression.

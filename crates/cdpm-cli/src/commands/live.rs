@@ -15,15 +15,12 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::Duration;
 
 use cdpm_analysis::DynRobot;
-use cdpm_core::Method;
 
-use crate::estimator::Estimator;
+use crate::estimator::{Estimator, live_estimator_parser};
 use clap::Args;
 
 use crate::batch::{Batch, Solved};
-use crate::commands::fuse::{
-    estimator_order, initial_pose, method_parser, scene_period, solve_stage,
-};
+use crate::commands::fuse::{estimator_order, initial_pose, scene_period, solve_stage};
 use crate::error::{CliError, UsageError};
 use crate::latency::Latency;
 use crate::live_input::{self, Event, Line, parse_line};
@@ -31,6 +28,7 @@ use crate::live_sink::LiveSink;
 use crate::mcap_io::AtomicMcapWriter;
 use crate::output_channels::{OutputPlan, output_stage};
 use crate::pipeline::{OutputStage, SolveStage};
+use crate::tracking_stage::{self, LiveFilter};
 use crate::{outputs, robot, temp_output};
 
 /// Help text after the options.
@@ -47,8 +45,9 @@ other machines) with the channels `cdpm fuse` writes: per estimator /cdpm/<estim
 (geometry_msgs/msg/PoseWithCovarianceStamped, cdr), /cdpm/<estimator>/foxglove \
 (foxglove.PoseInFrame), /cdpm/diagnostics (json), and at --scene-rate (Hz of sample time) \
 /cdpm/scene (foxglove.SceneUpdate) and /cdpm/<estimator>/transform (foxglove.FrameTransform). \
-The estimators are the per-sample ones (lengths, angles, fusion): the tracking filter and the \
-smoother are `cdpm fuse`'s, on recorded logs (the smoother needs the whole log). \
+The estimators are the per-sample ones (lengths, angles, fusion) and the tracking filter \
+(filter, updated with each sample, with its twist on /cdpm/filter/twist); the smoother needs \
+the whole log and is `cdpm fuse`'s. \
 In Foxglove: Open connection, Foxglove WebSocket, the URL printed on stderr. Messages for a \
 client that cannot keep up are dropped (oldest first), never queued without bound.
 
@@ -83,15 +82,25 @@ pub struct LiveArgs {
     /// Also write every message to this MCAP file.
     #[arg(long, value_name = "OUT.mcap")]
     pub record: Option<PathBuf>,
-    /// Estimators to run, comma-separated (the per-sample ones; the filter and smoother are
-    /// `cdpm fuse`'s, on recorded logs).
+    /// Estimators to run, comma-separated: per sample `lengths`, `angles`, `fusion`, and
+    /// `filter` (the tracking filter, updated with each sample; the smoother needs the whole
+    /// log and is `cdpm fuse`'s).
     #[arg(
         long,
-        value_parser = method_parser(),
+        value_parser = live_estimator_parser(),
         value_delimiter = ',',
         default_value = "lengths,angles,fusion"
     )]
-    pub estimators: Vec<Method>,
+    pub estimators: Vec<Estimator>,
+    /// σ of the acceleration the filter allows, linear (m/s²) and angular (rad/s²), both
+    /// positive; default 1,1 (see `cdpm fuse --help`).
+    #[arg(
+        long,
+        value_name = "LIN,ANG",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
+    pub process_noise: Option<Vec<f64>>,
     /// Start pose of the estimators (its coordinates, comma-separated); default: below the
     /// anchors' centroid.
     #[arg(
@@ -131,9 +140,13 @@ pub fn run(args: &LiveArgs) -> Result<(), CliError> {
         None => None,
     };
     let robot = robot::load(&args.robot)?;
-    let methods: Vec<Estimator> = args.estimators.iter().map(|&m| m.into()).collect();
-    let estimators = estimator_order(&methods)?;
+    let estimators = estimator_order(&args.estimators)?;
+    let process_noise = tracking_stage::process_noise(args.process_noise.as_deref())?;
     let x0 = initial_pose(&robot, args.initial.as_deref())?;
+    let mut filter = estimators
+        .contains(&Estimator::Filter)
+        .then(|| LiveFilter::new(&robot, &x0, process_noise))
+        .transpose()?;
     let plan = OutputPlan {
         estimators: &estimators,
         align_samples: 1,
@@ -159,7 +172,12 @@ pub fn run(args: &LiveArgs) -> Result<(), CliError> {
         .collect();
     let mut counts = Counts::default();
     let ended = live_loop(&input, &stop, &mut counts, |line| {
-        estimate_line(line, &robot, &mut solvers, &mut output, &mut sink)
+        let mut stages = Stages {
+            estimators: &estimators,
+            solvers: &mut solvers,
+            filter: filter.as_mut(),
+        };
+        estimate_line(line, &robot, &mut stages, &mut output, &mut sink)
     });
     server.stop().wait_blocking();
     eprint!("{}", summary(&counts, &output, stop.load(Ordering::SeqCst)));
@@ -288,11 +306,19 @@ fn live_loop(
     Ok(None)
 }
 
+/// The estimators of a run, in output order.
+struct Stages<'a, 'r> {
+    estimators: &'a [Estimator],
+    /// One per solver estimator, in order.
+    solvers: &'a mut [SolveStage<'r>],
+    filter: Option<&'a mut LiveFilter<'r>>,
+}
+
 /// Estimates one line's sample with every estimator and hands its messages to the sink.
 fn estimate_line(
     line: &Line,
     robot: &DynRobot,
-    solvers: &mut [SolveStage<'_>],
+    stages: &mut Stages<'_, '_>,
     output: &mut OutputStage,
     sink: &mut LiveSink,
 ) -> Result<Result<bool, live_input::LineError>, CliError> {
@@ -303,7 +329,15 @@ fn estimate_line(
     };
     let mut batch = Batch::default();
     batch.push(&p);
-    let outs: Vec<Solved> = solvers.iter_mut().map(|s| s.solve(&batch)).collect();
+    let mut solvers = stages.solvers.iter_mut();
+    let outs: Vec<Solved> = stages
+        .estimators
+        .iter()
+        .map(|e| match (e, &mut stages.filter) {
+            (Estimator::Filter, Some(f)) => f.next(&batch),
+            _ => solvers.next().map(|s| s.solve(&batch)).unwrap_or_default(),
+        })
+        .collect();
     output.encode(&batch, &outs, sink)?;
     Ok(Ok(true))
 }
