@@ -51,8 +51,23 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         m: Measurement,
         tiny: T,
     ) -> Result<(T, Vector6<T>)> {
+        let (h, d) = self.value_and_gradient(i, g, m, tiny)?;
+        Ok((h, twist_row(&g.s, &d)))
+    }
+
+    /// Value of measurement `m` of cable `i` and its gradient with respect to `u_i` in F:
+    /// the translation part of its twist row, all the normal equations need (they fold
+    /// the lever arm once per cable).
+    #[inline]
+    pub(crate) fn value_and_gradient(
+        &self,
+        i: usize,
+        g: &CableGeometry<T>,
+        m: Measurement,
+        tiny: T,
+    ) -> Result<(T, Vector3<T>)> {
         if g.radius > T::zero() {
-            return self.pulley_row(i, g, m, tiny);
+            return self.pulley_gradient(i, g, m, tiny);
         }
         let v = g.v;
         match m {
@@ -64,8 +79,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                     });
                 }
                 // dρ/dt = c_iᵀ t / ρ_i (eqs. 2–5).
-                let d = g.u / g.rho;
-                Ok((g.rho, twist_row(&g.s, &d)))
+                Ok((g.rho, g.u / g.rho))
             }
             Measurement::Theta | Measurement::Phi => {
                 let (num, den2) = if m == Measurement::Theta {
@@ -86,38 +100,38 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 } else {
                     Vector3::new(v.z / den2, z, -v.x / den2)
                 };
-                let d = self.anchor_frames()[i] * ga;
-                Ok((atan2(num, v.z), twist_row(&g.s, &d)))
+                Ok((atan2(num, v.z), self.anchor_frames()[i] * ga))
             }
         }
     }
 
-    /// Value and twist row of measurement `m` of a swivel-pulley cable (conventions:
-    /// Swivel pulleys): gradients in the anchor frame from [`PulleyWrap`], rotated into F.
-    fn pulley_row(
+    /// Value and gradient with respect to `u_i` of measurement `m` of a swivel-pulley cable
+    /// (conventions: Swivel pulleys): gradients in the anchor frame from [`PulleyWrap`],
+    /// rotated into F.
+    #[inline]
+    fn pulley_gradient(
         &self,
         i: usize,
         g: &CableGeometry<T>,
         m: Measurement,
         tiny: T,
-    ) -> Result<(T, Vector6<T>)> {
+    ) -> Result<(T, Vector3<T>)> {
         let w = g.pulley.ok_or_else(|| pulley_undefined(i))?;
         let (h, ga) = match m {
             Measurement::Length => (g.rho, w.length_gradient()),
             Measurement::Theta => (atan2(g.v.y, g.v.z), w.theta_gradient()),
             Measurement::Phi => {
-                let (phi, den) = w.phi();
+                let (phi, den, gradient) = w.phi_and_gradient();
                 if den * g.rho * g.rho <= tiny {
                     return Err(CoreError::DegenerateGeometry {
                         cable: i,
                         kind: Degeneracy::AngleUndefined,
                     });
                 }
-                (phi, w.phi_gradient())
+                (phi, gradient)
             }
         };
-        let d = self.anchor_frames()[i] * ga;
-        Ok((h, twist_row(&g.s, &d)))
+        Ok((h, self.anchor_frames()[i] * ga))
     }
 
     /// `J1` (eqs. 4–5, rows `c_iᵀ = [u_iᵀ, ((Q r_i) × u_i)ᵀ]`) and the diagonal of `K`

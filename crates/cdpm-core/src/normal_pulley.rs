@@ -1,7 +1,7 @@
 //! The normal equations of eq. (19) for robots with swivel-pulley cables (conventions:
 //! Swivel pulleys). Each cable's rows come from its [`CableGeometry`](crate::CableGeometry)
-//! and [`Robot::value_and_row`](crate::Robot) — the same code as the public Jacobian — and
-//! are summed in the 3-D space of `u_i` like the point-anchor path's, so the fold into the
+//! and the translation part of [`Robot::value_and_row`](crate::Robot) — the same code as the
+//! public Jacobian — and are summed in the 3-D space of `u_i` like the point-anchor path's, so the fold into the
 //! model's coordinates is shared. Robots without pulleys never come here: their path in
 //! `normal.rs` stays as it is.
 
@@ -38,12 +38,11 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 if sample.rows[i] & (1 << k) == 0 {
                     continue;
                 }
-                let (h, row) = self.value_and_row(i, &g, m, tiny)?;
+                let (h, d) = self.value_and_gradient(i, &g, m, tiny)?;
                 let w = sample.w[k][i];
                 let r = sample.z[k][i] - h;
                 let a = w * if k == 0 { r } else { wrap_once(r, pi, two_pi) };
-                // The row's gradient with respect to u_i is its translation part.
-                let b = [w * row[0], w * row[1], w * row[2]];
+                let b = [w * d.x, w * d.y, w * d.z];
                 let mut j = 0;
                 for x in 0..3 {
                     for y in x..3 {

@@ -29,21 +29,37 @@ fn hat<T: RealField + Copy>(v: &Vector3<T>) -> Matrix3<T> {
     Matrix3::new(z, -v.z, v.y, v.z, z, -v.x, -v.y, v.x, z)
 }
 
-/// The inverse right Jacobian of SO(3) at `e`: `log(exp(e) exp(δ)) ≈ e + J_r⁻¹(e) δ`,
-/// `J_r⁻¹ = 1 + ½[e]× + (1/θ² − (1 + cos θ)/(2θ sin θ)) [e]×²` (series below 1e-4 rad).
-fn right_jacobian_inverse<T: RealField + Copy>(e: &Vector3<T>) -> Matrix3<T> {
-    let k = hat(e);
-    let t2 = e.norm_squared();
-    let half = nalgebra::convert::<f64, T>(0.5);
-    let c = if t2 < nalgebra::convert::<f64, T>(1e-8) {
-        // The coefficient's series: 1/12 + θ²/720.
+/// The rotation vector of the unit quaternion `(w, v)` and the coefficient of `[e]×²` in the
+/// inverse right Jacobian of SO(3) there:
+/// `J_r⁻¹(e) = 1 + ½[e]× + (1/θ² − (1 + cos θ)/(2θ sin θ)) [e]×²`.
+///
+/// Both from the quaternion's half angle, without `sin_cos`: with `w ≥ 0` (the sign flipped
+/// otherwise, the same rotation), `cos(θ/2) = w` and `sin(θ/2) = |v|`, so `θ = 2 atan2(|v|, w)`,
+/// `e = θ v/|v|` (nalgebra's `scaled_axis`) and `(1 + cos θ)/(2θ sin θ) = w/(2θ |v|)`. That cut
+/// the instructions of the fused solves with an attitude sensor (`docs/performance.md`, Four
+/// cables); `tests/platform.rs` compares it with `scaled_axis` and the `sin_cos` formula.
+/// Below θ² = 1e-8 the coefficient is its series, 1/12 + θ²/720.
+#[inline]
+fn log_and_coefficient<T: RealField + Copy>(q: &UnitQuaternion<T>) -> (Vector3<T>, T) {
+    let (w, v) = (q.scalar(), q.vector().into_owned());
+    let (w, v) = if w < T::zero() { (-w, -v) } else { (w, v) };
+    let n2 = v.norm_squared();
+    let series = |t2: T| {
         nalgebra::convert::<f64, T>(1.0 / 12.0) + t2 * nalgebra::convert::<f64, T>(1.0 / 720.0)
-    } else {
-        let t = t2.sqrt();
-        let (s, co) = t.sin_cos();
-        T::one() / t2 - (T::one() + co) / (t * s * (T::one() + T::one()))
     };
-    Matrix3::identity() + k * half + k * k * c
+    if n2 == T::zero() {
+        return (Vector3::zeros(), series(T::zero()));
+    }
+    let n = n2.sqrt();
+    let t = (T::one() + T::one()) * atan2(n, w);
+    let e = v * (t / n);
+    let t2 = t * t;
+    let c = if t2 < nalgebra::convert::<f64, T>(1e-8) {
+        series(t2)
+    } else {
+        T::one() / t2 - w / ((T::one() + T::one()) * t * n)
+    };
+    (e, c)
 }
 
 impl<T: RealField + Copy> AttitudeSensor<T> {
@@ -64,9 +80,11 @@ impl<T: RealField + Copy> AttitudeSensor<T> {
         measured: &UnitQuaternion<T>,
         q: &UnitQuaternion<T>,
     ) -> (Vector3<T>, Matrix3<T>) {
-        let e = (measured.inverse() * q).scaled_axis();
+        let (e, c) = log_and_coefficient(&(measured.inverse() * q));
+        let k = hat(&e);
+        let jr_inv = Matrix3::identity() + k * nalgebra::convert::<f64, T>(0.5) + k * k * c;
         let qt = q.inverse().to_rotation_matrix().into_inner();
-        (e, right_jacobian_inverse(&e) * qt)
+        (e, jr_inv * qt)
     }
 }
 

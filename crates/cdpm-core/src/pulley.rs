@@ -38,6 +38,12 @@ impl<T: RealField + Copy> PulleyWrap<T> {
     /// The wrap of a pulley of radius `r > 0` for the attachment at `v` in the anchor
     /// frame. `None` where it is undefined: the attachment on the swivel axis (`w² ≤ tiny`)
     /// or on or inside the pulley's circle.
+    ///
+    /// One `atan2` and no `sin_cos`: `β = atan2(h, x) + atan2(r, L)` (`h = w − r`) is the
+    /// argument of `(x + i h)(L + i r)`, whose modulus is `x² + h² = L² + r²`, so
+    /// `cos β = (x L − h r)/(x² + h²)` and `sin β = (x r + h L)/(x² + h²)`. That cut the
+    /// four-cable fused warm solve's instructions (`docs/performance.md`, Four cables);
+    /// `tests/pulley.rs` compares it with the sum of the two angles.
     #[inline]
     pub fn new(v: &Vector3<T>, r: T, tiny: T) -> Option<Self> {
         let w2 = v.y * v.y + v.z * v.z;
@@ -46,29 +52,32 @@ impl<T: RealField + Copy> PulleyWrap<T> {
         }
         let w = w2.sqrt();
         let h = w - r;
-        let l2 = v.x * v.x + h * h - r * r;
+        let d2 = v.x * v.x + h * h;
+        let l2 = d2 - r * r;
         if l2 <= tiny {
             return None;
         }
         let free = l2.sqrt();
-        let toward = atan2(h, v.x);
-        // Past the pulley's bottom (x < 0, below its centre) atan2 jumps from −π to π:
-        // the wrap there exceeds π, and stays continuous with +2π.
-        let toward = if toward < -T::frac_pi_2() {
-            toward + T::two_pi()
+        let (c, s) = (v.x * free - h * r, v.x * r + h * free);
+        // The product's argument lies in (−π, π]; behind the anchor (x < 0) the wrap
+        // exceeds π/2, and past the pulley's bottom it exceeds π: there a negative argument
+        // is the wrap less 2π, which keeps β continuous in [0, 2π). Ahead of the anchor
+        // (x ≥ 0) β < π and a negative argument is rounding about 0.
+        let wrap = atan2(s, c);
+        let wrap = if v.x < T::zero() && wrap < T::zero() {
+            wrap + T::two_pi()
         } else {
-            toward
+            wrap
         };
-        let wrap = toward + atan2(r, free);
-        let (sin, cos) = wrap.sin_cos();
+        let (inv_d2, inv_w) = (T::one() / d2, T::one() / w);
         Some(PulleyWrap {
             wrap,
             free,
-            cos,
-            sin,
+            cos: c * inv_d2,
+            sin: s * inv_d2,
             w,
-            ey: v.y / w,
-            ez: v.z / w,
+            ey: v.y * inv_w,
+            ez: v.z * inv_w,
         })
     }
 
@@ -110,7 +119,20 @@ impl<T: RealField + Copy> PulleyWrap<T> {
     /// `∇e_z = (0, −e_y e_z, e_y²)/w`.
     #[inline]
     pub fn phi_gradient(&self) -> Vector3<T> {
-        let (_, den) = self.phi();
+        let (a, b) = (self.cos, self.sin * self.ez);
+        self.phi_gradient_over(a * a + b * b)
+    }
+
+    /// φ, its squared norm `d_x² + d_z²` ([`PulleyWrap::phi`]) and `∇_v φ`
+    /// ([`PulleyWrap::phi_gradient`]), sharing the norm.
+    #[inline]
+    pub fn phi_and_gradient(&self) -> (T, T, Vector3<T>) {
+        let (phi, den) = self.phi();
+        (phi, den, self.phi_gradient_over(den))
+    }
+
+    #[inline(always)]
+    fn phi_gradient_over(&self, den: T) -> Vector3<T> {
         let gb = self.wrap_gradient();
         let k = self.cos * self.sin / self.w;
         let gez = Vector3::new(T::zero(), -self.ey * self.ez * k, self.ey * self.ey * k);

@@ -4,7 +4,7 @@
 
 mod common;
 
-use cdpm_core::nalgebra::{Rotation3, UnitQuaternion, Vector3};
+use cdpm_core::nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use cdpm_core::{
     AttitudeSensor, CoreError, Measurements, Method, PlatformSensor, Pose, PoseModel, Robot,
     SolverOptions, TiltSensor, wrap_angle,
@@ -40,6 +40,27 @@ fn tilt(mount: UnitQuaternion<f64>) -> Option<TiltSensor<f64>> {
 
 fn quat() -> impl Strategy<Value = UnitQuaternion<f64>> {
     common::vec3().prop_map(|v| UnitQuaternion::from_scaled_axis(v * 0.5))
+}
+
+/// The attitude residual by the plain formulas: nalgebra's `scaled_axis` and the inverse
+/// right Jacobian `1 + ½[e]× + (1/θ² − (1 + cos θ)/(2θ sin θ)) [e]×²` with `sin_cos` (its
+/// series 1/12 + θ²/720 below θ² = 1e-8), times `Qᵀ`.
+fn plain_attitude_residual(
+    measured: &UnitQuaternion<f64>,
+    q: &UnitQuaternion<f64>,
+) -> (Vector3<f64>, Matrix3<f64>) {
+    let e = (measured.inverse() * q).scaled_axis();
+    let t2 = e.norm_squared();
+    let c = if t2 < 1e-8 {
+        1.0 / 12.0 + t2 / 720.0
+    } else {
+        let t = t2.sqrt();
+        let (s, co) = t.sin_cos();
+        1.0 / t2 - (1.0 + co) / (2.0 * t * s)
+    };
+    let k = e.cross_matrix();
+    let jr_inv = Matrix3::identity() + k * 0.5 + k * k * c;
+    (e, jr_inv * q.inverse().to_rotation_matrix().into_inner())
 }
 
 /// Weighted residuals `w (z − h)` of the platform rows at `pose`.
@@ -96,6 +117,22 @@ proptest! {
         prop_assert!(z.mask.attitude && z.mask.tilt);
         let res = robot.residuals(&z, Method::Fusion, &pose).unwrap();
         prop_assert!(res.cost() < 1e-20);
+    }
+
+    /// The attitude residual's half-angle closed form agrees with the plain formulas, at
+    /// turns of up to 3 rad and at small ones on both sides of the series' threshold.
+    #[test]
+    fn attitude_residual_matches_the_plain_formulas(
+        q in quat(), m in quat(), d in common::vec3(), scale in -9.0..0.0f64,
+    ) {
+        let sensor = AttitudeSensor { sigma: [0.01; 3], mount: m };
+        let near = q * UnitQuaternion::from_scaled_axis(d * 10f64.powf(scale));
+        for measured in [m, near] {
+            let (e, j) = sensor.residual(&measured, &q);
+            let (pe, pj) = plain_attitude_residual(&measured, &q);
+            prop_assert!((e - pe).norm() <= 1e-14 * (1.0 + pe.norm()), "{e} {pe}");
+            prop_assert!((j - pj).norm() <= 1e-12 * pj.norm(), "{j} {pj}");
+        }
     }
 
     /// From noise-free readings, every observable sensor combination of the 4-cable robot

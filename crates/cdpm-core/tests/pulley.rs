@@ -234,6 +234,34 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+
+    /// The wrap from one `atan2` of the product `(x + i h)(L + i r)` agrees with the plain
+    /// formula, `atan2(h, x) + atan2(r, L)` (plus 2π past the pulley's bottom) and its
+    /// `sin_cos`, ahead of and behind the anchor, on both sides of the pulley's bottom.
+    #[test]
+    fn wrap_matches_the_sum_of_the_two_angles(
+        x in -2.0..2.0f64, y in -2.0..2.0f64, z in -2.0..2.0f64, r in 0.005..0.2f64,
+    ) {
+        let v = Vector3::new(x, y, z);
+        let w = (y * y + z * z).sqrt();
+        let h = w - r;
+        prop_assume!(x * x + h * h - r * r > 1e-6 && w > 1e-6);
+        let got = PulleyWrap::new(&v, r, 1e-30).unwrap();
+        let toward = h.atan2(x);
+        let toward = if toward < -std::f64::consts::FRAC_PI_2 {
+            toward + std::f64::consts::TAU
+        } else {
+            toward
+        };
+        let wrap = toward + r.atan2((x * x + h * h - r * r).sqrt());
+        let (sin, cos) = wrap.sin_cos();
+        prop_assert!((got.wrap - wrap).abs() < 1e-12, "{} {wrap}", got.wrap);
+        prop_assert!((got.sin - sin).abs() < 1e-12 && (got.cos - cos).abs() < 1e-12);
+    }
+}
+
 #[test]
 fn wrap_of_a_cable_straight_along_the_axis_is_zero() {
     // Attachment far ahead, just off the swivel axis: the cable barely touches the pulley.
