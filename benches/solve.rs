@@ -6,6 +6,10 @@
 //! update of the tracking filter (CoGiRo, fused); `cogiro_8cable_6dof_f64_tracker` one
 //! `Tracker::update` in the typical case and in bad ones (mis-set σ, an outlier, garbage).
 //!
+//! `four_cable_pulley_attitude_*/warm_solve_real_time/fusion` is the four-cable fused warm
+//! solve with `SolverOptions::real_time()` (the `Tracker`'s options) instead of the default
+//! options.
+//!
 //! `planar_2cable_f64/warm_solve_hand_specialised/fusion` is not cdpm's solver: it is the
 //! planar fused warm solve written out by hand for this one robot (scalar 2-D algebra, no
 //! validation, no damping safeguard, no covariance), with the same termination, checked
@@ -112,12 +116,17 @@ fn bench_robot<T: RealField + Copy, const M: usize, const N: usize>(
         };
         let robust = (method == Method::Fusion && name == "cogiro_8cable_6dof_f64")
             .then_some(("warm_solve_huber", huber));
+        // The real-time preset (the Tracker's options: σ stopping rule, no restarts), on the
+        // four-cable fused solve.
+        let real_time = (method == Method::Fusion && name.starts_with("four_cable"))
+            .then_some(("warm_solve_real_time", SolverOptions::real_time()));
         for (id, opts) in [
             ("warm_solve", opts),
             ("warm_solve_gauss_newton", gauss_newton),
         ]
         .into_iter()
         .chain(robust)
+        .chain(real_time)
         {
             let mut k = 0;
             let mut prev = solution;
