@@ -81,8 +81,21 @@ impl<T: RealField + Copy> AttitudeSensor<T> {
         q: &UnitQuaternion<T>,
     ) -> (Vector3<T>, Matrix3<T>) {
         let (e, c) = log_and_coefficient(&(measured.inverse() * q));
-        let k = hat(&e);
-        let jr_inv = Matrix3::identity() + k * nalgebra::convert::<f64, T>(0.5) + k * k * c;
+        // [e]×² = e eᵀ − θ² 1: J_r⁻¹ = (1 − c θ²) 1 + ½[e]× + c e eᵀ.
+        let half = e * nalgebra::convert::<f64, T>(0.5);
+        let ce = e * c;
+        let d = T::one() - c * e.norm_squared();
+        let jr_inv = Matrix3::new(
+            d + ce.x * e.x,
+            ce.x * e.y - half.z,
+            ce.x * e.z + half.y,
+            ce.y * e.x + half.z,
+            d + ce.y * e.y,
+            ce.y * e.z - half.x,
+            ce.z * e.x - half.y,
+            ce.z * e.y + half.x,
+            d + ce.z * e.z,
+        );
         let qt = q.inverse().to_rotation_matrix().into_inner();
         (e, jr_inv * qt)
     }
