@@ -119,8 +119,7 @@ impl<T: RealField + Copy> PulleyWrap<T> {
     /// `∇e_z = (0, −e_y e_z, e_y²)/w`.
     #[inline]
     pub fn phi_gradient(&self) -> Vector3<T> {
-        let (a, b) = (self.cos, self.sin * self.ez);
-        self.phi_gradient_over(a * a + b * b)
+        self.phi_and_gradient().2
     }
 
     /// φ, its squared norm `d_x² + d_z²` ([`PulleyWrap::phi`]) and `∇_v φ`
