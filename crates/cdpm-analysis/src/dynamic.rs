@@ -1055,33 +1055,16 @@ impl DynRobot {
     }
 
     fn track(&self, input: &FilterInput, smoothed: bool) -> Result<FilterOutput, AnyError> {
-        let s = input.samples;
-        self.check_cable_arrays(s, [input.lengths, input.theta, input.phi])?;
-        if input.times.len() != s {
-            return Err(ShapeError {
-                argument: "times",
-                message: format!("expected {s} sample times, got {}", input.times.len()),
-            }
-            .into());
-        }
+        self.check_filter_shapes(input)?;
         self.check_pose(input.x0, "x0")?;
+        let s = input.samples;
         if let Some(robot) = self.for_platform_arrays(s, input.attitude, input.tilt)? {
             return robot.track(input, smoothed);
         }
-        let corrected;
-        let input = if self.desc.has_sensor_corrections() {
-            corrected = self.correct_measurements(input.lengths, input.theta, input.phi);
-            &FilterInput {
-                lengths: corrected.lengths.as_deref(),
-                theta: corrected.theta.as_deref(),
-                phi: corrected.phi.as_deref(),
-                ..*input
-            }
-        } else {
-            input
-        };
+        let mut corrected = None;
+        let input = self.filter_input_corrected(input, &mut corrected);
         let mut out = FilterOutput::default();
-        self.ops.filter(input, smoothed, &mut out)?;
+        self.ops.filter(&input, smoothed, &mut out)?;
         Ok(out)
     }
 

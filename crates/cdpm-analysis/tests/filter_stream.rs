@@ -69,16 +69,22 @@ fn the_stream_in_pieces_is_the_batch_filter() {
         gap: 120..160,
     };
     let mut log = simulate(&robot, &motion, 300, 1e-3, &drop, 11);
-    // A sample back in time (refused) and a jump of 1 m (rejected, then re-initialised).
+    // A sample back in time (refused) and, from sample 230, the platform 1.5 m away (a
+    // spliced log: rejected, then re-initialised).
     log.times[200] = 0.0;
-    for j in 250 * robot.cables()..300 * robot.cables() {
-        log.lengths[j] += 1.0;
+    let mut shifted = motion;
+    shifted.p0 += Vector3::new(1.5, 0.0, 0.0);
+    let late = simulate(&robot, &shifted, 300, 1e-3, &drop, 12);
+    let m = robot.cables();
+    for j in 230 * m..300 * m {
+        log.lengths[j] = late.lengths[j];
+        log.phi[j] = late.phi[j];
+        log.theta.as_mut().unwrap()[j] = late.theta.as_ref().unwrap()[j];
     }
     let input = log.filter_input(FilterOptions::default());
     let batch = robot.filter(&input).unwrap();
     assert!(batch.errors[200].is_some());
     assert!(batch.status.contains(&Some(FilterStatus::Reinitialised)));
-    let m = robot.cables();
     for chunks in [vec![1; 300], vec![7, 1, 50, 2, 100, 140]] {
         let mut stream = robot.filter_stream(input.x0, input.options).unwrap();
         let mut all = FilterOutput::default();

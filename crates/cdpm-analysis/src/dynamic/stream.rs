@@ -2,7 +2,7 @@
 
 use cdpm_core::FilterOptions;
 
-use super::{AnyError, DynRobot, ShapeError};
+use super::{AnyError, Corrected, DynRobot, ShapeError};
 use crate::tracking::{FilterInput, FilterOutput, FilterStep};
 
 /// A tracking filter that goes on from one call of [`FilterStream::update`] to the next,
@@ -37,17 +37,9 @@ impl FilterStream<'_> {
     /// model removed as in [`DynRobot::filter`]; times go on from the previous call.
     pub fn update(&mut self, input: &FilterInput) -> Result<FilterOutput, AnyError> {
         let robot = self.robot;
-        let s = input.samples;
-        robot.check_cable_arrays(s, [input.lengths, input.theta, input.phi])?;
-        if input.times.len() != s {
-            return Err(ShapeError {
-                argument: "times",
-                message: format!("expected {s} sample times, got {}", input.times.len()),
-            }
-            .into());
-        }
+        robot.check_filter_shapes(input)?;
         if robot
-            .for_platform_arrays(s, input.attitude, input.tilt)?
+            .for_platform_arrays(input.samples, input.attitude, input.tilt)?
             .is_some()
         {
             let argument = if input.attitude.is_some() && !robot.has_attitude() {
@@ -63,20 +55,45 @@ impl FilterStream<'_> {
             }
             .into());
         }
-        let corrected;
-        let input = if robot.desc.has_sensor_corrections() {
-            corrected = robot.correct_measurements(input.lengths, input.theta, input.phi);
-            &FilterInput {
-                lengths: corrected.lengths.as_deref(),
-                theta: corrected.theta.as_deref(),
-                phi: corrected.phi.as_deref(),
-                ..*input
-            }
-        } else {
-            input
-        };
+        let mut corrected = None;
+        let input = robot.filter_input_corrected(input, &mut corrected);
         let mut out = FilterOutput::default();
-        self.step.update(input, &mut out);
+        self.step.update(&input, &mut out);
         Ok(out)
+    }
+}
+
+impl DynRobot {
+    /// The shape checks of a filter batch: the cable arrays and one time per sample.
+    pub(super) fn check_filter_shapes(&self, input: &FilterInput) -> Result<(), AnyError> {
+        let s = input.samples;
+        self.check_cable_arrays(s, [input.lengths, input.theta, input.phi])?;
+        if input.times.len() != s {
+            return Err(ShapeError {
+                argument: "times",
+                message: format!("expected {s} sample times, got {}", input.times.len()),
+            }
+            .into());
+        }
+        Ok(())
+    }
+
+    /// `input` with the description's sensor model removed from its readings (kept in
+    /// `corrected`), or as it is when the model is the identity.
+    pub(super) fn filter_input_corrected<'a>(
+        &self,
+        input: &FilterInput<'a>,
+        corrected: &'a mut Option<Corrected>,
+    ) -> FilterInput<'a> {
+        if !self.desc.has_sensor_corrections() {
+            return *input;
+        }
+        let c = corrected.insert(self.correct_measurements(input.lengths, input.theta, input.phi));
+        FilterInput {
+            lengths: c.lengths.as_deref(),
+            theta: c.theta.as_deref(),
+            phi: c.phi.as_deref(),
+            ..*input
+        }
     }
 }
