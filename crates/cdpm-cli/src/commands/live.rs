@@ -36,7 +36,9 @@ pub const AFTER_HELP: &str = "\
 Input: one cdpm.CableSample JSON object per line on stdin (or --input FILE), or per UDP \
 datagram with --udp: {\"timestamp_ns\": ..., \"lengths\": [...], \"theta\": [...], \"phi\": [...]}, \
 one entry per cable in the robot file's order, null for a missing measurement, lengths in \
-metres, angles in radians; without timestamp_ns the sample time is the time it was read. Each \
+metres, angles in radians; without timestamp_ns the sample time is the time it was read. A robot \
+with an attitude sensor also reads \"attitude\": [x, y, z, w] (the sensor's orientation in the \
+fixed frame, a unit quaternion), one with an inclinometer \"tilt\": [roll, pitch] (rad). Each \
 line is one sample. A line that is not such a sample is reported on stderr with its number and \
 skipped; the count is in the summary. EOF on the input ends the run.
 
