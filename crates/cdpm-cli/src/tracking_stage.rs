@@ -14,6 +14,21 @@ use cdpm_core::{FilterOptions, FilterStatus, ProcessNoise, Termination};
 use crate::batch::{Batch, Solved, TrackedBatch};
 use crate::error::{CliError, UsageError};
 
+/// The tracking filter's flags of `cdpm fuse` and `cdpm live`.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct TrackingArgs {
+    /// σ of the acceleration the filter and smoother allow, linear (m/s²) and angular
+    /// (rad/s²), both positive; default 1,1. Larger follows manoeuvres faster and smooths
+    /// less.
+    #[arg(
+        long,
+        value_name = "LIN,ANG",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
+    pub process_noise: Option<Vec<f64>>,
+}
+
 /// `--process-noise <lin>,<ang>`: σ of the acceleration \[m/s², rad/s²\], checked.
 pub fn process_noise(values: Option<&[f64]>) -> Result<ProcessNoise<f64>, CliError> {
     let default = FilterOptions::<f64>::default().process_noise;

@@ -29,7 +29,7 @@ use crate::pipeline::{
     Submit,
 };
 pub(crate) use crate::robot::initial_pose;
-use crate::tracking_stage::{self, Tracked};
+use crate::tracking_stage::{self, Tracked, TrackingArgs};
 use crate::{outputs, robot, verdict};
 
 /// Help text after the options.
@@ -145,16 +145,8 @@ pub struct FuseArgs {
         default_value = "lengths,angles,fusion"
     )]
     pub estimators: Vec<Estimator>,
-    /// σ of the acceleration the filter and smoother allow, linear (m/s²) and angular
-    /// (rad/s²), both positive; default 1,1. Larger follows manoeuvres faster and smooths
-    /// less.
-    #[arg(
-        long,
-        value_name = "LIN,ANG",
-        value_delimiter = ',',
-        allow_hyphen_values = true
-    )]
-    pub process_noise: Option<Vec<f64>>,
+    #[command(flatten)]
+    pub tracking: TrackingArgs,
     /// Memory the filter and smoother may hold for the log's estimates, MiB.
     #[arg(long, value_name = "MIB", default_value_t = 4096)]
     pub tracking_memory: u64,
@@ -278,7 +270,7 @@ struct Plan {
 impl Plan {
     fn new(args: &FuseArgs, robot: &DynRobot) -> Result<Self, CliError> {
         let estimators = estimator_order(&args.estimators)?;
-        let process_noise = tracking_stage::process_noise(args.process_noise.as_deref())?;
+        let process_noise = tracking_stage::process_noise(args.tracking.process_noise.as_deref())?;
         let x_init = initial_pose(robot, args.initial.as_deref())?;
         let levels = zstd::compression_level_range();
         for (flag, level) in [
@@ -1050,7 +1042,7 @@ mod tests {
         assert_eq!(a.robot, PathBuf::from("builtin:cogiro"));
         assert_eq!(a.output, PathBuf::from("out.mcap"));
         assert_eq!(a.estimators, Estimator::SOLVERS.to_vec());
-        assert!(a.process_noise.is_none());
+        assert!(a.tracking.process_noise.is_none());
         assert_eq!(a.tracking_memory, 4096);
         assert!(a.topic.is_empty() && a.ground_truth.is_none() && a.initial.is_none());
         assert!(a.pairing_tolerance_ms.is_none() && a.report.is_none());

@@ -28,7 +28,7 @@ use crate::live_sink::LiveSink;
 use crate::mcap_io::AtomicMcapWriter;
 use crate::output_channels::{OutputPlan, output_stage};
 use crate::pipeline::{OutputStage, SolveStage};
-use crate::tracking_stage::{self, LiveFilter};
+use crate::tracking_stage::{self, LiveFilter, TrackingArgs};
 use crate::{outputs, robot, temp_output};
 
 /// Help text after the options.
@@ -94,15 +94,8 @@ pub struct LiveArgs {
         default_value = "lengths,angles,fusion"
     )]
     pub estimators: Vec<Estimator>,
-    /// σ of the acceleration the filter allows, linear (m/s²) and angular (rad/s²), both
-    /// positive; default 1,1 (see `cdpm fuse --help`).
-    #[arg(
-        long,
-        value_name = "LIN,ANG",
-        value_delimiter = ',',
-        allow_hyphen_values = true
-    )]
-    pub process_noise: Option<Vec<f64>>,
+    #[command(flatten)]
+    pub tracking: TrackingArgs,
     /// Start pose of the estimators (its coordinates, comma-separated); default: below the
     /// anchors' centroid.
     #[arg(
@@ -143,7 +136,7 @@ pub fn run(args: &LiveArgs) -> Result<(), CliError> {
     };
     let robot = robot::load(&args.robot)?;
     let estimators = estimator_order(&args.estimators)?;
-    let process_noise = tracking_stage::process_noise(args.process_noise.as_deref())?;
+    let process_noise = tracking_stage::process_noise(args.tracking.process_noise.as_deref())?;
     let x0 = initial_pose(&robot, args.initial.as_deref())?;
     let mut filter = estimators
         .contains(&Estimator::Filter)
