@@ -77,6 +77,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     }
 
     /// The weighted platform rows of a checked sample at orientation `q`.
+    #[inline(always)]
     pub(crate) fn platform_rows_at(
         &self,
         ps: &PlatformSample<T>,

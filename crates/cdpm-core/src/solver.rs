@@ -308,12 +308,18 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         if !initial.is_finite() {
             return Err(CoreError::NonFinitePose);
         }
-        let sample = self.sample(z, method)?;
-        let first = self.solve_from(&sample, initial, options)?;
+        // Borrowed in place: moving the checked sample out of its `Result` is a copy.
+        let sample = self.sample(z, method);
+        let sample = match &sample {
+            Ok(sample) => sample,
+            Err(e) => return Err(*e),
+        };
         let threshold = match options.restart_cost {
             Some(c) if !self.model().is_point() => c * convert::<f64, T>(sample.used as f64),
-            _ => return Ok(first),
+            // Returned as is: no copy of the report through `?` (real-time solves).
+            _ => return self.solve_from(sample, initial, options),
         };
+        let first = self.solve_from(sample, initial, options)?;
         // Suspect minima (conventions: Estimation, restarts): those that do not fit, and
         // every minimum the solve turned far to reach, whatever the σ.
         let far = initial.orientation.angle_to(&first.0.orientation) > convert(FAR_TURN);
@@ -338,7 +344,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         let lines = self.start_from_lines(z, method);
         if let Some(start) = &lines {
             restarts += 1;
-            consider(self.solve_from(&sample, start, options), &mut best);
+            consider(self.solve_from(sample, start, options), &mut best);
         }
         // Without the angles (or when even the lines' minimum does not fit), the start
         // turned by ±45° about each axis; a far solve without the angles tries them all.
@@ -355,7 +361,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 w[axis] = sign * quarter;
                 let start = initial.retract(&nalgebra::Vector3::zeros(), &w);
                 restarts += 1;
-                consider(self.solve_from(&sample, &start, options), &mut best);
+                consider(self.solve_from(sample, &start, options), &mut best);
                 if !far && best.1.cost <= threshold {
                     break 'restart;
                 }
@@ -379,13 +385,14 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         // Gauss–Newton has shown that it is slow (`NEWTON_THETA`), and from a warm start
         // several σ away Gauss–Newton's step is the better one (measured on CoGiRo).
         // `cur` is the current pose's, `next` the candidate's; an accepted step swaps the
-        // references, not the values. The same for the Newton matrices `hn_*` (`hn_cur`
-        // valid when `cur_newton`).
+        // references, not the values. The Newton matrices are made (zeroed) only once a
+        // Newton step is taken, which most solves never do; `newton_store[hn]` is the
+        // current pose's (valid when `cur_newton`), the other one the candidate's.
         let (mut normal_a, mut normal_b) = (Normal::zeros(), Normal::zeros());
         let (mut cur, mut next) = (&mut normal_a, &mut normal_b);
         self.normal(sample, &pose, cur, None)?;
-        let (mut newton_a, mut newton_b) = (SMatrix::<T, N, N>::zeros(), SMatrix::zeros());
-        let (mut hn_cur, mut hn_next) = (&mut newton_a, &mut newton_b);
+        let mut newton_store: Option<[SMatrix<T, N, N>; 2]> = None;
+        let mut hn = 0;
         let mut cur_newton = false;
         let mut factors = Factors::new();
         let newton_near = convert::<f64, T>(NEWTON_COST * sample.used as f64);
@@ -426,7 +433,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 break Termination::MaxIterations;
             }
             iterations += 1;
-            let newton = cur_newton.then_some(&*hn_cur);
+            let newton = newton_store.as_ref().filter(|_| cur_newton).map(|m| &m[hn]);
             let Some(chol) = factors.step_factor(cur, newton, &mut newton_base, damping) else {
                 if damping.is_none() && iterations == 1 {
                     // Singular at the start: the measurements in use cannot fix the pose.
@@ -493,7 +500,12 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 && cur.cost - drop <= newton_near;
             // A step onto a degenerate pose (a cable through its anchor) is a failed step.
             let evaluated = self
-                .normal(sample, &candidate, next, second.then_some(&mut *hn_next))
+                .normal(
+                    sample,
+                    &candidate,
+                    next,
+                    second.then(|| &mut newton_store.get_or_insert([SMatrix::zeros(); 2])[1 - hn]),
+                )
                 .is_ok()
                 && next.cost.is_finite();
             match evaluated.then_some(next.cost) {
@@ -503,7 +515,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                     core::mem::swap(&mut cur, &mut next);
                     cur_newton = second;
                     if second {
-                        core::mem::swap(&mut hn_cur, &mut hn_next);
+                        hn = 1 - hn;
                     }
                     factors.pose_changed();
                     last_step = damping.is_none().then_some(step);

@@ -53,10 +53,11 @@ impl<T: RealField + Copy> Damping<T> {
 
 /// The Cholesky factors of one solve: of the Gauss–Newton matrix `H` at the current pose
 /// (valid while `gn_valid`; it also gives the covariance), and of a Newton or damped
-/// matrix. Factoring `H` once per pose saves the refactorisations of rejected steps.
+/// matrix. Factoring `H` once per pose saves the refactorisations of rejected steps. The
+/// second buffer is made on first use: most warm solves take neither kind of step.
 pub(super) struct Factors<T: RealField + Copy, const N: usize> {
     gn: SMatrix<T, N, N>,
-    other: SMatrix<T, N, N>,
+    other: Option<SMatrix<T, N, N>>,
     gn_valid: bool,
 }
 
@@ -64,7 +65,7 @@ impl<T: RealField + Copy, const N: usize> Factors<T, N> {
     pub(super) fn new() -> Self {
         Factors {
             gn: SMatrix::zeros(),
-            other: SMatrix::zeros(),
+            other: None,
             gn_valid: false,
         }
     }
@@ -88,9 +89,14 @@ impl<T: RealField + Copy, const N: usize> Factors<T, N> {
         damping: Damping<T>,
     ) -> Option<&SMatrix<T, N, N>> {
         if damping.is_none() {
-            *newton_base = newton.is_some_and(|hn| cholesky(hn, &mut self.other));
-            if *newton_base {
-                return Some(&self.other);
+            if let Some(hn) = newton {
+                let other = self.other.get_or_insert(SMatrix::zeros());
+                *newton_base = cholesky(hn, other);
+                if *newton_base {
+                    return Some(other);
+                }
+            } else {
+                *newton_base = false;
             }
             if !self.gn_valid {
                 self.gn_valid = cholesky(&cur.h, &mut self.gn);
@@ -105,7 +111,8 @@ impl<T: RealField + Copy, const N: usize> Factors<T, N> {
         for k in 0..N {
             damped[(k, k)] += damping.lambda() * cur.h[(k, k)].max(floor);
         }
-        cholesky(&damped, &mut self.other).then_some(&self.other)
+        let other = self.other.get_or_insert(SMatrix::zeros());
+        cholesky(&damped, other).then_some(other)
     }
 
     /// The factor of `H` at the final pose (for the covariance), if positive definite.
