@@ -64,6 +64,7 @@ pub(crate) fn solve<T: RealField + Copy, const N: usize>(
 }
 
 /// `(L Lᵀ)⁻¹ = L⁻ᵀ L⁻¹`.
+#[inline(always)]
 pub(crate) fn inverse<T: RealField + Copy, const N: usize>(
     l: &SMatrix<T, N, N>,
 ) -> SMatrix<T, N, N> {

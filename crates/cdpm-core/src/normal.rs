@@ -75,6 +75,21 @@ struct CableSum<T> {
     c: Vector3<T>,
 }
 
+impl<T: RealField + Copy, const M: usize> Sample<T, M> {
+    /// No rows in use.
+    pub(crate) fn empty() -> Self {
+        Sample {
+            rows: [0u8; M],
+            kinds: 0,
+            w: [[T::zero(); M]; 3],
+            z: [[T::zero(); M]; 3],
+            used: 0,
+            floor: T::zero(),
+            platform: PlatformSample::NONE,
+        }
+    }
+}
+
 impl<T: RealField + Copy, const N: usize> Normal<T, N> {
     pub(crate) fn zeros() -> Self {
         Normal {
@@ -172,15 +187,22 @@ fn fold_h<T: RealField + Copy, const N: usize>(
 impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     /// Check a sample before solving: every measurement in use finite, and enough of them.
     pub(crate) fn sample(&self, z: &Measurements<T, M>, method: Method) -> Result<Sample<T, M>> {
-        let mut out = Sample {
-            rows: [0u8; M],
-            kinds: 0,
-            w: [[T::zero(); M]; 3],
-            z: [[T::zero(); M]; 3],
-            used: 0,
-            floor: T::zero(),
-            platform: self.platform_sample(z)?,
-        };
+        let mut out = Sample::empty();
+        self.sample_into(z, method, &mut out)?;
+        Ok(out)
+    }
+
+    /// `sample` into `out` (all of it is written): the solver's sample is built
+    /// where it stays, not copied out of a `Result`.
+    #[inline(always)]
+    pub(crate) fn sample_into(
+        &self,
+        z: &Measurements<T, M>,
+        method: Method,
+        out: &mut Sample<T, M>,
+    ) -> Result<()> {
+        *out = Sample::empty();
+        out.platform = self.platform_sample(z)?;
         let four_eps = T::default_epsilon() * convert::<f64, T>(4.0);
         for i in 0..M {
             for (k, m) in Measurement::ALL.into_iter().enumerate() {
@@ -219,7 +241,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 required: N,
             });
         }
-        Ok(out)
+        Ok(())
     }
 
     /// The normal equations at `pose` (eqs. 19–20, 22), angle residuals wrapped (conventions: Measurements).

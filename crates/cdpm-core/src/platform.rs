@@ -77,7 +77,6 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
     }
 
     /// The weighted platform rows of a checked sample at orientation `q`.
-    #[inline(always)]
     pub(crate) fn platform_rows_at(
         &self,
         ps: &PlatformSample<T>,
@@ -88,14 +87,31 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             r: SVector::zeros(),
             a: SMatrix::zeros(),
         };
+        self.for_each_platform_row(ps, q, |r, a| {
+            out.r[out.rows] = r;
+            out.a.set_row(out.rows, &a.transpose());
+            out.rows += 1;
+        })?;
+        Ok(out)
+    }
+
+    /// Visit the weighted platform rows of a checked sample at orientation `q` (attitude,
+    /// then tilt): `f(r, a)` with `r = w (z − h)` (angles wrapped) and `a = w ∂h/∂δω`. The
+    /// one home of the rows, for `platform_rows_at` and the solver's normal
+    /// equations, which sum them without storing them.
+    #[inline(always)]
+    fn for_each_platform_row(
+        &self,
+        ps: &PlatformSample<T>,
+        q: &UnitQuaternion<T>,
+        mut f: impl FnMut(T, Vector3<T>),
+    ) -> Result<()> {
         if let (Some((measured, w)), Some(sensor)) = (ps.attitude, self.attitude_sensor()) {
             let (e, j) = sensor.residual(&measured, q);
             for k in 0..3 {
                 // e plays h − z: the residual z − h is −e.
-                out.r[k] = -w[k] * e[k];
-                out.a.set_row(k, &(j.row(k) * w[k]));
+                f(-w[k] * e[k], j.row(k).transpose() * w[k]);
             }
-            out.rows = 3;
         }
         if let (Some((z, w)), Some(sensor)) = (ps.tilt, self.tilt_sensor()) {
             let tiny = T::default_epsilon() * T::default_epsilon();
@@ -105,13 +121,10 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                     sensor: PlatformSensor::Tilt,
                 })?;
             for k in 0..2 {
-                let row = out.rows + k;
-                out.r[row] = w[k] * wrap_angle(z[k] - h[k]);
-                out.a.set_row(row, &(j.row(k) * w[k]));
+                f(w[k] * wrap_angle(z[k] - h[k]), j.row(k).transpose() * w[k]);
             }
-            out.rows += 2;
         }
-        Ok(out)
+        Ok(())
     }
 
     /// The weighted platform rows (attitude, then tilt) of sample `z` at `pose`: `w (z − h)`
@@ -139,15 +152,21 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         if N != 6 {
             return Ok(());
         }
-        let rows = self.platform_rows_at(ps, &pose.orientation)?;
-        for k in 0..rows.rows {
+        // The upper triangle of the rotation block, mirrored once at the end (`h` is
+        // symmetric on entry).
+        self.for_each_platform_row(ps, &pose.orientation, |r, a| {
             for x in 0..3 {
-                g[3 + x] += rows.a[(k, x)] * rows.r[k];
-                for y in 0..3 {
-                    h[(3 + x, 3 + y)] += rows.a[(k, x)] * rows.a[(k, y)];
+                g[3 + x] += a[x] * r;
+                for y in x..3 {
+                    h[(3 + x, 3 + y)] += a[x] * a[y];
                 }
             }
-            *cost += rows.r[k] * rows.r[k];
+            *cost += r * r;
+        })?;
+        for x in 0..3 {
+            for y in 0..x {
+                h[(3 + x, 3 + y)] = h[(3 + y, 3 + x)];
+            }
         }
         Ok(())
     }

@@ -308,12 +308,10 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         if !initial.is_finite() {
             return Err(CoreError::NonFinitePose);
         }
-        // Borrowed in place: moving the checked sample out of its `Result` is a copy.
-        let sample = self.sample(z, method);
-        let sample = match &sample {
-            Ok(sample) => sample,
-            Err(e) => return Err(*e),
-        };
+        // Built in place: moving the checked sample out of a `Result` is a copy.
+        let mut sample = Sample::empty();
+        self.sample_into(z, method, &mut sample)?;
+        let sample = &sample;
         let threshold = match options.restart_cost {
             Some(c) if !self.model().is_point() => c * convert::<f64, T>(sample.used as f64),
             // Returned as is: no copy of the report through `?` (real-time solves).
