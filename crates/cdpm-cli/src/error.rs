@@ -157,8 +157,11 @@ pub enum UsageError {
         got: usize,
     },
     /// A `builtin:` robot name that is not in the catalogue.
-    #[error("unknown built-in robot `{name}` (there are `{}`)", crate::robot::BUILTIN_NAMES.join("`, `"))]
-    UnknownBuiltin { name: String },
+    #[error("unknown built-in robot `{name}` (there are `{}`)", known.join("`, `"))]
+    UnknownBuiltin {
+        name: String,
+        known: &'static [&'static str],
+    },
     /// A socket or stream named by a flag that cannot be opened.
     #[error("{flag} {target}: cannot {action}: {source}")]
     Endpoint {

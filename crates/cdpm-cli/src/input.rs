@@ -118,7 +118,7 @@ impl JsonSample {
         if let Some(q) = &self.attitude {
             let reading = <[f64; 4]>::try_from(q.as_slice())
                 .ok()
-                .and_then(crate::imu_input::quaternion_reading);
+                .and_then(crate::orientation::quaternion_reading);
             match reading {
                 Some(v) => p.attitude = v,
                 None => issues.invalid_attitude = true,

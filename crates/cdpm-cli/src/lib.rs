@@ -28,6 +28,7 @@ mod log_input;
 pub mod log_samples;
 pub mod mcap_io;
 mod metrics;
+mod orientation;
 mod outliers;
 mod output_channels;
 mod outputs;

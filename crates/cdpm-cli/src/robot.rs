@@ -47,6 +47,7 @@ pub fn description(spec: &Path) -> Result<RobotDescription, CliError> {
             let Some(text) = builtin_toml(name) else {
                 return Err(CliError::Usage(UsageError::UnknownBuiltin {
                     name: name.to_string(),
+                    known: &BUILTIN_NAMES,
                 }));
             };
             RobotDescription::from_toml_str(text, &s)
