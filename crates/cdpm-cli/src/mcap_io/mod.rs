@@ -1,12 +1,13 @@
 //! Reading and writing MCAP files, knowing no message type: the read side (`read.rs`: a
 //! damage-tolerant reader over memory-mapped files; `decompress.rs`: chunk decompression
-//! with every size checked; `stats.rs`: one-pass statistics) and the write side (`write.rs`:
+//! with every size checked; `parse.rs`: the crate's record parser behind length checks; `stats.rs`: one-pass statistics) and the write side (`write.rs`:
 //! the chunked writer of large outputs, with `records.rs` and `summary.rs`; `atomic.rs`:
 //! the mcap crate's writer behind a temporary file; `streaming.rs`: the output file).
 
 mod atomic;
 mod decompress;
 mod error;
+mod parse;
 mod read;
 mod records;
 mod stats;

@@ -16,7 +16,7 @@
 //! record or the records inside it, not both: `cdpm fuse` copies chunks into its output
 //! compressed as they are while reading their messages ([`McapWalker::with_chunk_ends`]). Its
 //! errors do not say where in the file they are, which the damage report above needs. Record
-//! bodies are decoded by the crate's `parse_record`.
+//! bodies are decoded by the crate's `parse_record`, after `parse.rs` checks their lengths.
 
 use std::collections::HashMap;
 use std::fs::File;
@@ -24,7 +24,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use mcap::records::{self, Record, op};
-use mcap::{Channel, MAGIC, Message, Schema, parse_record};
+use mcap::{Channel, MAGIC, Message, Schema};
+
+use super::parse::parse_record;
 
 use super::decompress::{decompress, split_record};
 use super::error::{ReadError, ReadErrorKind, chain, opcode_name};
