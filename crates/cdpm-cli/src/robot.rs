@@ -85,6 +85,20 @@ pub fn with_imu(mut desc: RobotDescription) -> RobotDescription {
 pub use cdpm_analysis::pose_array::position_quaternion as to_position_quaternion;
 pub use cdpm_analysis::workspace::{workspace_centre, workspace_scale};
 
+/// `--initial` of `fuse`, `live` and `calibrate`.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct StartArgs {
+    /// Start pose of the estimators (its coordinates, comma-separated); default: below the
+    /// anchors' centroid.
+    #[arg(
+        long,
+        value_name = "X,Y,...",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
+    pub initial: Option<Vec<f64>>,
+}
+
 /// The estimators' start pose: `--initial`, checked, else below the anchors' centroid.
 pub fn initial_pose(robot: &DynRobot, initial: Option<&[f64]>) -> Result<Vec<f64>, CliError> {
     let n = robot.dof();

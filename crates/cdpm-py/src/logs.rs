@@ -202,7 +202,7 @@ pub fn fuse_log<'py>(
     args.ground_truth = q.ground_truth;
     args.pairing_tolerance_ms = q.pairing_tolerance_ms;
     args.joints = q.joints;
-    args.initial = initial;
+    args.start.initial = initial;
     args.align_samples = align_samples;
     args.no_copy = !copy;
     args.strict = strict;

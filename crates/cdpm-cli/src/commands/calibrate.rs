@@ -66,7 +66,7 @@ pub fn options(args: &CalibrateArgs, robot: &DynRobot) -> Result<CalibrationOpti
             "must be at least 1",
         ));
     }
-    let x0 = robot::initial_pose(robot, args.initial.as_deref())?;
+    let x0 = robot::initial_pose(robot, args.start.initial.as_deref())?;
     if args.no_offsets && !(args.anchors || args.frames || args.scale) {
         return Err(UsageError::combination(
             "--no-offsets",

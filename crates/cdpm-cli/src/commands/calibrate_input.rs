@@ -11,7 +11,7 @@ use crate::error::{CliError, UsageError};
 use crate::joint_names::JointPatternArgs;
 use crate::log_input::InputCounts;
 use crate::log_samples::{self, LogQuery};
-use crate::robot;
+use crate::robot::{self, StartArgs};
 
 /// Robust losses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -99,15 +99,8 @@ pub struct CalibrateArgs {
     /// Gauss–Newton iterations at most.
     #[arg(long, value_name = "N", default_value_t = 50)]
     pub max_iterations: usize,
-    /// Start pose of the first sample (its coordinates, comma-separated); default: below the
-    /// anchors' centroid.
-    #[arg(
-        long,
-        value_name = "X,Y,...",
-        value_delimiter = ',',
-        allow_hyphen_values = true
-    )]
-    pub initial: Option<Vec<f64>>,
+    #[command(flatten)]
+    pub start: StartArgs,
     /// Exit 1 when the log cannot determine what was asked (instead of holding those
     /// directions at their nominal values).
     #[arg(long)]

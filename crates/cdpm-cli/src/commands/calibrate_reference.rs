@@ -64,7 +64,7 @@ fn check_flags(args: &CalibrateArgs) -> Result<(), CliError> {
         ("--anchors", args.anchors),
         ("--frames", args.frames),
         ("--scale", args.scale),
-        ("--initial", args.initial.is_some()),
+        ("--initial", args.start.initial.is_some()),
         (
             "--loss",
             args.loss != LossArg::Huber || args.loss_threshold != 3.0,

@@ -28,6 +28,7 @@ use crate::pipeline::{
     self, EstimatorState, FIT_PROBABILITY, OUTLIER_THRESHOLD, OutputStage, Segment, SolveStage,
     Submit,
 };
+use crate::robot::StartArgs;
 pub(crate) use crate::robot::initial_pose;
 use crate::tracking_stage::{self, Tracked, TrackingArgs};
 use crate::{outputs, robot, verdict};
@@ -161,15 +162,8 @@ pub struct FuseArgs {
     pub pairing_tolerance_ms: Option<f64>,
     #[command(flatten)]
     pub joints: JointPatternArgs,
-    /// Start pose of the estimators (its coordinates, comma-separated); default: below the
-    /// anchors' centroid.
-    #[arg(
-        long,
-        value_name = "X,Y,...",
-        value_delimiter = ',',
-        allow_hyphen_values = true
-    )]
-    pub initial: Option<Vec<f64>>,
+    #[command(flatten)]
+    pub start: StartArgs,
     /// Write the error report (and counts) as JSON.
     #[arg(long, value_name = "REPORT.json")]
     pub report: Option<PathBuf>,
@@ -271,7 +265,7 @@ impl Plan {
     fn new(args: &FuseArgs, robot: &DynRobot) -> Result<Self, CliError> {
         let estimators = estimator_order(&args.estimators)?;
         let process_noise = tracking_stage::process_noise(args.tracking.process_noise.as_deref())?;
-        let x_init = initial_pose(robot, args.initial.as_deref())?;
+        let x_init = initial_pose(robot, args.start.initial.as_deref())?;
         let levels = zstd::compression_level_range();
         for (flag, level) in [
             ("--compression-level", args.compression_level),
@@ -1044,7 +1038,7 @@ mod tests {
         assert_eq!(a.estimators, Estimator::SOLVERS.to_vec());
         assert!(a.tracking.process_noise.is_none());
         assert_eq!(a.tracking_memory, 4096);
-        assert!(a.topic.is_empty() && a.ground_truth.is_none() && a.initial.is_none());
+        assert!(a.topic.is_empty() && a.ground_truth.is_none() && a.start.initial.is_none());
         assert!(a.pairing_tolerance_ms.is_none() && a.report.is_none());
         assert_eq!(a.joints.length_joint, "cable<i>_length");
         assert_eq!(a.joints.theta_joint, "cable<i>_theta");
@@ -1224,7 +1218,7 @@ mod tests {
         let spec = "builtin:paper_planar";
         let robot = robot::load(Path::new(spec)).unwrap();
         let mut a = fuse_args(spec, dir.path().join("x"), dir.path().join("y"), &[]);
-        a.initial = Some(vec![1.0, 2.0, 3.0]);
+        a.start.initial = Some(vec![1.0, 2.0, 3.0]);
         assert!(matches!(fuse(&a, &robot), Err(CliError::Usage(_))));
     }
 }

@@ -28,6 +28,7 @@ use crate::live_sink::LiveSink;
 use crate::mcap_io::AtomicMcapWriter;
 use crate::output_channels::{OutputPlan, output_stage};
 use crate::pipeline::{OutputStage, SolveStage};
+use crate::robot::StartArgs;
 use crate::tracking_stage::{self, LiveFilter, TrackingArgs};
 use crate::{outputs, robot, temp_output};
 
@@ -96,15 +97,8 @@ pub struct LiveArgs {
     pub estimators: Vec<Estimator>,
     #[command(flatten)]
     pub tracking: TrackingArgs,
-    /// Start pose of the estimators (its coordinates, comma-separated); default: below the
-    /// anchors' centroid.
-    #[arg(
-        long,
-        value_name = "X,Y,...",
-        value_delimiter = ',',
-        allow_hyphen_values = true
-    )]
-    pub initial: Option<Vec<f64>>,
+    #[command(flatten)]
+    pub start: StartArgs,
     /// Plain Gauss–Newton, as in the paper (see `cdpm fuse --help`).
     #[arg(long)]
     pub gauss_newton: bool,
@@ -137,7 +131,7 @@ pub fn run(args: &LiveArgs) -> Result<(), CliError> {
     let robot = robot::load(&args.robot)?;
     let estimators = estimator_order(&args.estimators)?;
     let process_noise = tracking_stage::process_noise(args.tracking.process_noise.as_deref())?;
-    let x0 = initial_pose(&robot, args.initial.as_deref())?;
+    let x0 = initial_pose(&robot, args.start.initial.as_deref())?;
     let mut filter = estimators
         .contains(&Estimator::Filter)
         .then(|| LiveFilter::new(&robot, &x0, process_noise))
