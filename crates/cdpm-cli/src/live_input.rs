@@ -54,6 +54,8 @@ pub enum LineError {
     Empty,
     #[error("`attitude` is not a unit quaternion [x, y, z, w]")]
     Attitude,
+    #[error("`tilt` is not two numbers [roll, pitch]")]
+    Tilt,
 }
 
 /// Nanoseconds since the Unix epoch now (0 before it).
@@ -92,6 +94,9 @@ pub fn parse_line(line: &Line, m: usize) -> Result<Option<Partial>, LineError> {
     }
     if issues.invalid_attitude {
         return Err(LineError::Attitude);
+    }
+    if issues.invalid_tilt {
+        return Err(LineError::Tilt);
     }
     Ok(Some(p))
 }
@@ -222,6 +227,14 @@ mod tests {
                 got: 3,
                 cables: 2
             })
+        );
+        assert_eq!(
+            parse(r#"{"lengths": [1, 1], "attitude": [0, 0, 0, 2]}"#, 2),
+            Err(LineError::Attitude)
+        );
+        assert_eq!(
+            parse(r#"{"lengths": [1, 1], "tilt": [0.1]}"#, 2),
+            Err(LineError::Tilt)
         );
         assert_eq!(parse(r#"{"phi": [null, null]}"#, 2), Err(LineError::Empty));
         assert_eq!(parse("{}", 2), Err(LineError::Empty));

@@ -82,22 +82,11 @@ pub fn track(
     // Seconds from the first sample: full precision for the steps whatever the epoch.
     let t0 = samples.t.first().copied().unwrap_or(0);
     let times: Vec<f64> = samples.t.iter().map(|&t| seconds_from(t0, t)).collect();
-    let planar = robot.model().is_planar();
-    let input = FilterInput {
-        samples: s,
-        lengths: Some(&samples.lengths),
-        theta: (!planar).then_some(&samples.theta[..]),
-        phi: Some(&samples.phi),
-        // As the solvers (`SolveStage`): only a robot that reads an Imu has the sensor.
-        attitude: robot.has_attitude().then_some(&samples.attitude[..]),
-        tilt: robot.has_tilt().then_some(&samples.tilt[..]),
-        times: &times,
-        x0,
-        options: FilterOptions {
-            process_noise,
-            ..FilterOptions::default()
-        },
+    let options = FilterOptions {
+        process_noise,
+        ..FilterOptions::default()
     };
+    let input = filter_input(robot, samples, &times, x0, options);
     let run = if smoothed {
         robot.smooth(&input)
     } else {
@@ -145,18 +134,8 @@ impl<'r> LiveFilter<'r> {
     pub fn next(&mut self, batch: &Batch) -> Solved {
         let t0 = *self.t0.get_or_insert(batch.t.first().copied().unwrap_or(0));
         let times: Vec<f64> = batch.t.iter().map(|&t| seconds_from(t0, t)).collect();
-        let planar = self.robot.model().is_planar();
-        let input = FilterInput {
-            samples: batch.len(),
-            lengths: Some(&batch.lengths),
-            theta: (!planar).then_some(&batch.theta[..]),
-            phi: Some(&batch.phi),
-            attitude: self.robot.has_attitude().then_some(&batch.attitude[..]),
-            tilt: self.robot.has_tilt().then_some(&batch.tilt[..]),
-            times: &times,
-            x0: &[],
-            options: FilterOptions::default(),
-        };
+        // The stream has its start and options: `x0` and `options` are not read.
+        let input = filter_input(self.robot, batch, &times, &[], FilterOptions::default());
         // The shapes are the batch's own: an error here would be a bug; no estimate then.
         let out = self.stream.update(&input).unwrap_or_default();
         let mut tracked = Tracked {
@@ -166,6 +145,28 @@ impl<'r> LiveFilter<'r> {
             next: 0,
         };
         tracked.next_batch(batch.len())
+    }
+}
+
+/// The filter's input of `batch`'s samples at `times` \[s\]. As the solvers (`SolveStage`),
+/// only a robot that has a platform sensor (its file's section, or an Imu topic) reads it.
+fn filter_input<'a>(
+    robot: &DynRobot,
+    batch: &'a Batch,
+    times: &'a [f64],
+    x0: &'a [f64],
+    options: FilterOptions<f64>,
+) -> FilterInput<'a> {
+    FilterInput {
+        samples: batch.len(),
+        lengths: Some(&batch.lengths),
+        theta: (!robot.model().is_planar()).then_some(&batch.theta[..]),
+        phi: Some(&batch.phi),
+        attitude: robot.has_attitude().then_some(&batch.attitude[..]),
+        tilt: robot.has_tilt().then_some(&batch.tilt[..]),
+        times,
+        x0,
+        options,
     }
 }
 

@@ -28,8 +28,7 @@ use crate::pipeline::{
     self, EstimatorState, FIT_PROBABILITY, OUTLIER_THRESHOLD, OutputStage, Segment, SolveStage,
     Submit,
 };
-use crate::robot::StartArgs;
-pub(crate) use crate::robot::initial_pose;
+use crate::robot::{StartArgs, initial_pose};
 use crate::tracking_stage::{self, Tracked, TrackingArgs};
 use crate::{outputs, robot, verdict};
 

@@ -20,7 +20,7 @@ use crate::estimator::{Estimator, live_estimator_parser};
 use clap::Args;
 
 use crate::batch::{Batch, Solved};
-use crate::commands::fuse::{estimator_order, initial_pose, scene_period, solve_stage};
+use crate::commands::fuse::{estimator_order, scene_period, solve_stage};
 use crate::error::{CliError, UsageError};
 use crate::latency::Latency;
 use crate::live_input::{self, Event, Line, parse_line};
@@ -28,7 +28,7 @@ use crate::live_sink::LiveSink;
 use crate::mcap_io::AtomicMcapWriter;
 use crate::output_channels::{OutputPlan, output_stage};
 use crate::pipeline::{OutputStage, SolveStage};
-use crate::robot::StartArgs;
+use crate::robot::{StartArgs, initial_pose};
 use crate::tracking_stage::{self, LiveFilter, TrackingArgs};
 use crate::{outputs, robot, temp_output};
 
