@@ -5,6 +5,8 @@ pub mod calibrate_input;
 pub mod calibrate_reference;
 pub mod demo;
 pub mod fuse;
+mod fuse_read;
+pub mod fuse_summary;
 pub mod info;
 pub mod live;
 pub mod regions;
