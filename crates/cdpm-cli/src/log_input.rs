@@ -7,6 +7,7 @@ use std::collections::{BTreeSet, HashMap, HashSet};
 use std::path::Path;
 
 use cdpm_analysis::RobotDescription;
+use clap::Args;
 use mcap::{Channel, Message};
 use serde::Serialize;
 
@@ -118,6 +119,61 @@ impl InputCounts {
     }
 }
 
+/// Where to find the measurements in a log; `None` and empty fields take the robot file's
+/// `[log]` section, as the flags of `cdpm fuse` do.
+#[derive(Debug, Clone)]
+pub struct LogQuery {
+    /// Joint-name patterns (`--length-joint` …).
+    pub joints: JointPatternArgs,
+    /// Measurement topics (`--topic`).
+    pub topics: Vec<String>,
+    /// Ground-truth topic (`--ground-truth`).
+    pub ground_truth: Option<String>,
+    /// Pairing tolerance in ms (`--pairing-tolerance-ms`).
+    pub pairing_tolerance_ms: Option<f64>,
+}
+
+impl Default for LogQuery {
+    fn default() -> Self {
+        LogQuery {
+            joints: JointPatternArgs {
+                length_joint: "cable<i>_length".into(),
+                theta_joint: "cable<i>_theta".into(),
+                phi_joint: "cable<i>_phi".into(),
+            },
+            topics: Vec::new(),
+            ground_truth: None,
+            pairing_tolerance_ms: None,
+        }
+    }
+}
+
+/// The flags that say where `cdpm fuse` and `cdpm calibrate` find the measurements in a log
+/// (the ground-truth topic is `fuse`'s alone).
+#[derive(Debug, Clone, Args)]
+pub struct LogArgs {
+    /// Measurement topic(s) (JointState or JSON); overrides the robot file's `[log] joint_states`.
+    #[arg(long, value_name = "TOPIC")]
+    pub topic: Vec<String>,
+    /// Messages this close in time form one sample (ms); default: the robot file's.
+    #[arg(long, value_name = "MS")]
+    pub pairing_tolerance_ms: Option<f64>,
+    #[command(flatten)]
+    pub joints: JointPatternArgs,
+}
+
+impl LogArgs {
+    /// The query of these flags, with `ground_truth` (none: the robot file's).
+    pub fn query(&self, ground_truth: Option<String>) -> LogQuery {
+        LogQuery {
+            joints: self.joints.clone(),
+            topics: self.topic.clone(),
+            ground_truth,
+            pairing_tolerance_ms: self.pairing_tolerance_ms,
+        }
+    }
+}
+
 /// A log opened by [`open_log`].
 pub struct OpenedLog {
     pub file: McapFile,
@@ -133,8 +189,7 @@ pub struct OpenedLog {
 
 /// Opens the log at `path` as `fuse` and `calibrate` read it: the measurement topics,
 /// ground-truth topic and pairing tolerance of the robot file's `[log]` section unless
-/// `topic` (when not empty), `ground_truth` or `pairing_tolerance_ms` override them, and the
-/// joint-name patterns of `joints`. Bad patterns or a negative tolerance are usage errors,
+/// `query` overrides them. Bad patterns or a negative tolerance are usage errors,
 /// found before the file is opened; a file that cannot be opened is an input error.
 ///
 /// Without `topic`, when none of the robot file's measurement topics is in the log, the
@@ -148,21 +203,18 @@ pub struct OpenedLog {
 pub fn open_log(
     path: &Path,
     desc: &RobotDescription,
-    joints: &JointPatternArgs,
-    topic: &[String],
-    ground_truth: Option<&str>,
-    pairing_tolerance_ms: Option<f64>,
+    query: &LogQuery,
 ) -> Result<OpenedLog, CliError> {
-    let patterns = joints.patterns()?;
+    let patterns = query.joints.patterns()?;
     let map = JointMap::new(desc, &patterns);
-    let discover = topic.is_empty();
+    let discover = query.topics.is_empty();
     let topics: Vec<String> = if discover {
         desc.log.joint_states.clone()
     } else {
-        topic.to_vec()
+        query.topics.clone()
     };
-    let gt_topic = ground_truth.map_or_else(|| desc.log.ground_truth.clone(), str::to_string);
-    let tolerance_ns = match pairing_tolerance_ms {
+    let gt_topic = (query.ground_truth.clone()).unwrap_or_else(|| desc.log.ground_truth.clone());
+    let tolerance_ns = match query.pairing_tolerance_ms {
         Some(ms) if ms.is_finite() && ms >= 0.0 => (ms * 1e6) as u64,
         Some(ms) => {
             return Err(UsageError::value(

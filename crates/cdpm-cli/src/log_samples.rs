@@ -8,40 +8,11 @@ use cdpm_analysis::RobotDescription;
 
 use crate::error::CliError;
 use crate::input::Partial;
-use crate::joint_names::JointPatternArgs;
+pub use crate::log_input::LogQuery;
 use crate::log_input::{InputCounts, OpenedLog, open_log};
 use crate::mcap_io::McapEvent;
 use crate::metrics::Truth;
 use crate::verdict;
-
-/// Where to find the measurements in a log; `None` and empty fields take the robot file's
-/// `[log]` section, as the flags of `cdpm fuse` do.
-#[derive(Debug, Clone)]
-pub struct LogQuery {
-    /// Joint-name patterns (`--length-joint` …).
-    pub joints: JointPatternArgs,
-    /// Measurement topics (`--topic`).
-    pub topics: Vec<String>,
-    /// Ground-truth topic (`--ground-truth`).
-    pub ground_truth: Option<String>,
-    /// Pairing tolerance in ms (`--pairing-tolerance-ms`).
-    pub pairing_tolerance_ms: Option<f64>,
-}
-
-impl Default for LogQuery {
-    fn default() -> Self {
-        LogQuery {
-            joints: JointPatternArgs {
-                length_joint: "cable<i>_length".into(),
-                theta_joint: "cable<i>_theta".into(),
-                phi_joint: "cable<i>_phi".into(),
-            },
-            topics: Vec::new(),
-            ground_truth: None,
-            pairing_tolerance_ms: None,
-        }
-    }
-}
 
 /// Every sample of a log, in read order.
 #[derive(Debug, Clone)]
@@ -94,14 +65,7 @@ pub fn read_samples(
         gt_topic,
         tolerance_ns,
         notes,
-    } = open_log(
-        path,
-        desc,
-        &query.joints,
-        &query.topics,
-        query.ground_truth.as_deref(),
-        query.pairing_tolerance_ms,
-    )?;
+    } = open_log(path, desc, query)?;
     let topics = input.topics().to_vec();
     let mut samples: Vec<Partial> = Vec::new();
     let mut truth = Truth::default();

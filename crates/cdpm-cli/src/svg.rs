@@ -242,7 +242,8 @@ fn line(s: &mut String, f: &Frame, j: usize, se: &Series) {
     ));
 }
 
-fn trim(v: f64) -> String {
+/// `v` to three decimals without trailing zeros (`-0` as `0`): SVG coordinates and labels.
+pub(crate) fn trim(v: f64) -> String {
     let s = format!("{v:.3}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
     if s == "-0" { "0".into() } else { s.into() }

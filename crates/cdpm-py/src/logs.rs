@@ -198,10 +198,10 @@ pub fn fuse_log<'py>(
         pairing_tolerance_ms,
         (length_joint, theta_joint, phi_joint),
     );
-    args.topic = q.topics;
+    args.log.topic = q.topics;
     args.ground_truth = q.ground_truth;
-    args.pairing_tolerance_ms = q.pairing_tolerance_ms;
-    args.joints = q.joints;
+    args.log.pairing_tolerance_ms = q.pairing_tolerance_ms;
+    args.log.joints = q.joints;
     args.start.initial = initial;
     args.align_samples = align_samples;
     args.no_copy = !copy;

@@ -8,9 +8,9 @@ use cdpm_analysis::DynRobot;
 use clap::{Args, ValueEnum};
 
 use crate::error::{CliError, UsageError};
-use crate::joint_names::JointPatternArgs;
 use crate::log_input::InputCounts;
-use crate::log_samples::{self, LogQuery};
+use crate::log_input::LogArgs;
+use crate::log_samples;
 use crate::robot::{self, StartArgs};
 
 /// Robust losses.
@@ -63,14 +63,8 @@ pub struct CalibrateArgs {
     /// The calibrated robot file.
     #[arg(short, long, value_name = "CALIBRATED.toml")]
     pub output: PathBuf,
-    /// Measurement topic(s) (JointState or JSON); overrides the robot file's `[log] joint_states`.
-    #[arg(long, value_name = "TOPIC")]
-    pub topic: Vec<String>,
-    /// Messages this close in time form one sample (ms); default: the robot file's.
-    #[arg(long, value_name = "MS")]
-    pub pairing_tolerance_ms: Option<f64>,
     #[command(flatten)]
-    pub joints: JointPatternArgs,
+    pub log: LogArgs,
     /// Use only the samples in this window [s from the first sample]; either end may be left
     /// out (`10..`, `..60`).
     #[arg(long, value_name = "START_S..END_S", allow_hyphen_values = true)]
@@ -160,13 +154,7 @@ pub fn read_samples(args: &CalibrateArgs, robot: &DynRobot) -> Result<Calibratio
     if args.max_samples == Some(0) {
         return Err(UsageError::value("--max-samples", 0, "must be at least 1"));
     }
-    let query = LogQuery {
-        joints: args.joints.clone(),
-        topics: args.topic.clone(),
-        ground_truth: None,
-        pairing_tolerance_ms: args.pairing_tolerance_ms,
-    };
-    let log = log_samples::read_samples(&args.input, robot.description(), &query)?;
+    let log = log_samples::read_samples(&args.input, robot.description(), &args.log.query(None))?;
     let t0 = log.times_ns.first().copied().unwrap_or(0);
     let in_window: Vec<usize> = (0..log.samples())
         .filter(|&k| {

@@ -14,8 +14,7 @@ use crate::copy_through::CopyThrough;
 use crate::csv_out::{self, CsvOut};
 use crate::error::{CliError, Stage, UsageError, print_stdout};
 use crate::estimator::{Estimator, estimator_parser};
-use crate::joint_names::JointPatternArgs;
-use crate::log_input::{LogInput, OpenedLog, open_log};
+use crate::log_input::{LogArgs, LogInput, LogQuery, OpenedLog, open_log};
 use crate::mcap_io::{
     ChunkCompression, ChunkOptions, CopyIds, Finished, McapFile, McapFileWriter, WriterStopped,
     summary_max_ids, with_chunk_writer,
@@ -127,17 +126,11 @@ pub struct FuseArgs {
     /// Memory the filter and smoother may hold for the log's estimates, MiB.
     #[arg(long, value_name = "MIB", default_value_t = 4096)]
     pub tracking_memory: u64,
-    /// Measurement topic(s) (JointState or JSON); overrides the robot file's `[log] joint_states`.
-    #[arg(long, value_name = "TOPIC")]
-    pub topic: Vec<String>,
+    #[command(flatten)]
+    pub log: LogArgs,
     /// Ground-truth topic (geometry_msgs/msg/PoseStamped); default: the robot file's.
     #[arg(long, value_name = "TOPIC")]
     pub ground_truth: Option<String>,
-    /// Messages this close in time form one sample (ms); default: the robot file's.
-    #[arg(long, value_name = "MS")]
-    pub pairing_tolerance_ms: Option<f64>,
-    #[command(flatten)]
-    pub joints: JointPatternArgs,
     #[command(flatten)]
     pub start: StartArgs,
     /// Write the error report (and counts) as JSON.
@@ -221,6 +214,11 @@ impl FuseArgs {
             output.into_os_string(),
         ];
         super::args_with_defaults("fuse", &argv)
+    }
+
+    /// Where the measurements and the ground truth are in the log.
+    pub fn log_query(&self) -> LogQuery {
+        self.log.query(self.ground_truth.clone())
     }
 }
 
@@ -470,21 +468,14 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
     let target = check_paths(args)?;
     loss_of(args.loss, args.loss_scale)?;
     let plan = Plan::new(args, robot)?;
-    let patterns = args.joints.patterns()?;
+    let patterns = args.log.joints.patterns()?;
     let OpenedLog {
         file,
         input,
         gt_topic,
         tolerance_ns,
         notes,
-    } = open_log(
-        &args.input,
-        robot.description(),
-        &args.joints,
-        &args.topic,
-        args.ground_truth.as_deref(),
-        args.pairing_tolerance_ms,
-    )?;
+    } = open_log(&args.input, robot.description(), &args.log_query())?;
     let topics = input.topics().to_vec();
     let tracked = tracking_estimates(args, robot, &plan)?;
     let ran = run_stages(
@@ -575,14 +566,7 @@ fn tracking_estimates(
     if !plan.estimators.iter().any(|e| e.is_tracking()) {
         return Ok(plan.estimators.iter().map(|_| None).collect());
     }
-    let opened = open_log(
-        &args.input,
-        robot.description(),
-        &args.joints,
-        &args.topic,
-        args.ground_truth.as_deref(),
-        args.pairing_tolerance_ms,
-    )?;
+    let opened = open_log(&args.input, robot.description(), &args.log_query())?;
     let mut all = Batch::default();
     let hidden = indicatif::ProgressBar::hidden();
     // The same reader as the main pass: the same samples in the same order. Where a damaged
@@ -674,11 +658,11 @@ mod tests {
         assert_eq!(a.estimators, Estimator::SOLVERS.to_vec());
         assert!(a.tracking.process_noise.is_none());
         assert_eq!(a.tracking_memory, 4096);
-        assert!(a.topic.is_empty() && a.ground_truth.is_none() && a.start.initial.is_none());
-        assert!(a.pairing_tolerance_ms.is_none() && a.report.is_none());
-        assert_eq!(a.joints.length_joint, "cable<i>_length");
-        assert_eq!(a.joints.theta_joint, "cable<i>_theta");
-        assert_eq!(a.joints.phi_joint, "cable<i>_phi");
+        assert!(a.log.topic.is_empty() && a.ground_truth.is_none() && a.start.initial.is_none());
+        assert!(a.log.pairing_tolerance_ms.is_none() && a.report.is_none());
+        assert_eq!(a.log.joints.length_joint, "cable<i>_length");
+        assert_eq!(a.log.joints.theta_joint, "cable<i>_theta");
+        assert_eq!(a.log.joints.phi_joint, "cable<i>_phi");
         assert_eq!(a.align_samples, 1);
         assert!(!a.no_copy && !a.sequential && !a.quiet && !a.gauss_newton);
         assert_eq!(a.compression, OutputCompression::Zstd);
@@ -687,12 +671,13 @@ mod tests {
     }
 
     fn fuse_args(robot: &str, input: PathBuf, output: PathBuf, topics: &[&str]) -> FuseArgs {
-        FuseArgs {
-            topic: topics.iter().map(|s| s.to_string()).collect(),
+        let mut a = FuseArgs {
             batch: 64,
             quiet: true,
             ..FuseArgs::new(input, robot.into(), output)
-        }
+        };
+        a.log.topic = topics.iter().map(|s| s.to_string()).collect();
+        a
     }
 
     #[test]

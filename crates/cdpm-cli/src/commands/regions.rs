@@ -13,6 +13,7 @@ use serde::Serialize;
 
 use crate::error::{CliError, UsageError, print_stdout};
 use crate::robot;
+use crate::svg::trim;
 
 /// Help text after the options.
 pub const AFTER_HELP: &str = "\
@@ -781,12 +782,6 @@ fn fig6_svg(args: &RegionsArgs, p: &PoseRegions) -> String {
     }
     s.push_str("</svg>\n");
     s
-}
-
-fn trim(v: f64) -> String {
-    let s = format!("{v:.3}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" { "0".into() } else { s.into() }
 }
 
 #[cfg(test)]
