@@ -84,110 +84,27 @@ fn plan(
     model: PoseModel,
     has_data: &dyn Fn(usize, usize) -> bool,
 ) -> Result<(Layout, Vec<FixedParameter>), CalibrationError> {
-    let planar = model.is_planar();
     let m = desc.cables.len();
-    let mut fixed = Vec::new();
-    let mut kinds: Vec<(ParameterKind, Option<usize>)> = Vec::new();
-    let mut index = vec![[None; 9]; m];
-    let mut add = |kind: ParameterKind, cable: usize, kinds: &mut Vec<_>| {
-        if let Some(slot) = kind.slot() {
-            index[cable][slot] = Some(kinds.len());
-        }
-        kinds.push((kind, Some(cable)));
+    let mut p = Planner {
+        kinds: Vec::new(),
+        index: vec![[None; 9]; m],
+        fixed: Vec::new(),
+        planar: model.is_planar(),
+        opts,
+        has_data,
     };
-    let mut fix = |name: String, reason: &str| {
-        fixed.push(FixedParameter {
-            name,
-            reason: reason.into(),
-        })
-    };
-    let dims: &[u8] = if planar { &[0, 1] } else { &[0, 1, 2] };
-    let rot_dims: &[u8] = if planar { &[2] } else { &[0, 1, 2] };
     for i in 0..m {
-        let sensors = desc.cable_sensors(i);
-        let offsets = [
-            (
-                ParameterKind::LengthOffset,
-                0,
-                opts.length_offsets,
-                "length_offset",
-            ),
-            (
-                ParameterKind::ThetaOffset,
-                1,
-                opts.angle_offsets && !planar,
-                "theta_offset",
-            ),
-            (
-                ParameterKind::PhiOffset,
-                2,
-                opts.angle_offsets,
-                "phi_offset",
-            ),
-        ];
-        for (kind, k, wanted, name) in offsets {
-            if !wanted {
-                continue;
-            }
-            if has_data(i, k) {
-                add(kind, i, &mut kinds);
-            } else if sensors.sigma(Measurement::ALL[k]).is_some() {
-                fix(
-                    format!("cable[{i}].{name}"),
-                    "no reading of this sensor in the log",
-                );
-            }
-        }
-        if opts.anchors {
-            for &a in dims {
-                if i == 0 {
-                    fix(
-                        format!("cable[0].anchor.{}", AXES[a as usize]),
-                        "gauge: a common translation of all anchors and poses changes no measurement; anchor 0 is the reference",
-                    );
-                } else {
-                    add(ParameterKind::Anchor(a), i, &mut kinds);
-                }
-            }
-        }
-        if opts.anchor_frames {
-            for &a in rot_dims {
-                let name = format!("cable[{i}].frame_rotation.{}", AXES[a as usize]);
-                if !(has_data(i, 1) || has_data(i, 2)) {
-                    fix(
-                        name,
-                        "this cable has no angle reading: its frame does not enter any measurement",
-                    );
-                } else if planar && opts.angle_offsets {
-                    fix(
-                        name,
-                        "planar robot: a frame rotation about z is exactly the phi offset, which is estimated",
-                    );
-                } else if i == 0 && opts.anchors {
-                    fix(
-                        name,
-                        "gauge: a common rotation of anchors, anchor frames and poses changes no measurement; frame 0 is the reference",
-                    );
-                } else {
-                    add(ParameterKind::FrameRotation(a), i, &mut kinds);
-                }
-            }
-        }
+        p.offsets(desc, i);
+        p.anchor(i);
+        p.frame(i);
     }
-    let mut scale = None;
-    if opts.length_scale {
-        if !(0..m).any(|i| has_data(i, 0)) {
-            fix("length_scale".into(), "no length reading in the log");
-        } else if opts.anchors {
-            fix(
-                "length_scale".into(),
-                "gauge: with free anchors a common scaling of the geometry is absorbed by the length scale",
-            );
-        } else {
-            scale = Some(kinds.len());
-            kinds.push((ParameterKind::LengthScale, None));
-        }
-    }
+    let scale = p.scale(m);
+    let Planner {
+        kinds,
+        index,
+        fixed,
+        ..
+    } = p;
     let layout = Layout {
         kinds,
         index,
@@ -205,6 +122,140 @@ fn plan(
         }));
     }
     Ok((layout, fixed))
+}
+
+/// [`plan`]'s state: the parameters chosen so far (with each cable's slots) and those fixed.
+struct Planner<'a> {
+    kinds: Vec<(ParameterKind, Option<usize>)>,
+    index: Vec<[Option<usize>; 9]>,
+    fixed: Vec<FixedParameter>,
+    planar: bool,
+    opts: &'a CalibrationOptions,
+    /// Whether cable `i` has readings of measurement `k` (0 length, 1 θ, 2 φ).
+    has_data: &'a dyn Fn(usize, usize) -> bool,
+}
+
+impl Planner<'_> {
+    fn add(&mut self, kind: ParameterKind, cable: usize) {
+        if let Some(slot) = kind.slot() {
+            self.index[cable][slot] = Some(self.kinds.len());
+        }
+        self.kinds.push((kind, Some(cable)));
+    }
+
+    fn fix(&mut self, name: String, reason: &str) {
+        self.fixed.push(FixedParameter {
+            name,
+            reason: reason.into(),
+        });
+    }
+
+    /// Cable `i`'s sensor offsets: estimated where the log has its readings.
+    fn offsets(&mut self, desc: &RobotDescription, i: usize) {
+        let sensors = desc.cable_sensors(i);
+        let opts = self.opts;
+        let offsets = [
+            (
+                ParameterKind::LengthOffset,
+                0,
+                opts.length_offsets,
+                "length_offset",
+            ),
+            (
+                ParameterKind::ThetaOffset,
+                1,
+                opts.angle_offsets && !self.planar,
+                "theta_offset",
+            ),
+            (
+                ParameterKind::PhiOffset,
+                2,
+                opts.angle_offsets,
+                "phi_offset",
+            ),
+        ];
+        for (kind, k, wanted, name) in offsets {
+            if !wanted {
+                continue;
+            }
+            if (self.has_data)(i, k) {
+                self.add(kind, i);
+            } else if sensors.sigma(Measurement::ALL[k]).is_some() {
+                self.fix(
+                    format!("cable[{i}].{name}"),
+                    "no reading of this sensor in the log",
+                );
+            }
+        }
+    }
+
+    /// Cable `i`'s anchor position; anchor 0 fixes the gauge.
+    fn anchor(&mut self, i: usize) {
+        if !self.opts.anchors {
+            return;
+        }
+        let dims: &[u8] = if self.planar { &[0, 1] } else { &[0, 1, 2] };
+        for &a in dims {
+            if i == 0 {
+                self.fix(
+                    format!("cable[0].anchor.{}", AXES[a as usize]),
+                    "gauge: a common translation of all anchors and poses changes no measurement; anchor 0 is the reference",
+                );
+            } else {
+                self.add(ParameterKind::Anchor(a), i);
+            }
+        }
+    }
+
+    /// Cable `i`'s anchor-frame rotation, where an angle reading sees it.
+    fn frame(&mut self, i: usize) {
+        let opts = self.opts;
+        if !opts.anchor_frames {
+            return;
+        }
+        let rot_dims: &[u8] = if self.planar { &[2] } else { &[0, 1, 2] };
+        for &a in rot_dims {
+            let name = format!("cable[{i}].frame_rotation.{}", AXES[a as usize]);
+            if !((self.has_data)(i, 1) || (self.has_data)(i, 2)) {
+                self.fix(
+                    name,
+                    "this cable has no angle reading: its frame does not enter any measurement",
+                );
+            } else if self.planar && opts.angle_offsets {
+                self.fix(
+                    name,
+                    "planar robot: a frame rotation about z is exactly the phi offset, which is estimated",
+                );
+            } else if i == 0 && opts.anchors {
+                self.fix(
+                    name,
+                    "gauge: a common rotation of anchors, anchor frames and poses changes no measurement; frame 0 is the reference",
+                );
+            } else {
+                self.add(ParameterKind::FrameRotation(a), i);
+            }
+        }
+    }
+
+    /// The common length scale (of `m` cables), unless free anchors absorb it; its index.
+    fn scale(&mut self, m: usize) -> Option<usize> {
+        if !self.opts.length_scale {
+            return None;
+        }
+        if !(0..m).any(|i| (self.has_data)(i, 0)) {
+            self.fix("length_scale".into(), "no length reading in the log");
+            None
+        } else if self.opts.anchors {
+            self.fix(
+                "length_scale".into(),
+                "gauge: with free anchors a common scaling of the geometry is absorbed by the length scale",
+            );
+            None
+        } else {
+            self.kinds.push((ParameterKind::LengthScale, None));
+            Some(self.kinds.len() - 1)
+        }
+    }
 }
 
 /// The robot file's geometry, offsets and scale: the calibration's start and its nominal
