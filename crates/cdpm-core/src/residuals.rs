@@ -6,7 +6,7 @@ use crate::error::{CoreError, Measurement, Result};
 use crate::kinematics::wrap_angle;
 use crate::model::Pose;
 use crate::robot::Robot;
-use crate::sensors::{Mask, Measurements, Method};
+use crate::sensors::{Mask, Measurements, Method, best_in_use, cable_rows};
 
 /// `w (z − h(x))` per cable and measurement (angles wrapped, conventions: Measurements),
 /// for the measurements in use: the robot has the sensor, the method uses it and the
@@ -26,33 +26,18 @@ pub struct Residuals<T, const M: usize> {
     pub mask: Mask<M>,
 }
 
+cable_rows!(Residuals[T], T);
+
 impl<T: RealField + Copy, const M: usize> Residuals<T, M> {
     /// The normalised residual of measurement `m` of cable `i`, if it is in use.
     pub fn get(&self, i: usize, m: Measurement) -> Option<T> {
-        if i >= M || !self.mask.get(i, m) {
-            return None;
-        }
-        Some(match m {
-            Measurement::Length => self.length[i],
-            Measurement::Theta => self.theta[i],
-            Measurement::Phi => self.phi[i],
-        })
+        self.mask.get(i, m).then(|| self.row(m)[i])
     }
 
     /// The cable measurement in use with the largest |normalised residual|: the cable and
     /// sensor that fits worst, and its signed residual (platform sensors not included).
     pub fn worst(&self) -> Option<(usize, Measurement, T)> {
-        let mut best: Option<(usize, Measurement, T)> = None;
-        for i in 0..M {
-            for m in Measurement::ALL {
-                if let Some(r) = self.get(i, m)
-                    && best.is_none_or(|(_, _, b)| r.abs() > b.abs())
-                {
-                    best = Some((i, m, r));
-                }
-            }
-        }
-        best
+        best_in_use(&self.mask, |m| *self.row(m), |r: T, b: T| r.abs() > b.abs())
     }
 
     /// `Σ r²`: the cost of eq. (19) at the pose.
@@ -113,12 +98,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 } else {
                     wrap_angle(r)
                 };
-                let slot = match m {
-                    Measurement::Length => &mut out.length[i],
-                    Measurement::Theta => &mut out.theta[i],
-                    Measurement::Phi => &mut out.phi[i],
-                };
-                *slot = w * r;
+                out.row_mut(m)[i] = w * r;
                 out.mask.set_unchecked(i, m, true);
             }
         }

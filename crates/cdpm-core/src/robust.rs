@@ -17,7 +17,7 @@ use crate::model::Pose;
 use crate::platform::PlatformSample;
 use crate::residuals::Residuals;
 use crate::robot::Robot;
-use crate::sensors::{Mask, Measurements, Method};
+use crate::sensors::{Mask, Measurements, Method, best_in_use, cable_rows};
 use crate::solver::{SolveReport, SolverOptions, Termination};
 
 /// The IRLS weight `ψ(e)/e` of each measurement in use at a pose, in (0, 1], laid out as
@@ -39,6 +39,8 @@ pub struct Weights<T, const M: usize> {
     pub flagged: Mask<M>,
 }
 
+cable_rows!(Weights[T], T);
+
 impl<T: RealField + Copy, const M: usize> Weights<T, M> {
     /// The weights `loss` gives the normalised residuals `r`.
     pub fn of(loss: &Loss<T>, r: &Residuals<T, M>) -> Self {
@@ -52,19 +54,15 @@ impl<T: RealField + Copy, const M: usize> Weights<T, M> {
             mask: r.mask,
             flagged: Mask::NONE,
         };
-        for i in 0..M {
-            out.flagged.length[i] = r.mask.length[i] && loss.flags(out.length[i]);
-            out.flagged.theta[i] = r.mask.theta[i] && loss.flags(out.theta[i]);
-            out.flagged.phi[i] = r.mask.phi[i] && loss.flags(out.phi[i]);
-            // Weights not in use are those of a zero residual: 1.
-            if !r.mask.length[i] {
-                out.length[i] = T::one();
-            }
-            if !r.mask.theta[i] {
-                out.theta[i] = T::one();
-            }
-            if !r.mask.phi[i] {
-                out.phi[i] = T::one();
+        for m in Measurement::ALL {
+            for i in 0..M {
+                let used = r.mask.get(i, m);
+                let flagged = used && loss.flags(out.row(m)[i]);
+                out.flagged.set_unchecked(i, m, flagged);
+                // Weights not in use are those of a zero residual: 1.
+                if !used {
+                    out.row_mut(m)[i] = T::one();
+                }
             }
         }
         out.flagged.attitude = r.mask.attitude && out.attitude.iter().any(|&w| loss.flags(w));
@@ -74,29 +72,12 @@ impl<T: RealField + Copy, const M: usize> Weights<T, M> {
 
     /// The weight of measurement `m` of cable `i`, if it is in use.
     pub fn get(&self, i: usize, m: Measurement) -> Option<T> {
-        if i >= M || !self.mask.get(i, m) {
-            return None;
-        }
-        Some(match m {
-            Measurement::Length => self.length[i],
-            Measurement::Theta => self.theta[i],
-            Measurement::Phi => self.phi[i],
-        })
+        self.mask.get(i, m).then(|| self.row(m)[i])
     }
 
     /// The cable measurement in use with the lowest weight, and that weight.
     pub fn lowest(&self) -> Option<(usize, Measurement, T)> {
-        let mut best: Option<(usize, Measurement, T)> = None;
-        for i in 0..M {
-            for m in Measurement::ALL {
-                if let Some(w) = self.get(i, m)
-                    && best.is_none_or(|(_, _, b)| w < b)
-                {
-                    best = Some((i, m, w));
-                }
-            }
-        }
-        best
+        best_in_use(&self.mask, |m| *self.row(m), |w: T, b: T| w < b)
     }
 
     /// Number of flagged measurements (cable measurements and platform sensors).

@@ -5,6 +5,56 @@ use nalgebra::RealField;
 
 use crate::error::{CoreError, Measurement, Result};
 
+/// `row` and `row_mut` of a per-cable layout `$ty` (its type parameter, if any, in brackets) (fields `length`, `theta`, `phi`, each `[X; M]`):
+/// the one place where a [`Measurement`] picks its array, for the mask, the measurements,
+/// the residuals and the weights.
+macro_rules! cable_rows {
+    ($ty:ident [$($t:ident)?], $x:ty) => {
+        impl<$($t,)? const M: usize> $ty<$($t,)? M> {
+            #[inline]
+            pub(crate) fn row(&self, m: Measurement) -> &[$x; M] {
+                match m {
+                    Measurement::Length => &self.length,
+                    Measurement::Theta => &self.theta,
+                    Measurement::Phi => &self.phi,
+                }
+            }
+
+            #[inline]
+            pub(crate) fn row_mut(&mut self, m: Measurement) -> &mut [$x; M] {
+                match m {
+                    Measurement::Length => &mut self.length,
+                    Measurement::Theta => &mut self.theta,
+                    Measurement::Phi => &mut self.phi,
+                }
+            }
+        }
+    };
+}
+pub(crate) use cable_rows;
+
+cable_rows!(Mask [], bool);
+cable_rows!(Measurements[T], T);
+
+/// The cable measurements of `values` in use by `mask`, cable by cable, whose value `better`
+/// prefers to every one before it (ties: the first).
+pub(crate) fn best_in_use<T: Copy, const M: usize>(
+    mask: &Mask<M>,
+    values: impl Fn(Measurement) -> [T; M],
+    better: impl Fn(T, T) -> bool,
+) -> Option<(usize, Measurement, T)> {
+    let rows = Measurement::ALL.map(&values);
+    let mut best: Option<(usize, Measurement, T)> = None;
+    for i in 0..M {
+        for (m, row) in Measurement::ALL.into_iter().zip(&rows) {
+            if mask.get(i, m) && best.is_none_or(|(_, _, b)| better(row[i], b)) {
+                best = Some((i, m, row[i]));
+            }
+        }
+    }
+    best
+}
+
 fn check_cable<const M: usize>(cable: usize) -> Result<()> {
     if cable < M {
         Ok(())
@@ -102,14 +152,7 @@ impl<const M: usize> Mask<M> {
 
     /// Whether measurement `m` of cable `i` is present (`false` for a cable `i ≥ M`).
     pub fn get(&self, i: usize, m: Measurement) -> bool {
-        if i >= M {
-            return false;
-        }
-        match m {
-            Measurement::Length => self.length[i],
-            Measurement::Theta => self.theta[i],
-            Measurement::Phi => self.phi[i],
-        }
+        i < M && self.row(m)[i]
     }
 
     /// Mark measurement `m` of cable `i` present or missing; an error for a cable `i ≥ M`.
@@ -120,11 +163,7 @@ impl<const M: usize> Mask<M> {
     }
 
     pub(crate) fn set_unchecked(&mut self, i: usize, m: Measurement, present: bool) {
-        match m {
-            Measurement::Length => self.length[i] = present,
-            Measurement::Theta => self.theta[i] = present,
-            Measurement::Phi => self.phi[i] = present,
-        }
+        self.row_mut(m)[i] = present;
     }
 
     /// Mark every measurement of cable `i` present or missing (a slack or broken cable);
@@ -177,11 +216,7 @@ impl<T: RealField + Copy, const M: usize> Measurements<T, M> {
     }
 
     pub(crate) fn value_unchecked(&self, i: usize, m: Measurement) -> T {
-        match m {
-            Measurement::Length => self.length[i],
-            Measurement::Theta => self.theta[i],
-            Measurement::Phi => self.phi[i],
-        }
+        self.row(m)[i]
     }
 
     /// Set measurement `m` of cable `i` and mark it present; an error for a cable `i ≥ M`.
@@ -192,11 +227,7 @@ impl<T: RealField + Copy, const M: usize> Measurements<T, M> {
     }
 
     pub(crate) fn set_unchecked(&mut self, i: usize, m: Measurement, value: T) {
-        match m {
-            Measurement::Length => self.length[i] = value,
-            Measurement::Theta => self.theta[i] = value,
-            Measurement::Phi => self.phi[i] = value,
-        }
+        self.row_mut(m)[i] = value;
         self.mask.set_unchecked(i, m, true);
     }
 
