@@ -22,43 +22,10 @@ use crate::normal::{Normal, Sample};
 use crate::robot::Robot;
 use crate::sensors::{Measurements, Method};
 
+mod newton;
 mod step;
+use newton::{Hessians, Newton};
 use step::{Damping, Factors, contracted, predicted_cost};
-
-/// Newton steps are taken from poses whose predicted cost is at most this many times the
-/// number of measurements (the noise level: the cost of the true pose is about one per
-/// measurement). Farther out the residuals come mostly from the pose error rather than the
-/// noise and Gauss–Newton's step is the better one; the second derivatives would only cost
-/// time.
-const NEWTON_COST: f64 = 4.0;
-
-/// Newton steps only where a step is predicted to lower the cost by at most
-/// `1/NEWTON_DROP` of it: the residuals are then mostly noise, which is what slows
-/// Gauss–Newton.
-const NEWTON_DROP: f64 = 4.0;
-
-/// Newton steps start once two successive Gauss–Newton steps contract by less than this:
-/// a faster contraction reaches the tolerance in about as few evaluations as Newton's
-/// (each of which costs about a third more).
-const NEWTON_THETA: f64 = 0.03;
-
-/// Successive failed Newton steps (contracting no better than the Gauss–Newton steps
-/// before them, or raising the cost) after which a run goes back to Gauss–Newton. One is
-/// too few: the first Newton step from a pose where Gauss–Newton was slow may still be
-/// outside Newton's quadratic region.
-const NEWTON_STRIKES: u32 = 2;
-
-/// Gauss–Newton contracting by more than this ratio per step where Newton steps start
-/// cannot reach the tolerance within the iteration limit: Newton steps then stay on however
-/// they fare (angles-only CoGiRo solves at the noise level, where the pose is fixed to
-/// about 10 cm, contract by about this much).
-const NEWTON_CRAWL: f64 = 0.5;
-
-/// A Newton step within this many step tolerances of convergence is not judged by its
-/// contraction: there the steps are rounding-sized and their ratios erratic (angles-only
-/// CoGiRo solves at the noise level lost their Newton steps to such ratios and ran into
-/// the iteration limit).
-const NEWTON_ROUNDING: f64 = 1e3;
 
 /// A solve that turns the platform by more than this (radians, 2°) from its start has come
 /// from far: its minimum is checked against the cable-line start or the turned starts
@@ -383,18 +350,12 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         // Gauss–Newton has shown that it is slow (`NEWTON_THETA`), and from a warm start
         // several σ away Gauss–Newton's step is the better one (measured on CoGiRo).
         // `cur` is the current pose's, `next` the candidate's; an accepted step swaps the
-        // references, not the values. The Newton matrices are made (zeroed) only once a
-        // Newton step is taken, which most solves never do; `newton_store[hn]` is the
-        // current pose's (valid when `cur_newton`), the other one the candidate's.
+        // references, not the values.
         let (mut normal_a, mut normal_b) = (Normal::zeros(), Normal::zeros());
         let (mut cur, mut next) = (&mut normal_a, &mut normal_b);
         self.normal(sample, &pose, cur, None)?;
-        let mut newton_store: Option<[SMatrix<T, N, N>; 2]> = None;
-        let mut hn = 0;
-        let mut cur_newton = false;
+        let mut hessians = Hessians::new();
         let mut factors = Factors::new();
-        let newton_near = convert::<f64, T>(NEWTON_COST * sample.used as f64);
-        let newton_theta = convert::<f64, T>(NEWTON_THETA);
         let model = self.model();
         let mut damping = Damping::none();
         let mut iterations = 0;
@@ -402,36 +363,18 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
         let mut last_step: Option<T> = None;
         // Whether the steps from the current pose use the Newton matrix.
         let mut newton_base = false;
-        let mut newton_mode = false;
-        // The Newton safeguard: Newton steps must contract at least as well as the
-        // Gauss–Newton steps that called for them (`gn_theta`, their ratio at the switch,
-        // or by half) and must lower the cost undamped; a rejected one is retried as an
-        // undamped Gauss–Newton step. `NEWTON_STRIKES` successive failures turn Newton
-        // steps off for the rest of this run, so the switch costs at most a couple of
-        // iterations over plain Gauss–Newton (`tests/newton_stall.rs`).
-        let mut newton_off = false;
-        let mut gn_theta = T::one();
-        // Whether Gauss–Newton contracted so slowly at the switch that it could not finish
-        // on its own: then failed Newton steps are only retried, never turned off.
-        let mut gn_crawls = false;
-        let mut rearmed = false;
-        let crawl = convert::<f64, T>(NEWTON_CRAWL);
-        let mut strikes = 0;
-        // Whether the last accepted step was an undamped Newton step.
-        let mut last_newton = false;
+        // Pulley cables and platform sensors have no second derivatives here: Gauss–Newton
+        // throughout.
+        let mut switch = Newton::new(
+            sample.used,
+            options.newton && !self.has_pulleys() && sample.platform.rows() == 0,
+        );
         let termination = loop {
-            if !cur.cost.is_finite() {
-                break Termination::Diverged;
-            }
-            if cur.cost <= floor {
-                // Residuals at rounding level: nothing left to fit.
-                break Termination::CostTolerance;
-            }
-            if iterations == options.max_iterations {
-                break Termination::MaxIterations;
+            if let Some(end) = stop_before_step(cur.cost, floor, iterations, options) {
+                break end;
             }
             iterations += 1;
-            let newton = newton_store.as_ref().filter(|_| cur_newton).map(|m| &m[hn]);
+            let newton = hessians.current();
             let Some(chol) = factors.step_factor(cur, newton, &mut newton_base, damping) else {
                 if damping.is_none() && iterations == 1 {
                     // Singular at the start: the measurements in use cannot fix the pose.
@@ -461,48 +404,15 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 break Termination::StepTolerance;
             }
             let candidate = pose.retract_model_unchecked(model, &delta);
-            // Newton terms once Gauss–Newton has shown a slow contraction, and only where
-            // the residuals left are noise: the step removes little of the cost (were the
-            // cost mostly the pose's error, Gauss–Newton would converge fast on its own)
-            // and what remains is at the noise level.
-            // Pulley cables and platform sensors have no second derivatives here:
-            // Gauss–Newton throughout.
-            if last_newton {
-                // Steps near the tolerance contract erratically (rounding): only a slow
-                // step well above it is a failure.
-                let slow = step > convert::<f64, T>(NEWTON_ROUNDING) * tolerance
-                    && last_step.is_some_and(|prev| step > gn_theta * prev);
-                strikes = if slow { strikes + 1 } else { 0 };
-                newton_off |= strikes >= NEWTON_STRIKES && !gn_crawls;
-                newton_mode &= !newton_off;
-            }
-            // Gauss–Newton crawling after Newton steps were turned off: they get one more
-            // chance (the pose may have left the region where they failed).
-            if newton_off && !rearmed && last_step.is_some_and(|prev| step > crawl * prev) {
-                (newton_off, rearmed, strikes) = (false, true, 0);
-            }
-            if !newton_mode
-                && !newton_off
-                && options.newton
-                && !self.has_pulleys()
-                && sample.platform.rows() == 0
-                && let Some(prev) = last_step.filter(|&prev| step > newton_theta * prev)
-            {
-                newton_mode = true;
-                gn_theta = (step / prev).max(convert(0.5));
-                gn_crawls = step > crawl * prev;
-            }
-            let drop = delta.dot(&cur.g);
-            let second = newton_mode
-                && drop * convert::<f64, T>(NEWTON_DROP) <= cur.cost
-                && cur.cost - drop <= newton_near;
+            switch.after_step(step, tolerance, last_step);
+            let second = switch.second_order(delta.dot(&cur.g), cur.cost);
             // A step onto a degenerate pose (a cable through its anchor) is a failed step.
             let evaluated = self
                 .normal(
                     sample,
                     &candidate,
                     next,
-                    second.then(|| &mut newton_store.get_or_insert([SMatrix::zeros(); 2])[1 - hn]),
+                    second.then(|| hessians.candidate()),
                 )
                 .is_ok()
                 && next.cost.is_finite();
@@ -511,13 +421,10 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                     let decrease = cur.cost - next_cost;
                     pose = candidate;
                     core::mem::swap(&mut cur, &mut next);
-                    cur_newton = second;
-                    if second {
-                        hn = 1 - hn;
-                    }
+                    hessians.accept(second);
                     factors.pose_changed();
                     last_step = damping.is_none().then_some(step);
-                    last_newton = newton_base && damping.is_none();
+                    switch.accepted(newton_base && damping.is_none());
                     let lightly_damped = damping.is_light();
                     damping.lower();
                     if small_step && lightly_damped {
@@ -537,10 +444,8 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                     // A Newton step that raises the cost: retried as an undamped
                     // Gauss–Newton step from this pose (damping Newton's matrix costs
                     // several evaluations where Gauss–Newton's step is good).
-                    strikes += 1;
-                    newton_off |= strikes >= NEWTON_STRIKES && !gn_crawls;
-                    newton_mode &= !newton_off;
-                    cur_newton = false;
+                    switch.failed();
+                    hessians.forget_current();
                 }
                 _ => {
                     if !damping.raise() {
@@ -582,5 +487,25 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
             covariance,
         };
         (pose, report)
+    }
+}
+
+/// Why a solve ends before its next step, if it does: a cost that is not finite, residuals
+/// at rounding level (nothing left to fit), or the iteration limit.
+#[inline]
+fn stop_before_step<T: RealField + Copy>(
+    cost: T,
+    floor: T,
+    iterations: usize,
+    options: &SolverOptions<T>,
+) -> Option<Termination> {
+    if !cost.is_finite() {
+        Some(Termination::Diverged)
+    } else if cost <= floor {
+        Some(Termination::CostTolerance)
+    } else if iterations == options.max_iterations {
+        Some(Termination::MaxIterations)
+    } else {
+        None
     }
 }
