@@ -13,6 +13,7 @@ use pyo3::types::{PyDict, PyList};
 use crate::arrays::{batch_shape, fmt_shape, read, require_finite, to_numpy, to_numpy_of};
 use crate::describe::parse_method;
 use crate::errors::Error;
+use crate::reference::{ParameterEntry, parameter_list};
 use crate::robot::Robot;
 
 /// A bound argument: `b ≥ 0` (symmetric, ±b) or `(lo, hi)` with `lo ≤ hi`.
@@ -86,6 +87,17 @@ fn vector(obj: &Bound<'_, PyAny>, name: &str, lens: &[usize], what: &str) -> PyR
     Ok(a.data)
 }
 
+/// The keywords of `tensions` and `is_feasible` after the pose, as given.
+#[derive(Clone, Copy)]
+pub(crate) struct StaticsArgs<'a, 'py> {
+    pub mass: f64,
+    pub t_min: Option<&'a Bound<'py, PyAny>>,
+    pub t_max: Option<&'a Bound<'py, PyAny>>,
+    pub com: Option<&'a Bound<'py, PyAny>>,
+    pub external: Option<&'a Bound<'py, PyAny>>,
+    pub gravity: f64,
+}
+
 impl Robot {
     /// One pose, shape `(dof,)`, finite.
     pub(crate) fn one_pose(&self, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
@@ -128,28 +140,19 @@ impl Robot {
         to_numpy(py, v.into_iter().flatten().collect(), &[k, 2])
     }
 
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn statics_params(
-        &self,
-        mass: f64,
-        t_min: Option<&Bound<'_, PyAny>>,
-        t_max: Option<&Bound<'_, PyAny>>,
-        com: Option<&Bound<'_, PyAny>>,
-        external: Option<&Bound<'_, PyAny>>,
-        gravity: f64,
-    ) -> PyResult<StaticsParams> {
-        let (lo, cable_lo) = TensionLimit::read(t_min, "t_min", 0.0)?.split(0.0);
+    fn statics_params(&self, args: StaticsArgs<'_, '_>) -> PyResult<StaticsParams> {
+        let (lo, cable_lo) = TensionLimit::read(args.t_min, "t_min", 0.0)?.split(0.0);
         let (hi, cable_hi) =
-            TensionLimit::read(t_max, "t_max", f64::INFINITY)?.split(f64::INFINITY);
-        let mut p = StaticsParams::new(mass, lo, hi);
+            TensionLimit::read(args.t_max, "t_max", f64::INFINITY)?.split(f64::INFINITY);
+        let mut p = StaticsParams::new(args.mass, lo, hi);
         p.cable_t_min = cable_lo;
         p.cable_t_max = cable_hi;
-        p.gravity = gravity;
-        if let Some(c) = com {
+        p.gravity = args.gravity;
+        if let Some(c) = args.com {
             let v = vector(c, "com", &[2, 3], "centre of mass in the platform frame")?;
             p.com = Vector3::new(v[0], v[1], v.get(2).copied().unwrap_or(0.0));
         }
-        if let Some(e) = external {
+        if let Some(e) = args.external {
             let model = self.inner.model();
             let n = model.dof();
             let lens: Vec<usize> = if n == 6 { vec![6] } else { vec![n, 6] };
@@ -172,8 +175,9 @@ impl Robot {
         &self,
         py: Python<'py>,
         pose: &Bound<'py, PyAny>,
-        params: StaticsParams,
+        args: StaticsArgs<'_, 'py>,
     ) -> PyResult<Bound<'py, PyAny>> {
+        let params = self.statics_params(args)?;
         let x = self.one_pose(pose)?;
         let t = py
             .detach(|| self.inner.tensions(&x, &params))
@@ -186,8 +190,9 @@ impl Robot {
         &self,
         py: Python<'_>,
         pose: &Bound<'_, PyAny>,
-        params: StaticsParams,
+        args: StaticsArgs<'_, '_>,
     ) -> PyResult<bool> {
+        let params = self.statics_params(args)?;
         let x = self.one_pose(pose)?;
         Ok(py
             .detach(|| self.inner.is_feasible(&x, &params))
@@ -330,28 +335,22 @@ pub fn workspace_map<'py>(
 
 fn report_dict<'py>(py: Python<'py>, c: &Calibration, dof: usize) -> PyResult<Bound<'py, PyDict>> {
     let r = &c.report;
-    let d = PyDict::new(py);
-    d.set_item("converged", r.converged)?;
-    d.set_item("iterations", r.iterations)?;
-    d.set_item("initial_cost", r.initial_cost)?;
-    d.set_item("final_cost", r.final_cost)?;
+    let costs = [r.initial_cost, r.final_cost];
+    let d = crate::reference::report_start(py, r.converged, r.iterations, costs)?;
     let h = r.cost_history.clone();
     let hl = h.len();
     d.set_item("cost_history", to_numpy(py, h, &[hl])?)?;
     d.set_item("residual_sigma", r.residual_sigma)?;
-    let params = PyList::empty(py);
-    for p in &r.parameters {
-        let e = PyDict::new(py);
-        e.set_item("name", &p.name)?;
-        e.set_item("kind", format!("{:?}", p.kind))?;
-        e.set_item("cable", p.cable)?;
-        e.set_item("nominal", p.nominal)?;
-        e.set_item("estimate", p.estimate)?;
-        e.set_item("std_dev", p.std_dev)?;
-        e.set_item("observable", p.observable)?;
-        params.append(e)?;
-    }
-    d.set_item("parameters", params)?;
+    let params = r.parameters.iter().map(|p| ParameterEntry {
+        name: &p.name,
+        kind: format!("{:?}", p.kind),
+        cable: p.cable,
+        nominal: p.nominal,
+        estimate: p.estimate,
+        std_dev: p.std_dev,
+        observable: p.observable,
+    });
+    d.set_item("parameters", parameter_list(py, params)?)?;
     let fixed = PyList::empty(py);
     for f in &r.fixed {
         let e = PyDict::new(py);
@@ -360,14 +359,7 @@ fn report_dict<'py>(py: Python<'py>, c: &Calibration, dof: usize) -> PyResult<Bo
         fixed.append(e)?;
     }
     d.set_item("fixed", fixed)?;
-    crate::reference::set_observability(
-        py,
-        &d,
-        &r.unobservable,
-        &r.singular_values,
-        r.condition_number,
-        r.rank,
-    )?;
+    crate::reference::set_observability_of!(py, &d, r)?;
     d.set_item("residuals", r.residuals)?;
     d.set_item("samples_used", r.samples_used)?;
     d.set_item("samples_dropped", r.samples_dropped)?;

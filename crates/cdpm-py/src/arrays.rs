@@ -183,9 +183,7 @@ pub fn to_numpy<'py>(
     data: Vec<f64>,
     shape: &[usize],
 ) -> PyResult<Bound<'py, PyAny>> {
-    Ok(PyArray1::from_vec(py, data)
-        .reshape(shape.to_vec())?
-        .into_any())
+    to_numpy_of(py, data, shape)
 }
 
 /// Same, for any numpy element type.

@@ -97,6 +97,17 @@ fn pulley_radii(obj: Option<&Bound<'_, PyAny>>, m: usize) -> PyResult<Option<Vec
     Ok(Some(r))
 }
 
+/// The arguments of `Robot.planar_point`, `Robot.planar` and `Robot.spatial`, as given.
+pub(crate) struct RobotParts<'a, 'py> {
+    pub anchors: &'a Bound<'py, PyAny>,
+    pub attachments: Option<&'a Bound<'py, PyAny>>,
+    pub anchor_frames: Option<&'a Bound<'py, PyAny>>,
+    pub sigma_length: f64,
+    pub sigma_angle: f64,
+    pub name: Option<String>,
+    pub pulley_radius: Option<&'a Bound<'py, PyAny>>,
+}
+
 impl Robot {
     /// The robot of `desc`; what the load-time check found degenerate for some estimators
     /// is raised as a `UserWarning` (an error under `warnings.simplefilter("error")`).
@@ -115,35 +126,27 @@ impl Robot {
         Ok(Robot { inner })
     }
 
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn from_parts(
-        model: ModelName,
-        anchors: &Bound<'_, PyAny>,
-        attachments: Option<&Bound<'_, PyAny>>,
-        anchor_frames: Option<&Bound<'_, PyAny>>,
-        sigma_length: f64,
-        sigma_angle: f64,
-        name: Option<String>,
-        pulley_radius: Option<&Bound<'_, PyAny>>,
-    ) -> PyResult<Self> {
+    pub(crate) fn from_parts(model: ModelName, parts: RobotParts<'_, '_>) -> PyResult<Self> {
         let dim = if PoseModel::from(model).is_planar() {
             2
         } else {
             3
         };
-        let a = points(anchors, "anchors", dim, None)?;
+        let a = points(parts.anchors, "anchors", dim, None)?;
         let m = a.len();
-        let r = attachments
+        let r = parts
+            .attachments
             .map(|o| points(o, "attachments", dim, Some(m)))
             .transpose()?;
-        let f = frames(anchor_frames, m)?;
+        let f = frames(parts.anchor_frames, m)?;
+        let (sigma_length, sigma_angle) = (parts.sigma_length, parts.sigma_angle);
         for (n, v) in [("sigma_length", sigma_length), ("sigma_angle", sigma_angle)] {
             require_positive(v, n)?;
         }
         let mut desc = RobotDescription::from_arrays(model, a, r, f, sigma_length, sigma_angle)
             .map_err(Error::from)?;
-        desc.name = name;
-        if let Some(r) = pulley_radii(pulley_radius, m)? {
+        desc.name = parts.name;
+        if let Some(r) = pulley_radii(parts.pulley_radius, m)? {
             for (c, r) in desc.cables.iter_mut().zip(r) {
                 c.pulley_radius = Some(r);
             }

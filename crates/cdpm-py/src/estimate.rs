@@ -177,6 +177,32 @@ pub(crate) struct PlatformArgs<'a, 'py> {
     pub sigma_tilt: Option<&'a Bound<'py, PyAny>>,
 }
 
+/// The keywords `estimate`, `filter` and `smooth` share, as given: the measurement arrays,
+/// the start, the estimator, σ overrides and what to do with samples that cannot be solved.
+#[derive(Clone, Copy)]
+pub(crate) struct EstimatorArgs<'a, 'py> {
+    pub lengths: Option<&'a Bound<'py, PyAny>>,
+    pub angles: Option<&'a Bound<'py, PyAny>>,
+    pub x0: Option<&'a Bound<'py, PyAny>>,
+    pub method: &'a str,
+    pub sigma_length: Option<f64>,
+    pub sigma_angle: Option<f64>,
+    pub on_error: &'a str,
+    pub platform: PlatformArgs<'a, 'py>,
+}
+
+/// The solver keywords of `estimate`.
+#[derive(Clone, Copy)]
+pub(crate) struct SolveArgs<'a> {
+    pub max_iter: usize,
+    pub tol: Option<f64>,
+    pub cost_tol: Option<f64>,
+    pub newton: bool,
+    pub warm_start: bool,
+    pub loss: &'a str,
+    pub loss_scale: Option<f64>,
+}
+
 /// A σ argument: one value or `k` (`[rad]`), each finite and > 0.
 fn sigmas(obj: Option<&Bound<'_, PyAny>>, name: &str, k: usize) -> PyResult<Option<Vec<f64>>> {
     let Some(obj) = obj.filter(|o| !o.is_none()) else {
@@ -210,16 +236,13 @@ pub(crate) struct MeasurementArgs<'a> {
 impl Robot {
     pub(crate) fn measurement_args(
         &self,
-        lengths: Option<&Bound<'_, PyAny>>,
-        angles: Option<&Bound<'_, PyAny>>,
-        method: &str,
-        sigma_length: Option<f64>,
-        sigma_angle: Option<f64>,
-        platform: PlatformArgs<'_, '_>,
+        args: &EstimatorArgs<'_, '_>,
     ) -> PyResult<MeasurementArgs<'_>> {
-        let method = parse_method(method)?;
-        let lengths = lengths.filter(|o| !o.is_none());
-        let angles = angles.filter(|o| !o.is_none());
+        let method = parse_method(args.method)?;
+        let (sigma_length, sigma_angle, platform) =
+            (args.sigma_length, args.sigma_angle, args.platform);
+        let lengths = args.lengths.filter(|o| !o.is_none());
+        let angles = args.angles.filter(|o| !o.is_none());
         match method {
             Method::Lengths if lengths.is_none() => {
                 return Err(Error::value("lengths: method='lengths' needs lengths").into());
@@ -448,48 +471,33 @@ fn sample_context(names: &str, k: usize, single: bool) -> String {
 }
 
 /// The bodies of `Robot.estimate` and `Robot.closed_form` (their signatures are in
-/// `robot.rs`, pyo3 allowing one `#[pymethods]` block per class).
+/// `robot_methods.rs`, pyo3 allowing one `#[pymethods]` block per class).
 impl Robot {
-    #[allow(clippy::too_many_arguments)]
     pub(crate) fn estimate_impl(
         &self,
         py: Python<'_>,
-        lengths: Option<&Bound<'_, PyAny>>,
-        angles: Option<&Bound<'_, PyAny>>,
-        x0: Option<&Bound<'_, PyAny>>,
-        method: &str,
-        sigma_length: Option<f64>,
-        sigma_angle: Option<f64>,
-        max_iter: usize,
-        tol: Option<f64>,
-        cost_tol: Option<f64>,
-        newton: bool,
-        warm_start: bool,
-        on_error: &str,
-        platform: PlatformArgs<'_, '_>,
-        loss: (&str, Option<f64>),
+        given: EstimatorArgs<'_, '_>,
+        solve: SolveArgs<'_>,
     ) -> PyResult<Estimate> {
-        let raise = raises(on_error)?;
-        let args =
-            self.measurement_args(lengths, angles, method, sigma_length, sigma_angle, platform)?;
+        let raise = raises(given.on_error)?;
+        let args = self.measurement_args(&given)?;
         let (method_name, s) = (args.method, &args.samples);
         // No x0: no prior pose (a cold solve), not the default start.
-        let x0 = match x0 {
-            Some(_) => self.start(x0, s.n)?,
+        let x0 = match given.x0 {
+            Some(_) => self.start(given.x0, s.n)?,
             None => Vec::new(),
         };
         let defaults = SolverOptions::<f64>::default();
         let mut options = defaults;
-        if max_iter == 0 {
+        if solve.max_iter == 0 {
             return Err(Error::value("max_iter: must be at least 1").into());
         }
-        options.max_iterations = max_iter;
-        options.newton = newton;
-        let (loss_name, loss_scale) = loss;
-        options.loss = loss_of(loss_name, loss_scale)?;
+        options.max_iterations = solve.max_iter;
+        options.newton = solve.newton;
+        options.loss = loss_of(solve.loss, solve.loss_scale)?;
         for (name, v, slot) in [
-            ("tol", tol, &mut options.step_tolerance),
-            ("cost_tol", cost_tol, &mut options.cost_tolerance),
+            ("tol", solve.tol, &mut options.step_tolerance),
+            ("cost_tol", solve.cost_tol, &mut options.cost_tolerance),
         ] {
             if let Some(v) = v {
                 require_positive(v, name)?;
@@ -505,7 +513,7 @@ impl Robot {
             attitude: s.attitude.as_deref(),
             tilt: s.tilt.as_deref(),
             x0: &x0,
-            warm_start,
+            warm_start: solve.warm_start,
             method: method_name,
             options,
         };
@@ -556,9 +564,8 @@ impl Robot {
         lengths: Option<&Bound<'py, PyAny>>,
         angles: Option<&Bound<'py, PyAny>>,
         prior: Option<&Bound<'py, PyAny>>,
-        on_error: &str,
+        raise: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let raise = raises(on_error)?;
         if self.inner.model() != PoseModel::PlanarPoint {
             return Err(Error::value(format!(
                 "robot: closed forms exist for planar_point robots, not {}",

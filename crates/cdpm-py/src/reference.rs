@@ -160,36 +160,25 @@ fn kind(slot: Slot) -> (&'static str, Option<usize>) {
 
 fn report_dict<'py>(py: Python<'py>, c: &ReferenceCalibration) -> PyResult<Bound<'py, PyDict>> {
     let r = &c.report;
-    let d = PyDict::new(py);
-    d.set_item("converged", r.converged)?;
-    d.set_item("iterations", r.iterations)?;
-    d.set_item("initial_cost", r.initial_cost)?;
-    d.set_item("final_cost", r.final_cost)?;
+    let costs = [r.initial_cost, r.final_cost];
+    let d = report_start(py, r.converged, r.iterations, costs)?;
     d.set_item("residual_sigma", r.residual_sigma)?;
-    let params = PyList::empty(py);
-    for p in &r.parameters {
-        let e = PyDict::new(py);
+    let params = r.parameters.iter().map(|p| {
         let (k, cable) = kind(p.slot);
-        e.set_item("name", &p.name)?;
-        e.set_item("kind", k)?;
-        e.set_item("cable", cable)?;
-        e.set_item("nominal", p.initial)?;
-        e.set_item("estimate", p.estimate)?;
-        e.set_item("std_dev", p.std_dev)?;
-        e.set_item("observable", p.std_dev.is_finite())?;
-        params.append(e)?;
-    }
-    d.set_item("parameters", params)?;
+        ParameterEntry {
+            name: &p.name,
+            kind: k.to_string(),
+            cable,
+            nominal: p.initial,
+            estimate: p.estimate,
+            std_dev: p.std_dev,
+            observable: p.std_dev.is_finite(),
+        }
+    });
+    d.set_item("parameters", parameter_list(py, params)?)?;
     let n = r.parameters.len();
     d.set_item("covariance", to_numpy(py, r.covariance.clone(), &[n, n])?)?;
-    set_observability(
-        py,
-        &d,
-        &r.unobservable,
-        &r.singular_values,
-        r.condition_number,
-        r.rank,
-    )?;
+    set_observability_of!(py, &d, r)?;
     d.set_item("fit", rms_dict(py, &r.fit)?)?;
     d.set_item("held_out", rms_dict(py, &r.held_out)?)?;
     d.set_item("samples_outside_reference", r.samples_outside_reference)?;
@@ -208,6 +197,68 @@ fn report_dict<'py>(py: Python<'py>, c: &ReferenceCalibration) -> PyResult<Bound
     d.set_item("clock_offset", r.clock_offset)?;
     Ok(d)
 }
+
+/// A calibration report's dict, begun with what every calibration reports (self-calibration
+/// and reference alike): convergence, iterations, initial and final cost.
+pub(crate) fn report_start<'py>(
+    py: Python<'py>,
+    converged: bool,
+    iterations: usize,
+    [initial_cost, final_cost]: [f64; 2],
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("converged", converged)?;
+    d.set_item("iterations", iterations)?;
+    d.set_item("initial_cost", initial_cost)?;
+    d.set_item("final_cost", final_cost)?;
+    Ok(d)
+}
+
+/// One entry of a calibration report's `parameters` list.
+pub(crate) struct ParameterEntry<'a> {
+    pub name: &'a str,
+    pub kind: String,
+    pub cable: Option<usize>,
+    pub nominal: f64,
+    pub estimate: f64,
+    pub std_dev: f64,
+    pub observable: bool,
+}
+
+/// A calibration report's `parameters` list (self-calibration and reference alike).
+pub(crate) fn parameter_list<'a, 'py>(
+    py: Python<'py>,
+    entries: impl IntoIterator<Item = ParameterEntry<'a>>,
+) -> PyResult<Bound<'py, PyList>> {
+    let list = PyList::empty(py);
+    for p in entries {
+        let e = PyDict::new(py);
+        e.set_item("name", p.name)?;
+        e.set_item("kind", p.kind)?;
+        e.set_item("cable", p.cable)?;
+        e.set_item("nominal", p.nominal)?;
+        e.set_item("estimate", p.estimate)?;
+        e.set_item("std_dev", p.std_dev)?;
+        e.set_item("observable", p.observable)?;
+        list.append(e)?;
+    }
+    Ok(list)
+}
+
+/// [`set_observability`] from a report `$r`: both report types have these fields.
+macro_rules! set_observability_of {
+    ($py:expr, $d:expr, $r:expr) => {
+        $crate::reference::set_observability(
+            $py,
+            $d,
+            &$r.unobservable,
+            &$r.singular_values,
+            $r.condition_number,
+            $r.rank,
+        )
+    };
+}
+pub(crate) use set_observability_of;
 
 /// The observability part of a calibration report (self-calibration and reference alike):
 /// the unobservable directions, the scaled normal matrix's eigenvalues, its condition

@@ -8,6 +8,9 @@ use pyo3::prelude::*;
 use crate::arrays::{F64Array, batch, batch_shape, read, require_finite, to_numpy};
 use crate::errors::Error;
 
+/// `S × 3` attitude and `S × 2` tilt readings, for the platform sensors a robot has.
+pub(crate) type PlatformReadings = (Option<Vec<f64>>, Option<Vec<f64>>);
+
 /// A cable-driven parallel robot: anchors, anchor frames, attachments, sensors.
 #[pyclass(module = "cdpm", frozen, name = "Robot")]
 pub struct Robot {
@@ -28,25 +31,14 @@ impl Robot {
         Ok((a, n, single))
     }
 
-    /// `h(x)` of every pose: `S × M × 3`.
-    pub(crate) fn measure_all(
-        &self,
-        py: Python<'_>,
-        obj: &Bound<'_, PyAny>,
-    ) -> PyResult<(Vec<f64>, usize, bool)> {
-        let (h, _, n, single) = self.measure_with_platform(py, obj, false)?;
-        Ok((h, n, single))
-    }
-
     /// `h(x)` of every pose (`S × M × 3`) and, with `platform`, the platform sensors'
     /// readings (`S × 3` attitude, `S × 2` tilt, for the sensors the robot has).
-    #[allow(clippy::type_complexity)]
     pub(crate) fn measure_with_platform(
         &self,
         py: Python<'_>,
         obj: &Bound<'_, PyAny>,
         platform: bool,
-    ) -> PyResult<(Vec<f64>, (Option<Vec<f64>>, Option<Vec<f64>>), usize, bool)> {
+    ) -> PyResult<(Measured<'_>, PlatformReadings)> {
         let (a, n, single) = self.poses(obj, "poses")?;
         let mut out = vec![0.0; n * 3 * self.inner.cables()];
         let res = py.detach(|| {
@@ -65,34 +57,45 @@ impl Robot {
             };
             Error::any(e, &at)
         })?;
-        Ok((out, readings, n, single))
+        let measured = Measured {
+            robot: &self.inner,
+            h: out,
+            n,
+            single,
+        };
+        Ok((measured, readings))
+    }
+}
+
+/// `h(x)` of a batch of poses (`S × M × 3`), split into the arrays `Robot.measure` returns.
+pub(crate) struct Measured<'a> {
+    robot: &'a DynRobot,
+    h: Vec<f64>,
+    pub n: usize,
+    pub single: bool,
+}
+
+impl Measured<'_> {
+    /// Cable lengths ρ: `(S, m)`, `(m,)` for one pose.
+    pub(crate) fn lengths<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let l: Vec<f64> = self.h.chunks_exact(3).map(|c| c[0]).collect();
+        to_numpy(py, l, &self.shape(&[self.robot.cables()]))
     }
 
-    pub(crate) fn lengths_of<'py>(
-        &self,
-        py: Python<'py>,
-        h: &[f64],
-        n: usize,
-        single: bool,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let l: Vec<f64> = h.chunks_exact(3).map(|c| c[0]).collect();
-        to_numpy(py, l, &batch_shape(n, single, &[self.inner.cables()]))
-    }
-
-    pub(crate) fn angles_of<'py>(
-        &self,
-        py: Python<'py>,
-        h: &[f64],
-        n: usize,
-        single: bool,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let m = self.inner.cables();
-        if self.inner.model().is_planar() {
-            let phi: Vec<f64> = h.chunks_exact(3).map(|c| c[2]).collect();
-            to_numpy(py, phi, &batch_shape(n, single, &[m]))
+    /// Cable angles: `(S, m, 2)` (θ, φ) spatial, `(S, m)` φ planar.
+    pub(crate) fn angles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let m = self.robot.cables();
+        if self.robot.model().is_planar() {
+            let phi: Vec<f64> = self.h.chunks_exact(3).map(|c| c[2]).collect();
+            to_numpy(py, phi, &self.shape(&[m]))
         } else {
-            let tp: Vec<f64> = h.chunks_exact(3).flat_map(|c| [c[1], c[2]]).collect();
-            to_numpy(py, tp, &batch_shape(n, single, &[m, 2]))
+            let tp: Vec<f64> = self.h.chunks_exact(3).flat_map(|c| [c[1], c[2]]).collect();
+            to_numpy(py, tp, &self.shape(&[m, 2]))
         }
+    }
+
+    /// The shape of a per-pose result of shape `item`.
+    pub(crate) fn shape(&self, item: &[usize]) -> Vec<usize> {
+        batch_shape(self.n, self.single, item)
     }
 }

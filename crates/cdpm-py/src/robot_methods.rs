@@ -9,11 +9,14 @@ use cdpm_core::{DEFAULT_SIGMA_ANGLE, DEFAULT_SIGMA_LENGTH};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use crate::arrays::{batch_shape, fmt_shape, read, require_finite, to_numpy};
-use crate::describe::{json, parse_method};
+use crate::analysis::StaticsArgs;
+use crate::arrays::{fmt_shape, read, require_finite, to_numpy};
+use crate::describe::{RobotParts, json, parse_method};
 use crate::errors::Error;
-use crate::estimate::{Estimate, PlatformArgs};
+use crate::estimate::{Estimate, EstimatorArgs, PlatformArgs, SolveArgs, raises};
 use crate::robot::Robot;
+use crate::time_offset::TimeOffsetArgs;
+use crate::tracking::TrackArgs;
 use cdpm_analysis::statics::STANDARD_GRAVITY;
 
 /// The paper's bounds (±0.02 m, ±1.8°) where none is given.
@@ -54,16 +57,16 @@ impl Robot {
         sigma_angle: f64,
         name: Option<String>,
     ) -> PyResult<Self> {
-        Self::from_parts(
-            ModelName::PlanarPoint,
+        let parts = RobotParts {
             anchors,
-            None,
+            attachments: None,
             anchor_frames,
             sigma_length,
             sigma_angle,
             name,
-            None,
-        )
+            pulley_radius: None,
+        };
+        Self::from_parts(ModelName::PlanarPoint, parts)
     }
 
     /// A rigid body in the plane z = 0: `anchors` and `attachments` are (m, 2); pose
@@ -78,16 +81,16 @@ impl Robot {
         sigma_angle: f64,
         name: Option<String>,
     ) -> PyResult<Self> {
-        Self::from_parts(
-            ModelName::PlanarRigid,
+        let parts = RobotParts {
             anchors,
-            Some(attachments),
+            attachments: Some(attachments),
             anchor_frames,
             sigma_length,
             sigma_angle,
             name,
-            None,
-        )
+            pulley_radius: None,
+        };
+        Self::from_parts(ModelName::PlanarRigid, parts)
     }
 
     /// A spatial robot: `anchors` is (m, 3). Without `attachments` a point robot (pose
@@ -111,8 +114,7 @@ impl Robot {
         } else {
             ModelName::SpatialPoint
         };
-        Self::from_parts(
-            model,
+        let parts = RobotParts {
             anchors,
             attachments,
             anchor_frames,
@@ -120,7 +122,8 @@ impl Robot {
             sigma_angle,
             name,
             pulley_radius,
-        )
+        };
+        Self::from_parts(model, parts)
     }
 
     /// Read a robot file (the TOML format of the CLI), or a built-in robot as
@@ -283,8 +286,7 @@ impl Robot {
         py: Python<'py>,
         poses: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let (h, n, single) = self.measure_all(py, poses)?;
-        self.lengths_of(py, &h, n, single)
+        self.measure_with_platform(py, poses, false)?.0.lengths(py)
     }
 
     /// Cable angles (eq. 6): (N, m, 2) as (θ, φ) for spatial robots, (N, m) φ for planar ones.
@@ -293,8 +295,7 @@ impl Robot {
         py: Python<'py>,
         poses: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let (h, n, single) = self.measure_all(py, poses)?;
-        self.angles_of(py, &h, n, single)
+        self.measure_with_platform(py, poses, false)?.0.angles(py)
     }
 
     /// `(lengths(poses), angles(poses))` in one pass. A robot with platform sensors
@@ -308,16 +309,15 @@ impl Robot {
         poses: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let platform = self.inner.has_attitude() || self.inner.has_tilt();
-        let (h, (att, tilt), n, single) = self.measure_with_platform(py, poses, platform)?;
-        let l = self.lengths_of(py, &h, n, single)?;
-        let a = self.angles_of(py, &h, n, single)?;
+        let (h, (att, tilt)) = self.measure_with_platform(py, poses, platform)?;
+        let (l, a) = (h.lengths(py)?, h.angles(py)?);
         if !platform {
             return PyTuple::new(py, [l, a]);
         }
         // NaN, the convention for a missing reading, keeps every element an array.
         let opt = |v: Option<Vec<f64>>, k: usize| {
-            let v = v.unwrap_or_else(|| vec![f64::NAN; n * k]);
-            to_numpy(py, v, &batch_shape(n, single, &[k]))
+            let v = v.unwrap_or_else(|| vec![f64::NAN; h.n * k]);
+            to_numpy(py, v, &h.shape(&[k]))
         };
         PyTuple::new(py, [l, a, opt(att, 3)?, opt(tilt, 2)?])
     }
@@ -401,28 +401,31 @@ impl Robot {
         loss: &str,
         loss_scale: Option<f64>,
     ) -> PyResult<Estimate> {
-        self.estimate_impl(
-            py,
+        let given = EstimatorArgs {
             lengths,
             angles,
             x0,
             method,
             sigma_length,
             sigma_angle,
-            max_iter,
-            tol,
-            cost_tol,
-            newton,
-            warm_start,
             on_error,
-            PlatformArgs {
+            platform: PlatformArgs {
                 attitude,
                 tilt,
                 sigma_attitude,
                 sigma_tilt,
             },
-            (loss, loss_scale),
-        )
+        };
+        let solve = SolveArgs {
+            max_iter,
+            tol,
+            cost_tol,
+            newton,
+            warm_start,
+            loss,
+            loss_scale,
+        };
+        self.estimate_impl(py, given, solve)
     }
 
     /// Track the pose through the samples with the tracking filter (docs/conventions.md
@@ -457,27 +460,28 @@ impl Robot {
         reinit_after: usize,
         on_error: &str,
     ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
-        self.filter_impl(
-            py,
+        let given = EstimatorArgs {
             lengths,
             angles,
-            times,
             x0,
             method,
             sigma_length,
             sigma_angle,
-            process_noise,
-            gate_probability,
-            reinit_after,
             on_error,
-            false,
-            PlatformArgs {
+            platform: PlatformArgs {
                 attitude,
                 tilt,
                 sigma_attitude,
                 sigma_tilt,
             },
-        )
+        };
+        let track = TrackArgs {
+            times,
+            process_noise,
+            gate_probability,
+            reinit_after,
+        };
+        self.filter_impl(py, given, track, false)
     }
 
     /// The constant time offset τ between the length and the angle stream of a log
@@ -495,7 +499,14 @@ impl Robot {
         angle_times: &Bound<'py, PyAny>,
         max_offset: f64,
     ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
-        self.time_offset_impl(py, lengths, angles, length_times, angle_times, max_offset)
+        let args = TimeOffsetArgs {
+            lengths,
+            angles,
+            length_times,
+            angle_times,
+            max_offset,
+        };
+        self.time_offset_impl(py, args)
     }
 
     /// The fixed-interval smoother (docs/conventions.md §Tracking filter): `filter` run
@@ -526,27 +537,28 @@ impl Robot {
         reinit_after: usize,
         on_error: &str,
     ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
-        self.filter_impl(
-            py,
+        let given = EstimatorArgs {
             lengths,
             angles,
-            times,
             x0,
             method,
             sigma_length,
             sigma_angle,
-            process_noise,
-            gate_probability,
-            reinit_after,
             on_error,
-            true,
-            PlatformArgs {
+            platform: PlatformArgs {
                 attitude,
                 tilt,
                 sigma_attitude,
                 sigma_tilt,
             },
-        )
+        };
+        let track = TrackArgs {
+            times,
+            process_noise,
+            gate_probability,
+            reinit_after,
+        };
+        self.filter_impl(py, given, track, true)
     }
 
     /// Closed-form pose of the planar point robot from its first two cables: two-circle
@@ -561,7 +573,7 @@ impl Robot {
         prior: Option<&Bound<'py, PyAny>>,
         on_error: &str,
     ) -> PyResult<Bound<'py, PyAny>> {
-        self.closed_form_impl(py, lengths, angles, prior, on_error)
+        self.closed_form_impl(py, lengths, angles, prior, raises(on_error)?)
     }
 
     /// Bounding box `[lo, hi]` (dof, 2) of the linearised pose-error region of eq. (21) at
@@ -624,8 +636,15 @@ impl Robot {
         external: Option<&Bound<'py, PyAny>>,
         gravity: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let p = self.statics_params(mass, t_min, t_max, com, external, gravity)?;
-        self.tensions_impl(py, pose, p)
+        let args = StaticsArgs {
+            mass,
+            t_min,
+            t_max,
+            com,
+            external,
+            gravity,
+        };
+        self.tensions_impl(py, pose, args)
     }
 
     /// Whether tensions within `[t_min, t_max]` hold the platform at `pose` (see `tensions`).
@@ -642,8 +661,15 @@ impl Robot {
         external: Option<&Bound<'_, PyAny>>,
         gravity: f64,
     ) -> PyResult<bool> {
-        let p = self.statics_params(mass, t_min, t_max, com, external, gravity)?;
-        self.is_feasible_impl(py, pose, p)
+        let args = StaticsArgs {
+            mass,
+            t_min,
+            t_max,
+            com,
+            external,
+            gravity,
+        };
+        self.is_feasible_impl(py, pose, args)
     }
 
     fn __repr__(&self) -> String {

@@ -17,20 +17,25 @@ fn error(e: TimeOffsetError) -> PyErr {
     }
 }
 
+/// The arguments of `Robot.time_offset`, as given: each stream and its times.
+pub(crate) struct TimeOffsetArgs<'a, 'py> {
+    pub lengths: &'a Bound<'py, PyAny>,
+    pub angles: &'a Bound<'py, PyAny>,
+    pub length_times: &'a Bound<'py, PyAny>,
+    pub angle_times: &'a Bound<'py, PyAny>,
+    pub max_offset: f64,
+}
+
 impl Robot {
     pub(crate) fn time_offset_impl<'py>(
         &self,
         py: Python<'py>,
-        lengths: &Bound<'py, PyAny>,
-        angles: &Bound<'py, PyAny>,
-        length_times: &Bound<'py, PyAny>,
-        angle_times: &Bound<'py, PyAny>,
-        max_offset: f64,
+        args: TimeOffsetArgs<'_, 'py>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let l = self.samples(Some(lengths), None)?;
-        let a = self.samples(None, Some(angles))?;
-        let lt = read_times(length_times, "length_times", l.n)?;
-        let at = read_times(angle_times, "angle_times", a.n)?;
+        let l = self.samples(Some(args.lengths), None)?;
+        let a = self.samples(None, Some(args.angles))?;
+        let lt = read_times(args.length_times, "length_times", l.n)?;
+        let at = read_times(args.angle_times, "angle_times", a.n)?;
         let robot = &self.inner;
         let lengths = l.lengths.unwrap_or_default();
         let input = TimeOffsetInput {
@@ -39,7 +44,7 @@ impl Robot {
             angle_times: &at,
             theta: a.theta.as_deref(),
             phi: a.phi.as_deref(),
-            max_offset,
+            max_offset: args.max_offset,
         };
         let r = py.detach(|| robot.time_offset(&input)).map_err(error)?;
         let d = PyDict::new(py);

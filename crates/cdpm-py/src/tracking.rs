@@ -9,7 +9,7 @@ use pyo3::types::PyDict;
 
 use crate::arrays::{batch_shape, read_times, require_positive, to_numpy, to_numpy_of};
 use crate::errors::Error;
-use crate::estimate::{PlatformArgs, raises};
+use crate::estimate::{EstimatorArgs, raises};
 use crate::robot::Robot;
 
 /// `process_noise`: one σ for both, or `(linear m/s², angular rad/s²)`.
@@ -32,44 +32,45 @@ fn process_noise(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<ProcessNoise
     Ok(Some(ProcessNoise { linear, angular }))
 }
 
+/// The tracking keywords of `filter` and `smooth`.
+#[derive(Clone, Copy)]
+pub(crate) struct TrackArgs<'a, 'py> {
+    pub times: &'a Bound<'py, PyAny>,
+    pub process_noise: Option<&'a Bound<'py, PyAny>>,
+    pub gate_probability: Option<f64>,
+    pub reinit_after: usize,
+}
+
 impl Robot {
-    #[allow(clippy::too_many_arguments)]
+    /// `filter` (`smoothed = false`) or `smooth`.
     pub(crate) fn filter_impl<'py>(
         &self,
         py: Python<'py>,
-        lengths: Option<&Bound<'py, PyAny>>,
-        angles: Option<&Bound<'py, PyAny>>,
-        times: &Bound<'py, PyAny>,
-        x0: Option<&Bound<'py, PyAny>>,
-        method: &str,
-        sigma_length: Option<f64>,
-        sigma_angle: Option<f64>,
-        noise: Option<&Bound<'py, PyAny>>,
-        gate_probability: Option<f64>,
-        reinit_after: usize,
-        on_error: &str,
+        given: EstimatorArgs<'_, 'py>,
+        track: TrackArgs<'_, 'py>,
         smoothed: bool,
-        platform: PlatformArgs<'_, 'py>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let raise = raises(on_error)?;
-        let args =
-            self.measurement_args(lengths, angles, method, sigma_length, sigma_angle, platform)?;
+        let raise = raises(given.on_error)?;
+        let args = self.measurement_args(&given)?;
         let s = &args.samples;
-        let t = read_times(times, "times", s.n)?;
-        let x0 = self.start(x0, 1)?;
+        let t = read_times(track.times, "times", s.n)?;
+        let x0 = self.start(given.x0, 1)?;
         let mut options = FilterOptions::<f64> {
             method: args.method,
-            gate_probability,
-            reinit_after,
+            gate_probability: track.gate_probability,
+            reinit_after: track.reinit_after,
             ..Default::default()
         };
-        if let Some(p) = process_noise(noise)? {
+        if let Some(p) = process_noise(track.process_noise)? {
             options.process_noise = p;
         }
-        if gate_probability.is_some_and(|p| !(p > 0.0 && p < 1.0)) {
+        if track
+            .gate_probability
+            .is_some_and(|p| !(p > 0.0 && p < 1.0))
+        {
             return Err(Error::value("gate_probability: must lie in (0, 1) or be None").into());
         }
-        if reinit_after == 0 {
+        if track.reinit_after == 0 {
             return Err(Error::value("reinit_after: must be at least 1").into());
         }
         let input = FilterInput {

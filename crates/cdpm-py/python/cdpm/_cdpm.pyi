@@ -46,6 +46,15 @@ _OnError = Literal["raise", "nan"]
 _Path = Union[str, "os.PathLike[str]"]
 _Bound = Union[float, tuple[float, float], _ArrayLike]
 _Loss = Literal["huber", "cauchy", "squared"]
+_BoxMethod = Literal["auto", "lp"]
+# One value for every cable, or one per cable.
+_TensionLimit = Union[float, _ArrayLike, None]
+# One sigma of the acceleration, or (linear, angular).
+_ProcessNoise = Union[None, float, tuple[float, float]]
+# A Robot, or the path of a robot file (or "builtin:<name>").
+_RobotArg = Union["Robot", _Path]
+# What Robot.filter and Robot.smooth return (keys in Robot.filter's docstring).
+_Tracked = dict[str, Any]
 
 class CdpmError(Exception):
     """Base class of every error raised by cdpm."""
@@ -252,11 +261,11 @@ class Robot:
         sigma_angle: Optional[float] = None,
         sigma_attitude: Optional[_ArrayLike] = None,
         sigma_tilt: Optional[_ArrayLike] = None,
-        process_noise: Union[None, float, tuple[float, float]] = None,
+        process_noise: _ProcessNoise = None,
         gate_probability: Optional[float] = 0.9999,
         reinit_after: int = 5,
         on_error: _OnError = "raise",
-    ) -> dict[str, Any]:
+    ) -> _Tracked:
         """Tracking filter (docs/conventions.md, Tracking filter): a dict of ``poses`` (N, dof),
         ``velocities`` (N, dof), ``covariances`` (N, 2 dof, 2 dof) of [pose error; velocity],
         ``rejected`` (N, M, 3) bool [length, theta, phi], ``rejected_attitude`` and
@@ -288,11 +297,11 @@ class Robot:
         sigma_angle: Optional[float] = None,
         sigma_attitude: Optional[_ArrayLike] = None,
         sigma_tilt: Optional[_ArrayLike] = None,
-        process_noise: Union[None, float, tuple[float, float]] = None,
+        process_noise: _ProcessNoise = None,
         gate_probability: Optional[float] = 0.9999,
         reinit_after: int = 5,
         on_error: _OnError = "raise",
-    ) -> dict[str, Any]:
+    ) -> _Tracked:
         """Fixed-interval smoother (docs/conventions.md, Tracking filter): ``filter`` forwards,
         then one Rauch–Tung–Striebel pass backwards; the same arguments and dict as ``filter``,
         each estimate given every sample of its segment."""
@@ -311,7 +320,7 @@ class Robot:
         angle_bound: _Bound = ...,
         method: _Method = "fusion",
         *,
-        box_method: Literal["auto", "lp"] = "auto",
+        box_method: _BoxMethod = "auto",
     ) -> _F64: ...
     def error_polygon(
         self,
@@ -324,8 +333,8 @@ class Robot:
         self,
         pose: _ArrayLike,
         mass: float,
-        t_min: float | _ArrayLike | None = None,
-        t_max: float | _ArrayLike | None = None,
+        t_min: _TensionLimit = None,
+        t_max: _TensionLimit = None,
         com: Optional[_ArrayLike] = None,
         external: Optional[_ArrayLike] = None,
         gravity: float = ...,
@@ -334,8 +343,8 @@ class Robot:
         self,
         pose: _ArrayLike,
         mass: float,
-        t_min: float | _ArrayLike | None = None,
-        t_max: float | _ArrayLike | None = None,
+        t_min: _TensionLimit = None,
+        t_max: _TensionLimit = None,
         com: Optional[_ArrayLike] = None,
         external: Optional[_ArrayLike] = None,
         gravity: float = ...,
@@ -349,7 +358,7 @@ def workspace_map(
     length_bound: _Bound = 0.02,
     angle_bound: _Bound = ...,
     *,
-    box_method: Literal["auto", "lp"] = "auto",
+    box_method: _BoxMethod = "auto",
 ) -> dict[str, npt.NDArray[Any]]:
     """Error regions of lengths, angles and fusion at every pose (Fig. 5), as arrays."""
 
@@ -396,7 +405,7 @@ def calibrate(
 
 def read_log(
     path: _Path,
-    robot: Union[Robot, str, os.PathLike[str]],
+    robot: _RobotArg,
     *,
     topics: Optional[list[str]] = None,
     ground_truth: Optional[str] = None,
@@ -410,7 +419,7 @@ def read_log(
 
 def fuse_log(
     input: _Path,
-    robot: Union[Robot, str, os.PathLike[str]],
+    robot: _RobotArg,
     output: _Path,
     *,
     estimators: Optional[list[Literal["lengths", "angles", "fusion", "filter", "smoother"]]] = None,
