@@ -16,6 +16,7 @@ mod time_offset;
 mod tracking;
 
 use pyo3::prelude::*;
+use pyo3::types::PyCFunction;
 
 use crate::arrays::{batch, batch_shape, read, require_finite, to_numpy};
 
@@ -37,6 +38,13 @@ fn euler_rate_map<'py>(py: Python<'py>, e: &Bound<'py, PyAny>) -> PyResult<Bound
     to_numpy(py, data, &batch_shape(n, single, &[3, 3]))
 }
 
+/// A function for the package's own use: an attribute of the module but not in its
+/// `__all__`, which holds the public names (`cdpm/__init__.py` re-exports exactly those).
+pub(crate) fn add_private(m: &Bound<'_, PyModule>, f: Bound<'_, PyCFunction>) -> PyResult<()> {
+    let name: String = f.getattr("__name__")?.extract()?;
+    m.setattr(name.as_str(), f)
+}
+
 #[pymodule]
 fn _cdpm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
@@ -48,7 +56,7 @@ fn _cdpm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(euler_rate_map, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::workspace_map, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::calibrate, m)?)?;
-    m.add_function(wrap_pyfunction!(cli::_cli_main, m)?)?;
+    add_private(m, wrap_pyfunction!(cli::_cli_main, m)?)?;
     m.add_function(wrap_pyfunction!(logs::read_log, m)?)?;
     m.add_function(wrap_pyfunction!(logs::fuse_log, m)?)?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;

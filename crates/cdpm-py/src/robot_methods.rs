@@ -39,8 +39,8 @@ fn default_bounds<'py>(
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Robot>()?;
-    m.add_function(wrap_pyfunction!(crate::describe::_json_default, m)?)?;
-    m.add_function(wrap_pyfunction!(crate::describe::_robot_from_json, m)?)?;
+    crate::add_private(m, wrap_pyfunction!(crate::describe::_json_default, m)?)?;
+    crate::add_private(m, wrap_pyfunction!(crate::describe::_robot_from_json, m)?)?;
     Ok(())
 }
 

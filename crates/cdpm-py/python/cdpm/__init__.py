@@ -9,52 +9,6 @@ cable angles (Fortin-Côté, Cardou, Campeau-Lecours, IROS 2016).
 (True, [0.4, -0.6])
 """
 
-from ._cdpm import (
-    DEFAULT_SIGMA_ANGLE,
-    DEFAULT_SIGMA_LENGTH,
-    STANDARD_GRAVITY,
-    CdpmError,
-    Estimate,
-    GeometryError,
-    InfeasiblePoseError,
-    InvalidValueError,
-    LogError,
-    Robot,
-    RobotError,
-    RobotFileError,
-    ShapeError,
-    SolveError,
-    UnboundedRegionError,
-    __version__,
-    calibrate,
-    euler_rate_map,
-    fuse_log,
-    read_log,
-    simulate,
-    workspace_map,
-)
-
-__all__ = [
-    "DEFAULT_SIGMA_ANGLE",
-    "DEFAULT_SIGMA_LENGTH",
-    "STANDARD_GRAVITY",
-    "CdpmError",
-    "Estimate",
-    "GeometryError",
-    "InfeasiblePoseError",
-    "InvalidValueError",
-    "LogError",
-    "Robot",
-    "RobotError",
-    "RobotFileError",
-    "ShapeError",
-    "SolveError",
-    "UnboundedRegionError",
-    "__version__",
-    "calibrate",
-    "euler_rate_map",
-    "fuse_log",
-    "read_log",
-    "simulate",
-    "workspace_map",
-]
+# The extension's __all__ is the public API: its names, re-exported.
+from ._cdpm import *  # noqa: F403
+from ._cdpm import __all__ as __all__
