@@ -8,6 +8,7 @@
 //! away. Prints the wall time of one thread and of rayon's default pool (one thread per
 //! core), best of five runs each, and checks that both give the same bits.
 
+use cdpm_analysis::Readings;
 use std::time::Instant;
 
 use cdpm_analysis::{BatchInput, BatchOutput, DynRobot, RobotDescription};
@@ -81,12 +82,14 @@ fn main() {
         x0.extend(pose.iter().map(|v| v + 0.05));
     }
     let input = BatchInput {
-        samples,
-        lengths: Some(&lengths),
-        theta: Some(&theta),
-        phi: Some(&phi),
-        attitude: None,
-        tilt: None,
+        readings: Readings {
+            samples,
+            lengths: Some(&lengths),
+            theta: Some(&theta),
+            phi: Some(&phi),
+            attitude: None,
+            tilt: None,
+        },
         x0: &x0,
         warm_start: false,
         method: Method::Fusion,

@@ -20,33 +20,16 @@ pub use stream::FilterStream;
 
 use crate::regions::{self, ErrorBounds, MapEntry, MapOptions, RegionError, RowSet};
 use crate::robot_file::{RobotDescription, RobotFileError};
-use crate::samples::{PlatformArrays, measurements_at};
+use crate::samples::Readings;
 use crate::statics::{self, StaticsError, StaticsParams};
 use crate::tracking::{FilterInput, FilterOutput};
 
 pub use crate::robot_file::{MAX_CABLES, MIN_CABLES};
 
-/// A batch of samples for [`DynRobot::estimate`]. Arrays are row-major; NaN marks a
-/// missing measurement of that sample.
+/// A batch of samples for [`DynRobot::estimate`]: their readings and how to solve them.
 #[derive(Debug, Clone, Copy)]
 pub struct BatchInput<'a> {
-    /// Number of samples `S`.
-    pub samples: usize,
-    /// `S × M` lengths, or none.
-    pub lengths: Option<&'a [f64]>,
-    /// `S × M` angles θ, or none (planar robots have none).
-    pub theta: Option<&'a [f64]>,
-    /// `S × M` angles φ, or none.
-    pub phi: Option<&'a [f64]>,
-    /// `S × 3` attitude readings, or none: rotation vectors of the attitude sensor's frame
-    /// in F, the platform's measured orientation for the default (identity) mount
-    /// (docs/conventions.md §Attitude and tilt). A robot without an attitude sensor is
-    /// given one with the default σ ([`crate::robot_file::DEFAULT_SIGMA_ATTITUDE`]) and
-    /// the identity mount; spatial rigid bodies only.
-    pub attitude: Option<&'a [f64]>,
-    /// `S × 2` inclinometer readings (roll, pitch), or none; as `attitude`, with
-    /// [`crate::robot_file::DEFAULT_SIGMA_TILT`].
-    pub tilt: Option<&'a [f64]>,
+    pub readings: Readings<'a>,
     /// Initial pose: `N` values (one start for all), `S × N` (one per sample), or none
     /// (empty): no prior pose, each sample without a warm start is solved by
     /// [`Robot::solve_cold`].
@@ -246,19 +229,6 @@ fn pose_of<const N: usize>(model: PoseModel, x: &[f64]) -> Result<Pose<f64>, Cor
     Pose::from_coordinates(model, &v)
 }
 
-/// Sample `k` of a batch as core measurements.
-fn sample<const M: usize, const N: usize>(
-    robot: &Robot<f64, M, N>,
-    input: &BatchInput,
-    k: usize,
-) -> Measurements<f64, M> {
-    let platform = PlatformArrays {
-        attitude: input.attitude,
-        tilt: input.tilt,
-    };
-    measurements_at(robot, input.lengths, input.theta, input.phi, platform, k)
-}
-
 /// Appends the `3 × M` normalised residuals of `z` at `pose` (NaN where not in use, and all
 /// NaN where they cannot be computed), and returns the platform's (attitude, then tilt; NaN
 /// where not in use).
@@ -309,7 +279,7 @@ fn solve_sample<const M: usize, const N: usize>(
     k: usize,
     start: Result<Option<Pose<f64>>, CoreError>,
 ) -> Solved<M, N> {
-    let z = sample(robot, input, k);
+    let z = input.readings.at(robot, k);
     let mut minima = 0;
     let result = start.and_then(|start| match start {
         Some(s) => robot.solve(&z, input.method, &s, &input.options),
@@ -473,7 +443,8 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
     }
 
     fn estimate(&self, input: &BatchInput, out: &mut BatchOutput) {
-        let per_sample_x0 = input.x0.len() == input.samples * N && input.samples > 1;
+        let per_sample_x0 =
+            input.x0.len() == input.readings.samples * N && input.readings.samples > 1;
         // The start of a sample without a warm start: `x0`, or none (a cold solve).
         let cold = |k: usize| {
             if input.x0.is_empty() {
@@ -486,7 +457,7 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
             // Independent samples: solved on every core. Each sample's arithmetic is the same
             // as on one thread, and `collect` keeps the order, so the output is bit-identical.
             use rayon::prelude::*;
-            let solved: Vec<_> = (0..input.samples)
+            let solved: Vec<_> = (0..input.readings.samples)
                 .into_par_iter()
                 .with_min_len(PARALLEL_MIN_SAMPLES)
                 .map(|k| solve_sample(self, input, k, cold(k)))
@@ -498,7 +469,7 @@ impl<const M: usize, const N: usize> RobotOps for Robot<f64, M, N> {
         }
         // A warm-started sequence: each start is the previous converged estimate.
         let mut last_good: Option<Pose<f64>> = None;
-        for k in 0..input.samples {
+        for k in 0..input.readings.samples {
             let start = last_good.map_or_else(|| cold(k), |p| Ok(Some(p)));
             let s = solve_sample(self, input, k, start);
             if let Ok((pose, report)) = &s.result
@@ -980,8 +951,15 @@ impl DynRobot {
     /// Solve eq. (19) for every sample of a batch. Per-sample failures are recorded in the
     /// output, not raised: the caller chooses. Shapes are checked first.
     pub fn estimate(&self, input: &BatchInput) -> Result<BatchOutput, ShapeError> {
-        let (s, m, n) = (input.samples, self.cables(), self.dof());
-        self.check_cable_arrays(s, [input.lengths, input.theta, input.phi])?;
+        let (s, m, n) = (input.readings.samples, self.cables(), self.dof());
+        self.check_cable_arrays(
+            s,
+            [
+                input.readings.lengths,
+                input.readings.theta,
+                input.readings.phi,
+            ],
+        )?;
         if !input.x0.is_empty() && input.x0.len() != n && input.x0.len() != s * n {
             return Err(ShapeError {
                 argument: "x0",
@@ -991,18 +969,26 @@ impl DynRobot {
                 ),
             });
         }
-        let with_sensors = self.for_platform_arrays(s, input.attitude, input.tilt)?;
+        let with_sensors =
+            self.for_platform_arrays(s, input.readings.attitude, input.readings.tilt)?;
         if let Some(robot) = &with_sensors {
             return robot.estimate(input);
         }
         // The sensor model of the description (offsets, scale): solve with corrected readings.
         let corrected;
         let input = if self.desc.has_sensor_corrections() {
-            corrected = self.correct_measurements(input.lengths, input.theta, input.phi);
+            corrected = self.correct_measurements(
+                input.readings.lengths,
+                input.readings.theta,
+                input.readings.phi,
+            );
             &BatchInput {
-                lengths: corrected.lengths.as_deref(),
-                theta: corrected.theta.as_deref(),
-                phi: corrected.phi.as_deref(),
+                readings: Readings {
+                    lengths: corrected.lengths.as_deref(),
+                    theta: corrected.theta.as_deref(),
+                    phi: corrected.phi.as_deref(),
+                    ..input.readings
+                },
                 ..*input
             }
         } else {
@@ -1057,8 +1043,10 @@ impl DynRobot {
     fn track(&self, input: &FilterInput, smoothed: bool) -> Result<FilterOutput, AnyError> {
         self.check_filter_shapes(input)?;
         self.check_pose(input.x0, "x0")?;
-        let s = input.samples;
-        if let Some(robot) = self.for_platform_arrays(s, input.attitude, input.tilt)? {
+        let s = input.readings.samples;
+        if let Some(robot) =
+            self.for_platform_arrays(s, input.readings.attitude, input.readings.tilt)?
+        {
             return robot.track(input, smoothed);
         }
         let mut corrected = None;

@@ -26,4 +26,5 @@ pub use dynamic::{
     ShapeError,
 };
 pub use robot_file::{RobotDescription, RobotFileError};
+pub use samples::Readings;
 pub use tracking::{FilterInput, FilterOutput};

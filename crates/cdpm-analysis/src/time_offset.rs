@@ -23,6 +23,7 @@
 //! determine τ: an offset whose 4σ interval is wider than the range is an error, as is a
 //! minimum at its edge.
 
+use crate::Readings;
 use cdpm_core::{Method, SolverOptions};
 
 use crate::dynamic::slot;
@@ -207,12 +208,14 @@ impl<'a> Profile<'a> {
         let theta = self.input.theta.map(|a| self.interpolated(a, tau));
         let phi = self.input.phi.map(|a| self.interpolated(a, tau));
         let out = self.robot.estimate(&BatchInput {
-            samples: self.used.len(),
-            lengths: Some(&self.lengths),
-            theta: theta.as_deref(),
-            phi: phi.as_deref(),
-            attitude: None,
-            tilt: None,
+            readings: Readings {
+                samples: self.used.len(),
+                lengths: Some(&self.lengths),
+                theta: theta.as_deref(),
+                phi: phi.as_deref(),
+                attitude: None,
+                tilt: None,
+            },
             x0: &[],
             warm_start: true,
             method: Method::Fusion,

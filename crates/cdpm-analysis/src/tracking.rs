@@ -6,26 +6,14 @@ mod smooth;
 
 use cdpm_core::{CoreError, Filter, FilterOptions, FilterStatus, Measurement, Pose, Robot};
 
-use crate::samples::{PlatformArrays, measurements_at};
+use crate::samples::Readings;
 
 /// A batch for [`DynRobot::filter`](crate::DynRobot::filter) and
-/// [`DynRobot::smooth`](crate::DynRobot::smooth). Arrays are row-major; NaN
-/// marks a missing measurement of that sample.
+/// [`DynRobot::smooth`](crate::DynRobot::smooth): the samples' readings, their times and
+/// the filter's start.
 #[derive(Debug, Clone, Copy)]
 pub struct FilterInput<'a> {
-    /// Number of samples `S`.
-    pub samples: usize,
-    /// `S × M` lengths, or none.
-    pub lengths: Option<&'a [f64]>,
-    /// `S × M` angles θ, or none (planar robots have none).
-    pub theta: Option<&'a [f64]>,
-    /// `S × M` angles φ, or none.
-    pub phi: Option<&'a [f64]>,
-    /// `S × 3` attitude readings (rotation vectors, docs/conventions.md §Attitude and tilt),
-    /// or none.
-    pub attitude: Option<&'a [f64]>,
-    /// `S × 2` inclinometer readings (roll, pitch), or none.
-    pub tilt: Option<&'a [f64]>,
+    pub readings: Readings<'a>,
     /// `S` sample times, seconds, not decreasing.
     pub times: &'a [f64],
     /// The start of the fused solve that initialises the filter: `N` values.
@@ -92,7 +80,7 @@ pub(crate) fn run<const M: usize, const N: usize>(
     out: &mut FilterOutput,
 ) -> Result<(), CoreError> {
     let mut stepper = Stepper::new(robot, input.x0, input.options)?;
-    let s = input.samples;
+    let s = input.readings.samples;
     out.poses.reserve(s * N);
     out.twists.reserve(s * N);
     out.covariance.reserve(s * 4 * N * N);
@@ -139,11 +127,7 @@ impl<const M: usize, const N: usize> Stepper<M, N> {
         out: &mut FilterOutput,
     ) -> Option<smooth::Kept<N>> {
         let robot = &self.robot;
-        let platform = PlatformArrays {
-            attitude: input.attitude,
-            tilt: input.tilt,
-        };
-        let z = measurements_at(robot, input.lengths, input.theta, input.phi, platform, k);
+        let z = input.readings.at(robot, k);
         match self.filter.update(&z, input.times[k]) {
             Ok(r) => {
                 let kept = (r.status != FilterStatus::NoFix).then(|| smooth::Kept {
@@ -201,7 +185,7 @@ pub(crate) trait FilterStep: Send {
 
 impl<const M: usize, const N: usize> FilterStep for Stepper<M, N> {
     fn update(&mut self, input: &FilterInput, out: &mut FilterOutput) {
-        for k in 0..input.samples {
+        for k in 0..input.readings.samples {
             self.step(input, k, out);
         }
     }

@@ -6,6 +6,7 @@ mod support {
     pub mod tracking_sim;
 }
 
+use cdpm_analysis::Readings;
 use cdpm_analysis::{FilterInput, FilterOutput};
 use cdpm_core::nalgebra::{UnitQuaternion, Vector3};
 use cdpm_core::{FilterOptions, FilterStatus};
@@ -19,12 +20,14 @@ fn bits(v: &[f64]) -> Vec<u64> {
 fn slice<'a>(input: &FilterInput<'a>, m: usize, k0: usize, k1: usize) -> FilterInput<'a> {
     let cut = |a: Option<&'a [f64]>, w: usize| a.map(|a| &a[k0 * w..k1 * w]);
     FilterInput {
-        samples: k1 - k0,
-        lengths: cut(input.lengths, m),
-        theta: cut(input.theta, m),
-        phi: cut(input.phi, m),
-        attitude: cut(input.attitude, 3),
-        tilt: cut(input.tilt, 2),
+        readings: Readings {
+            samples: k1 - k0,
+            lengths: cut(input.readings.lengths, m),
+            theta: cut(input.readings.theta, m),
+            phi: cut(input.readings.phi, m),
+            attitude: cut(input.readings.attitude, 3),
+            tilt: cut(input.readings.tilt, 2),
+        },
         times: &input.times[k0..k1],
         ..*input
     }
@@ -106,12 +109,14 @@ fn readings_of_a_sensor_the_robot_lacks_are_refused() {
     let m = robot.cables();
     let nan = vec![f64::NAN; m];
     let input = FilterInput {
-        samples: 1,
-        lengths: Some(&nan),
-        theta: None,
-        phi: None,
-        attitude: Some(&[0.0, 0.0, 0.0]),
-        tilt: None,
+        readings: Readings {
+            samples: 1,
+            lengths: Some(&nan),
+            theta: None,
+            phi: None,
+            attitude: Some(&[0.0, 0.0, 0.0]),
+            tilt: None,
+        },
         times: &[0.0],
         x0: &x0,
         options: FilterOptions::default(),
@@ -120,8 +125,11 @@ fn readings_of_a_sensor_the_robot_lacks_are_refused() {
     assert!(e.contains("attitude") && e.contains("robot file"), "{e}");
     // A wrong shape is an error too, and the stream goes on afterwards.
     let short = FilterInput {
-        lengths: Some(&nan[..m - 1]),
-        attitude: None,
+        readings: Readings {
+            lengths: Some(&nan[..m - 1]),
+            attitude: None,
+            ..input.readings
+        },
         ..input
     };
     assert!(stream.update(&short).is_err());

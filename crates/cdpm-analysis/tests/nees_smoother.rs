@@ -6,6 +6,7 @@
 #[path = "../../cdpm-core/tests/nees/sim.rs"]
 mod sim;
 
+use cdpm_analysis::Readings;
 use cdpm_analysis::{DynRobot, FilterInput, RobotDescription};
 use cdpm_core::nalgebra::{SMatrix, SVector, UnitQuaternion, Vector3};
 use cdpm_core::{FilterOptions, FilterStatus, Pose, Robot, catalog};
@@ -56,12 +57,14 @@ fn study(dynamic: &DynRobot, robot: &Robot<f64, 8, 6>, seed: u64) -> (Vec<f64>, 
         }
         let x0 = robot.coordinates(&start);
         let input = FilterInput {
-            samples: STEPS,
-            lengths: Some(&l),
-            theta: Some(&th),
-            phi: Some(&ph),
-            attitude: None,
-            tilt: None,
+            readings: Readings {
+                samples: STEPS,
+                lengths: Some(&l),
+                theta: Some(&th),
+                phi: Some(&ph),
+                attitude: None,
+                tilt: None,
+            },
             times: &times,
             x0: x0.as_slice(),
             options,

@@ -2,6 +2,7 @@
 //! output is bit-identical to one thread and to solving each sample alone, failures included;
 //! a warm-started batch stays the sequence it is defined as.
 
+use cdpm_analysis::Readings;
 use cdpm_analysis::{BatchInput, BatchOutput, DynRobot, RobotDescription};
 use cdpm_core::{Method, SolverOptions};
 
@@ -93,12 +94,14 @@ fn data(robot: &DynRobot) -> Data {
 
 fn input<'a>(d: &'a Data, warm_start: bool, per_sample_x0: bool) -> BatchInput<'a> {
     BatchInput {
-        samples: S,
-        lengths: Some(&d.lengths),
-        theta: Some(&d.theta),
-        phi: Some(&d.phi),
-        attitude: None,
-        tilt: None,
+        readings: Readings {
+            samples: S,
+            lengths: Some(&d.lengths),
+            theta: Some(&d.theta),
+            phi: Some(&d.phi),
+            attitude: None,
+            tilt: None,
+        },
         x0: if per_sample_x0 { &d.x0 } else { &d.x0[..6] },
         warm_start,
         method: Method::Fusion,
@@ -133,15 +136,18 @@ fn on_threads(n: usize, robot: &DynRobot, input: &BatchInput) -> BatchOutput {
 fn alone(robot: &DynRobot, input: &BatchInput, k: usize, x0: &[f64]) -> BatchOutput {
     let m = robot.cables();
     let r = k * m..(k + 1) * m;
-    let l = input.lengths.map(|a| &a[r.clone()]);
-    let t = input.theta.map(|a| &a[r.clone()]);
-    let p = input.phi.map(|a| &a[r.clone()]);
+    let l = input.readings.lengths.map(|a| &a[r.clone()]);
+    let t = input.readings.theta.map(|a| &a[r.clone()]);
+    let p = input.readings.phi.map(|a| &a[r.clone()]);
     robot
         .estimate(&BatchInput {
-            samples: 1,
-            lengths: l,
-            theta: t,
-            phi: p,
+            readings: Readings {
+                samples: 1,
+                lengths: l,
+                theta: t,
+                phi: p,
+                ..input.readings
+            },
             x0,
             ..*input
         })

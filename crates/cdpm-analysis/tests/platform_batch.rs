@@ -3,6 +3,7 @@
 //! file without one, NaN as a missing reading, and typed errors for bad shapes and for
 //! models without an orientation in space.
 
+use cdpm_analysis::Readings;
 use cdpm_analysis::{BatchInput, DynRobot, FilterInput, RobotDescription};
 use cdpm_core::nalgebra::{UnitQuaternion, Vector3};
 use cdpm_core::{
@@ -100,12 +101,14 @@ fn simulate(core: &Robot<f64, 4, 6>, samples: usize, seed: u64) -> Batch {
 
 fn input<'a>(b: &'a Batch, x0: &'a [f64]) -> BatchInput<'a> {
     BatchInput {
-        samples: b.truth.len(),
-        lengths: Some(&b.lengths),
-        theta: Some(&b.theta),
-        phi: None,
-        attitude: None,
-        tilt: None,
+        readings: Readings {
+            samples: b.truth.len(),
+            lengths: Some(&b.lengths),
+            theta: Some(&b.theta),
+            phi: None,
+            attitude: None,
+            tilt: None,
+        },
         x0,
         warm_start: false,
         method: Method::Fusion,
@@ -123,7 +126,10 @@ fn attitude_batch_matches_the_core_robot() {
     assert!(robot.has_attitude() && !robot.has_tilt());
     let out = robot
         .estimate(&BatchInput {
-            attitude: Some(&b.attitude),
+            readings: Readings {
+                attitude: Some(&b.attitude),
+                ..input(&b, &X0).readings
+            },
             ..input(&b, &X0)
         })
         .unwrap();
@@ -169,8 +175,11 @@ fn a_robot_without_the_sensor_gets_the_default_one() {
     let without = robot_file("");
     assert!(!without.has_attitude() && !without.has_tilt());
     let given = BatchInput {
-        attitude: Some(&b.attitude),
-        tilt: Some(&b.tilt),
+        readings: Readings {
+            attitude: Some(&b.attitude),
+            tilt: Some(&b.tilt),
+            ..input(&b, &X0).readings
+        },
         ..input(&b, &X0)
     };
     let a = with.estimate(&given).unwrap();
@@ -208,8 +217,11 @@ fn nan_attitude_and_tilt_are_missing_readings() {
     let robot = robot_file("");
     let out = robot
         .estimate(&BatchInput {
-            attitude: Some(&b.attitude),
-            tilt: Some(&b.tilt),
+            readings: Readings {
+                attitude: Some(&b.attitude),
+                tilt: Some(&b.tilt),
+                ..input(&b, &X0).readings
+            },
             ..input(&b, &X0)
         })
         .unwrap();
@@ -228,14 +240,20 @@ fn bad_shapes_and_models_without_orientation_are_shape_errors() {
     let short = &b.attitude[..5];
     let e = robot
         .estimate(&BatchInput {
-            attitude: Some(short),
+            readings: Readings {
+                attitude: Some(short),
+                ..input(&b, &X0).readings
+            },
             ..input(&b, &X0)
         })
         .unwrap_err();
     assert_eq!(e.argument, "attitude");
     let e = robot
         .estimate(&BatchInput {
-            tilt: Some(&b.attitude),
+            readings: Readings {
+                tilt: Some(&b.attitude),
+                ..input(&b, &X0).readings
+            },
             ..input(&b, &X0)
         })
         .unwrap_err();
@@ -257,12 +275,14 @@ fn bad_shapes_and_models_without_orientation_are_shape_errors() {
     let l = [1.0, 1.0];
     let e = planar
         .estimate(&BatchInput {
-            samples: 1,
-            lengths: Some(&l),
-            theta: None,
-            phi: None,
-            attitude: Some(&[0.0; 3]),
-            tilt: None,
+            readings: Readings {
+                samples: 1,
+                lengths: Some(&l),
+                theta: None,
+                phi: None,
+                attitude: Some(&[0.0; 3]),
+                tilt: None,
+            },
             x0: &[0.5, -0.5],
             warm_start: false,
             method: Method::Lengths,
@@ -327,12 +347,14 @@ fn the_filter_folds_in_attitude_readings() {
     let robot = robot_file("");
     let x0 = [0.0, 0.0, 0.8, 0.0, 0.0, 0.05];
     let base = FilterInput {
-        samples: 20,
-        lengths: Some(&lengths),
-        theta: Some(&theta),
-        phi: None,
-        attitude: None,
-        tilt: None,
+        readings: Readings {
+            samples: 20,
+            lengths: Some(&lengths),
+            theta: Some(&theta),
+            phi: None,
+            attitude: None,
+            tilt: None,
+        },
         times: &times,
         x0: &x0,
         options: FilterOptions::default(),
@@ -340,7 +362,10 @@ fn the_filter_folds_in_attitude_readings() {
     let without = robot.filter(&base).unwrap();
     let with = robot
         .filter(&FilterInput {
-            attitude: Some(&attitude),
+            readings: Readings {
+                attitude: Some(&attitude),
+                ..base.readings
+            },
             ..base
         })
         .unwrap();
@@ -351,14 +376,20 @@ fn the_filter_folds_in_attitude_readings() {
     assert_eq!(gained, 3 * (20 - rejected));
     let smoothed = robot
         .smooth(&FilterInput {
-            attitude: Some(&attitude),
+            readings: Readings {
+                attitude: Some(&attitude),
+                ..base.readings
+            },
             ..base
         })
         .unwrap();
     assert_eq!(smoothed.poses.len(), 20 * 6);
     let e = robot
         .filter(&FilterInput {
-            attitude: Some(&attitude[..30]),
+            readings: Readings {
+                attitude: Some(&attitude[..30]),
+                ..base.readings
+            },
             ..base
         })
         .unwrap_err();

@@ -2,6 +2,7 @@
 //! and `DynRobot::fits` runs the core's χ² test on them: exact measurements fit, one length
 //! off by 20 σ does not, and it is that length that fits worst.
 
+use cdpm_analysis::Readings;
 use cdpm_analysis::{BatchInput, DynRobot, RobotDescription};
 use cdpm_core::{Measurement, Method, SolverOptions};
 
@@ -37,12 +38,14 @@ fn residuals_name_the_measurement_that_does_not_fit() {
     let both = [lengths, bad].concat();
     let phis = [phi.clone(), phi].concat();
     let input = BatchInput {
-        samples: 2,
-        lengths: Some(&both),
-        theta: None,
-        phi: Some(&phis),
-        attitude: None,
-        tilt: None,
+        readings: Readings {
+            samples: 2,
+            lengths: Some(&both),
+            theta: None,
+            phi: Some(&phis),
+            attitude: None,
+            tilt: None,
+        },
         x0: &[0.5, -0.5],
         warm_start: false,
         method: Method::Fusion,

@@ -6,6 +6,7 @@ mod support {
     pub mod tracking_sim;
 }
 
+use cdpm_analysis::Readings;
 use cdpm_analysis::{BatchInput, DynRobot, FilterOutput};
 use cdpm_core::nalgebra::{UnitQuaternion, Vector3};
 use cdpm_core::{FilterOptions, FilterStatus, Method, SolverOptions};
@@ -33,12 +34,14 @@ fn fused_sigma(robot: &DynRobot, x: &[f64]) -> Vec<f64> {
     let pick = |c: usize| (0..m).map(|i| h[3 * i + c]).collect::<Vec<_>>();
     let (l, th, ph) = (pick(0), pick(1), pick(2));
     let input = BatchInput {
-        samples: 1,
-        lengths: Some(&l),
-        theta: Some(&th),
-        phi: Some(&ph),
-        attitude: None,
-        tilt: None,
+        readings: Readings {
+            samples: 1,
+            lengths: Some(&l),
+            theta: Some(&th),
+            phi: Some(&ph),
+            attitude: None,
+            tilt: None,
+        },
         x0: x,
         warm_start: false,
         method: Method::Fusion,

@@ -1,7 +1,7 @@
 //! The data that passes between the stages of `cdpm fuse` and `cdpm live`: the samples
 //! waiting for the estimators ([`Batch`]) and one estimator's results of them ([`Solved`]).
 
-use cdpm_analysis::BatchOutput;
+use cdpm_analysis::{BatchOutput, DynRobot, Readings};
 use cdpm_core::FilterStatus;
 
 use crate::input::Partial;
@@ -23,6 +23,21 @@ pub struct Batch {
 impl Batch {
     pub fn len(&self) -> usize {
         self.t.len()
+    }
+
+    /// The batch's readings as `robot`'s estimators and filter take them: no θ for a planar
+    /// robot, and platform readings only for a robot with that sensor (its file's section,
+    /// or an Imu topic, see `robot::with_imu`); another would take the NaN readings as a
+    /// sensor of default σ.
+    pub fn readings(&self, robot: &DynRobot) -> Readings<'_> {
+        Readings {
+            samples: self.len(),
+            lengths: Some(&self.lengths),
+            theta: (!robot.model().is_planar()).then_some(&self.theta[..]),
+            phi: Some(&self.phi),
+            attitude: robot.has_attitude().then_some(&self.attitude[..]),
+            tilt: robot.has_tilt().then_some(&self.tilt[..]),
+        }
     }
     /// Appends a sample.
     pub fn push(&mut self, p: &Partial) {

@@ -148,8 +148,7 @@ impl<'r> LiveFilter<'r> {
     }
 }
 
-/// The filter's input of `batch`'s samples at `times` \[s\]. As the solvers (`SolveStage`),
-/// only a robot that has a platform sensor (its file's section, or an Imu topic) reads it.
+/// The filter's input of `batch`'s samples at `times` \[s\] ([`Batch::readings`]).
 fn filter_input<'a>(
     robot: &DynRobot,
     batch: &'a Batch,
@@ -158,12 +157,7 @@ fn filter_input<'a>(
     options: FilterOptions<f64>,
 ) -> FilterInput<'a> {
     FilterInput {
-        samples: batch.len(),
-        lengths: Some(&batch.lengths),
-        theta: (!robot.model().is_planar()).then_some(&batch.theta[..]),
-        phi: Some(&batch.phi),
-        attitude: robot.has_attitude().then_some(&batch.attitude[..]),
-        tilt: robot.has_tilt().then_some(&batch.tilt[..]),
+        readings: batch.readings(robot),
         times,
         x0,
         options,

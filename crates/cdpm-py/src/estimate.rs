@@ -1,6 +1,7 @@
 //! `Robot.estimate` and `Robot.closed_form`: batch calls that convert the arrays once,
 //! release the GIL, and let `DynRobot` loop over the samples.
 
+use cdpm_analysis::Readings;
 use std::borrow::Cow;
 
 use cdpm_analysis::{BatchInput, BatchOutput, DynRobot};
@@ -166,6 +167,20 @@ pub(crate) struct Samples {
     /// `S × 3` attitude and `S × 2` tilt readings.
     pub attitude: Option<Vec<f64>>,
     pub tilt: Option<Vec<f64>>,
+}
+
+impl Samples {
+    /// The arrays as the analysis crate's estimators and filter take them.
+    pub(crate) fn readings(&self) -> Readings<'_> {
+        Readings {
+            samples: self.n,
+            lengths: self.lengths.as_deref(),
+            theta: self.theta.as_deref(),
+            phi: self.phi.as_deref(),
+            attitude: self.attitude.as_deref(),
+            tilt: self.tilt.as_deref(),
+        }
+    }
 }
 
 /// The platform-sensor arguments every estimator takes: readings and σ overrides.
@@ -506,12 +521,7 @@ impl Robot {
         }
         let robot = args.robot.as_ref();
         let input = BatchInput {
-            samples: s.n,
-            lengths: s.lengths.as_deref(),
-            theta: s.theta.as_deref(),
-            phi: s.phi.as_deref(),
-            attitude: s.attitude.as_deref(),
-            tilt: s.tilt.as_deref(),
+            readings: s.readings(),
             x0: &x0,
             warm_start: solve.warm_start,
             method: method_name,

@@ -74,12 +74,7 @@ impl Robot {
             return Err(Error::value("reinit_after: must be at least 1").into());
         }
         let input = FilterInput {
-            samples: s.n,
-            lengths: s.lengths.as_deref(),
-            theta: s.theta.as_deref(),
-            phi: s.phi.as_deref(),
-            attitude: s.attitude.as_deref(),
-            tilt: s.tilt.as_deref(),
+            readings: s.readings(),
             times: &t,
             x0: &x0,
             options,

@@ -42,12 +42,14 @@ pub(super) fn calibrate_n<const N: usize>(
         None => default_start(model, &par0.anchors),
     };
     let batch = robot.estimate(&BatchInput {
-        samples: data.samples,
-        lengths: data.lengths,
-        theta: arrays[1],
-        phi: data.phi,
-        attitude: None,
-        tilt: None,
+        readings: crate::Readings {
+            samples: data.samples,
+            lengths: data.lengths,
+            theta: arrays[1],
+            phi: data.phi,
+            attitude: None,
+            tilt: None,
+        },
         x0: &x0,
         warm_start: true,
         method: Method::Fusion,

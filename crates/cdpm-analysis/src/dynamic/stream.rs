@@ -1,5 +1,6 @@
 //! The tracking filter fed sample by sample, for live input: [`DynRobot::filter_stream`].
 
+use crate::Readings;
 use cdpm_core::FilterOptions;
 
 use super::{AnyError, Corrected, DynRobot, ShapeError};
@@ -39,10 +40,14 @@ impl FilterStream<'_> {
         let robot = self.robot;
         robot.check_filter_shapes(input)?;
         if robot
-            .for_platform_arrays(input.samples, input.attitude, input.tilt)?
+            .for_platform_arrays(
+                input.readings.samples,
+                input.readings.attitude,
+                input.readings.tilt,
+            )?
             .is_some()
         {
-            let argument = if input.attitude.is_some() && !robot.has_attitude() {
+            let argument = if input.readings.attitude.is_some() && !robot.has_attitude() {
                 "attitude"
             } else {
                 "tilt"
@@ -66,8 +71,15 @@ impl FilterStream<'_> {
 impl DynRobot {
     /// The shape checks of a filter batch: the cable arrays and one time per sample.
     pub(super) fn check_filter_shapes(&self, input: &FilterInput) -> Result<(), AnyError> {
-        let s = input.samples;
-        self.check_cable_arrays(s, [input.lengths, input.theta, input.phi])?;
+        let s = input.readings.samples;
+        self.check_cable_arrays(
+            s,
+            [
+                input.readings.lengths,
+                input.readings.theta,
+                input.readings.phi,
+            ],
+        )?;
         if input.times.len() != s {
             return Err(ShapeError {
                 argument: "times",
@@ -88,11 +100,18 @@ impl DynRobot {
         if !self.desc.has_sensor_corrections() {
             return *input;
         }
-        let c = corrected.insert(self.correct_measurements(input.lengths, input.theta, input.phi));
+        let c = corrected.insert(self.correct_measurements(
+            input.readings.lengths,
+            input.readings.theta,
+            input.readings.phi,
+        ));
         FilterInput {
-            lengths: c.lengths.as_deref(),
-            theta: c.theta.as_deref(),
-            phi: c.phi.as_deref(),
+            readings: Readings {
+                lengths: c.lengths.as_deref(),
+                theta: c.theta.as_deref(),
+                phi: c.phi.as_deref(),
+                ..input.readings
+            },
             ..*input
         }
     }

@@ -1,6 +1,7 @@
 //! Simulated logs for the calibration tests, example and benchmark (shared by `#[path]`).
 #![allow(dead_code)]
 
+use cdpm_analysis::Readings;
 use cdpm_analysis::calibration::LogData;
 use cdpm_analysis::{BatchInput, DynRobot, RobotDescription};
 use cdpm_core::{Method, SolverOptions};
@@ -183,12 +184,14 @@ pub fn fused_error(robot: &RobotDescription, log: &SimLog) -> (f64, f64, usize) 
     let n = r.dof();
     let out = r
         .estimate(&BatchInput {
-            samples: log.samples,
-            lengths: Some(&log.lengths),
-            theta: log.theta.as_deref(),
-            phi: Some(&log.phi),
-            attitude: None,
-            tilt: None,
+            readings: Readings {
+                samples: log.samples,
+                lengths: Some(&log.lengths),
+                theta: log.theta.as_deref(),
+                phi: Some(&log.phi),
+                attitude: None,
+                tilt: None,
+            },
             x0: &log.truth[..n],
             warm_start: true,
             method: Method::Fusion,

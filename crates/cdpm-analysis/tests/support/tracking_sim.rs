@@ -4,6 +4,7 @@
 
 #![allow(dead_code)]
 
+use cdpm_analysis::Readings;
 use cdpm_analysis::{BatchInput, DynRobot, FilterInput, RobotDescription};
 use cdpm_core::nalgebra::{UnitQuaternion, Vector3};
 use cdpm_core::{FilterOptions, Method, Pose, PoseModel, SolverOptions};
@@ -149,14 +150,21 @@ pub fn simulate(
 }
 
 impl Log {
-    pub fn filter_input<'a>(&'a self, options: FilterOptions<f64>) -> FilterInput<'a> {
-        FilterInput {
+    /// The log's readings (cables only).
+    pub fn readings(&self) -> Readings<'_> {
+        Readings {
             samples: self.samples,
             lengths: Some(&self.lengths),
             theta: self.theta.as_deref(),
             phi: Some(&self.phi),
             attitude: None,
             tilt: None,
+        }
+    }
+
+    pub fn filter_input<'a>(&'a self, options: FilterOptions<f64>) -> FilterInput<'a> {
+        FilterInput {
+            readings: self.readings(),
             times: &self.times,
             x0: &self.truth[0],
             options,
@@ -166,12 +174,7 @@ impl Log {
     /// Per-sample fusion, warm-started from the previous estimate (NaN where it failed).
     pub fn fused(&self, robot: &DynRobot) -> Vec<f64> {
         let input = BatchInput {
-            samples: self.samples,
-            lengths: Some(&self.lengths),
-            theta: self.theta.as_deref(),
-            phi: Some(&self.phi),
-            attitude: None,
-            tilt: None,
+            readings: self.readings(),
             x0: &self.truth[0],
             warm_start: true,
             method: Method::Fusion,

@@ -66,16 +66,8 @@ impl<'r> SolveStage<'r> {
         if s == 0 {
             return BatchOutput::default();
         }
-        let planar = self.robot.model().is_planar();
         let input = BatchInput {
-            samples: s,
-            lengths: Some(&b.lengths),
-            theta: (!planar).then_some(&b.theta[..]),
-            phi: Some(&b.phi),
-            // A robot that reads an Imu has the attitude sensor (see `robot::with_imu`); the
-            // rest would take NaN readings as a sensor of default σ, rebuilt every batch.
-            attitude: self.robot.has_attitude().then_some(&b.attitude[..]),
-            tilt: self.robot.has_tilt().then_some(&b.tilt[..]),
+            readings: b.readings(self.robot),
             x0: &self.x0,
             warm_start: true,
             method: self.estimator,

@@ -2,6 +2,7 @@
 //! marker's pose aligned (least squares, closed form) on per-sample poses the nominal
 //! robot estimates, τ = 0, the robot file's offsets and mount.
 
+use crate::Readings;
 use nalgebra::{Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
 
 use cdpm_core::{Method, Pose, PoseModel, SolverOptions};
@@ -94,12 +95,14 @@ pub(super) fn initial_state(ctx: &Context) -> Result<State, CalibrationError> {
     let attitude = gather(ctx.attitude, 3);
     let x0 = robot.default_initial_pose();
     let batch = robot.estimate(&BatchInput {
-        samples: picked.len(),
-        lengths: lengths.as_deref(),
-        theta: theta.as_deref(),
-        phi: phi.as_deref(),
-        attitude: attitude.as_deref(),
-        tilt: None,
+        readings: Readings {
+            samples: picked.len(),
+            lengths: lengths.as_deref(),
+            theta: theta.as_deref(),
+            phi: phi.as_deref(),
+            attitude: attitude.as_deref(),
+            tilt: None,
+        },
         x0: &x0,
         warm_start: true,
         method: Method::Fusion,
