@@ -1,8 +1,11 @@
 //! Cholesky factorisation, solve and inverse of the small `N × N` normal matrix.
 //!
-//! nalgebra's `Cholesky` is written for any dimension; these loops over a constant `N`
-//! (2, 3 or 6) unroll completely, which matters on the solver's hot path.
-//! `tests/normal.rs` checks the steps and covariances they give against nalgebra's inverse.
+//! nalgebra's `Cholesky` is written for any dimension; these are loops over a constant `N`
+//! (2, 3 or 6), and the factorisation is straight-line code for the rigid body's `N = 6`
+//! (the compiler leaves its triangular loops rolled there), which matters on the solver's
+//! hot path. `tests/normal.rs` checks the steps and covariances they give against
+//! nalgebra's inverse; the tests below compare the factor and the solve with nalgebra's
+//! `Cholesky`.
 
 use nalgebra::{RealField, SMatrix, SVector};
 
@@ -14,6 +17,21 @@ use nalgebra::{RealField, SMatrix, SVector};
 /// zeroes or moves a matrix.
 #[inline]
 pub(crate) fn cholesky<T: RealField + Copy, const N: usize>(
+    a: &SMatrix<T, N, N>,
+    l: &mut SMatrix<T, N, N>,
+) -> bool {
+    if let (Ok(a6), Ok(l6)) = (
+        <&[T; 36]>::try_from(a.as_slice()),
+        <&mut [T; 36]>::try_from(l.as_mut_slice()),
+    ) {
+        return cholesky6(a6, l6);
+    }
+    cholesky_loops(a, l)
+}
+
+/// [`cholesky`] as loops, for any `N`.
+#[inline]
+fn cholesky_loops<T: RealField + Copy, const N: usize>(
     a: &SMatrix<T, N, N>,
     l: &mut SMatrix<T, N, N>,
 ) -> bool {
@@ -36,6 +54,133 @@ pub(crate) fn cholesky<T: RealField + Copy, const N: usize>(
             l[(i, j)] = s * inv;
         }
     }
+    true
+}
+
+/// [`cholesky`] of a 6 × 6 matrix (column-major), written out: the same operations in the
+/// same order as [`cholesky_loops`], so the same factor to the last bit. The rolled loops
+/// cost the four-cable fused warm solve (two factorisations) about 470 more instructions
+/// (`docs/performance.md`, Four cables). Written out, the solve and the inverse were no
+/// cheaper than their loops.
+#[inline(always)]
+fn cholesky6<T: RealField + Copy>(a: &[T; 36], l: &mut [T; 36]) -> bool {
+    let zero = T::zero();
+    let d = a[0];
+    if !d.is_finite() || d <= zero {
+        return false;
+    }
+    let l00 = d.sqrt();
+    let inv = l00.recip();
+    let l10 = a[1] * inv;
+    let l20 = a[2] * inv;
+    let l30 = a[3] * inv;
+    let l40 = a[4] * inv;
+    let l50 = a[5] * inv;
+    let mut d = a[7];
+    d -= l10 * l10;
+    if !d.is_finite() || d <= zero {
+        return false;
+    }
+    let l11 = d.sqrt();
+    let inv = l11.recip();
+    let mut s = a[8];
+    s -= l20 * l10;
+    let l21 = s * inv;
+    let mut s = a[9];
+    s -= l30 * l10;
+    let l31 = s * inv;
+    let mut s = a[10];
+    s -= l40 * l10;
+    let l41 = s * inv;
+    let mut s = a[11];
+    s -= l50 * l10;
+    let l51 = s * inv;
+    let mut d = a[14];
+    d -= l20 * l20;
+    d -= l21 * l21;
+    if !d.is_finite() || d <= zero {
+        return false;
+    }
+    let l22 = d.sqrt();
+    let inv = l22.recip();
+    let mut s = a[15];
+    s -= l30 * l20;
+    s -= l31 * l21;
+    let l32 = s * inv;
+    let mut s = a[16];
+    s -= l40 * l20;
+    s -= l41 * l21;
+    let l42 = s * inv;
+    let mut s = a[17];
+    s -= l50 * l20;
+    s -= l51 * l21;
+    let l52 = s * inv;
+    let mut d = a[21];
+    d -= l30 * l30;
+    d -= l31 * l31;
+    d -= l32 * l32;
+    if !d.is_finite() || d <= zero {
+        return false;
+    }
+    let l33 = d.sqrt();
+    let inv = l33.recip();
+    let mut s = a[22];
+    s -= l40 * l30;
+    s -= l41 * l31;
+    s -= l42 * l32;
+    let l43 = s * inv;
+    let mut s = a[23];
+    s -= l50 * l30;
+    s -= l51 * l31;
+    s -= l52 * l32;
+    let l53 = s * inv;
+    let mut d = a[28];
+    d -= l40 * l40;
+    d -= l41 * l41;
+    d -= l42 * l42;
+    d -= l43 * l43;
+    if !d.is_finite() || d <= zero {
+        return false;
+    }
+    let l44 = d.sqrt();
+    let inv = l44.recip();
+    let mut s = a[29];
+    s -= l50 * l40;
+    s -= l51 * l41;
+    s -= l52 * l42;
+    s -= l53 * l43;
+    let l54 = s * inv;
+    let mut d = a[35];
+    d -= l50 * l50;
+    d -= l51 * l51;
+    d -= l52 * l52;
+    d -= l53 * l53;
+    d -= l54 * l54;
+    if !d.is_finite() || d <= zero {
+        return false;
+    }
+    let l55 = d.sqrt();
+    l[0] = l00;
+    l[1] = l10;
+    l[2] = l20;
+    l[3] = l30;
+    l[4] = l40;
+    l[5] = l50;
+    l[7] = l11;
+    l[8] = l21;
+    l[9] = l31;
+    l[10] = l41;
+    l[11] = l51;
+    l[14] = l22;
+    l[15] = l32;
+    l[16] = l42;
+    l[17] = l52;
+    l[21] = l33;
+    l[22] = l43;
+    l[23] = l53;
+    l[28] = l44;
+    l[29] = l54;
+    l[35] = l55;
     true
 }
 
@@ -93,4 +238,106 @@ pub(crate) fn inverse<T: RealField + Copy, const N: usize>(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Cholesky, SMatrix, SVector};
+
+    use super::{cholesky, cholesky_loops, inverse, solve};
+
+    /// Uniform in [−1, 1] (xorshift): deterministic random matrices.
+    struct Noise(u64);
+    impl Noise {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+    }
+
+    /// `B Bᵀ + ε 1` with entries of `B` spread over several orders of magnitude: symmetric
+    /// positive definite, condition up to about 1e8.
+    fn spd<const N: usize>(noise: &mut Noise) -> SMatrix<f64, N, N> {
+        let b = SMatrix::<f64, N, N>::from_fn(|i, _| {
+            noise.next() * 10f64.powf(2.0 * (i as f64 / N as f64) - 1.0)
+        });
+        b * b.transpose() + SMatrix::identity() * 1e-6
+    }
+
+    /// The factor, the solve and the inverse against nalgebra's `Cholesky`, to ~1e-12
+    /// relative (scaled by the condition number), and the written-out 6 × 6 factor equal to
+    /// the loops' to the last bit.
+    fn check<const N: usize>(seed: u64) {
+        let mut noise = Noise(seed);
+        for _ in 0..500 {
+            let a = spd::<N>(&mut noise);
+            let b = SVector::<f64, N>::from_fn(|_, _| noise.next());
+            let mut l = SMatrix::zeros();
+            assert!(cholesky(&a, &mut l));
+            let mut loops = SMatrix::zeros();
+            assert!(cholesky_loops(&a, &mut loops));
+            assert_eq!(l.lower_triangle(), loops.lower_triangle());
+            let reference = Cholesky::new(a).expect("positive definite");
+            let lr = reference.l();
+            assert!((l.lower_triangle() - lr).norm() <= 1e-12 * lr.norm());
+            let ainv = reference.inverse();
+            let cond = a.norm() * ainv.norm();
+            let tolerance = 1e-14 * cond;
+            let x = solve(&l, &b);
+            let xr = reference.solve(&b);
+            assert!(
+                (x - xr).norm() <= tolerance * xr.norm(),
+                "solve, cond {cond:e}"
+            );
+            assert!((inverse(&l) - ainv).norm() <= tolerance * ainv.norm());
+        }
+    }
+
+    #[test]
+    fn six_by_six_matches_nalgebra() {
+        check::<6>(0x9E37_79B9_7F4A_7C15);
+    }
+
+    #[test]
+    fn three_by_three_matches_nalgebra() {
+        check::<3>(0x2545_F491_4F6C_DD1D);
+    }
+
+    /// Matrices that are not positive definite are refused, as nalgebra refuses them:
+    /// indefinite, singular, with a negative or NaN pivot at every position.
+    #[test]
+    fn not_positive_definite_is_refused_like_nalgebra() {
+        let mut noise = Noise(0xD1B5_4A32_D192_ED03);
+        for k in 0..6 {
+            for bad in [-1.0, 0.0, f64::NAN, f64::INFINITY] {
+                let mut a = spd::<6>(&mut noise);
+                if bad == 0.0 {
+                    // Singular: row and column k copies of row and column 0 (k > 0), or
+                    // zero (k = 0).
+                    for j in 0..6 {
+                        a[(k, j)] = if k > 0 { a[(0, j)] } else { 0.0 };
+                        a[(j, k)] = a[(k, j)];
+                    }
+                    a[(k, k)] = if k > 0 { a[(0, 0)] } else { 0.0 };
+                } else {
+                    // A negative, NaN or infinite diagonal entry at k.
+                    a[(k, k)] = bad * a.fixed_view::<1, 6>(k, 0).norm();
+                }
+                let mut l = SMatrix::zeros();
+                let mut loops = SMatrix::zeros();
+                let ours = cholesky(&a, &mut l);
+                assert_eq!(ours, cholesky_loops(&a, &mut loops), "pivot {k}, {bad}");
+                assert!(!ours, "pivot {k}, {bad}: accepted {a}");
+                let finite = a.iter().all(|x| x.is_finite());
+                if finite {
+                    assert!(
+                        Cholesky::new(a).is_none(),
+                        "pivot {k}, {bad}: nalgebra accepts"
+                    );
+                }
+            }
+        }
+    }
 }
