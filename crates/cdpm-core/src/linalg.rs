@@ -58,15 +58,17 @@ fn cholesky_loops<T: RealField + Copy, const N: usize>(
 }
 
 /// [`cholesky`] of a 6 × 6 matrix (column-major), written out: the same operations in the
-/// same order as [`cholesky_loops`], so the same factor to the last bit. The rolled loops
-/// cost the four-cable fused warm solve (two factorisations) about 470 more instructions
-/// (`docs/performance.md`, Four cables). Written out, the solve and the inverse were no
-/// cheaper than their loops.
+/// same order as [`cholesky_loops`], so the same factor to the last bit, and the same
+/// matrices refused — a pivot that is not positive (or NaN) at once, an infinite one by
+/// the diagonal's sum at the end, one test instead of six. The rolled loops and their
+/// per-pivot `is_finite` cost the four-cable fused warm solve (two factorisations) about
+/// 600 more instructions (`docs/performance.md`, Four cables). Written out, the solve and
+/// the inverse were no cheaper than their loops.
 #[inline(always)]
 fn cholesky6<T: RealField + Copy>(a: &[T; 36], l: &mut [T; 36]) -> bool {
     let zero = T::zero();
     let d = a[0];
-    if !d.is_finite() || d <= zero {
+    if !(d > zero) {
         return false;
     }
     let l00 = d.sqrt();
@@ -78,7 +80,7 @@ fn cholesky6<T: RealField + Copy>(a: &[T; 36], l: &mut [T; 36]) -> bool {
     let l50 = a[5] * inv;
     let mut d = a[7];
     d -= l10 * l10;
-    if !d.is_finite() || d <= zero {
+    if !(d > zero) {
         return false;
     }
     let l11 = d.sqrt();
@@ -98,7 +100,7 @@ fn cholesky6<T: RealField + Copy>(a: &[T; 36], l: &mut [T; 36]) -> bool {
     let mut d = a[14];
     d -= l20 * l20;
     d -= l21 * l21;
-    if !d.is_finite() || d <= zero {
+    if !(d > zero) {
         return false;
     }
     let l22 = d.sqrt();
@@ -119,7 +121,7 @@ fn cholesky6<T: RealField + Copy>(a: &[T; 36], l: &mut [T; 36]) -> bool {
     d -= l30 * l30;
     d -= l31 * l31;
     d -= l32 * l32;
-    if !d.is_finite() || d <= zero {
+    if !(d > zero) {
         return false;
     }
     let l33 = d.sqrt();
@@ -139,7 +141,7 @@ fn cholesky6<T: RealField + Copy>(a: &[T; 36], l: &mut [T; 36]) -> bool {
     d -= l41 * l41;
     d -= l42 * l42;
     d -= l43 * l43;
-    if !d.is_finite() || d <= zero {
+    if !(d > zero) {
         return false;
     }
     let l44 = d.sqrt();
@@ -156,10 +158,15 @@ fn cholesky6<T: RealField + Copy>(a: &[T; 36], l: &mut [T; 36]) -> bool {
     d -= l52 * l52;
     d -= l53 * l53;
     d -= l54 * l54;
-    if !d.is_finite() || d <= zero {
+    if !(d > zero) {
         return false;
     }
     let l55 = d.sqrt();
+    // A pivot of +∞ (only from an infinite diagonal entry) leaves an infinite diagonal in
+    // the factor; finite pivots are at most √(f64::MAX) each, so the sum stays finite.
+    if !(l00 + l11 + l22 + l33 + l44 + l55).is_finite() {
+        return false;
+    }
     l[0] = l00;
     l[1] = l10;
     l[2] = l20;
@@ -337,6 +344,22 @@ mod tests {
                         "pivot {k}, {bad}: nalgebra accepts"
                     );
                 }
+            }
+        }
+    }
+
+    /// A NaN or infinite entry off the diagonal is refused too (it reaches a later pivot).
+    #[test]
+    fn non_finite_off_diagonal_is_refused() {
+        let mut noise = Noise(0x94D0_49BB_1331_11EB);
+        for (r, c) in [(1, 0), (5, 0), (5, 4), (3, 2)] {
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let mut a = spd::<6>(&mut noise);
+                a[(r, c)] = bad;
+                a[(c, r)] = bad;
+                let (mut l, mut loops) = (SMatrix::zeros(), SMatrix::zeros());
+                assert!(!cholesky(&a, &mut l), "({r}, {c}) = {bad}");
+                assert!(!cholesky_loops(&a, &mut loops), "({r}, {c}) = {bad}");
             }
         }
     }
