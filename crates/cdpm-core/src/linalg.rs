@@ -64,6 +64,8 @@ fn cholesky_loops<T: RealField + Copy, const N: usize>(
 /// per-pivot `is_finite` cost the four-cable fused warm solve (two factorisations) about
 /// 600 more instructions (`docs/performance.md`, Four cables). Written out, the solve and
 /// the inverse were no cheaper than their loops.
+// `!(d > 0)` on purpose: a NaN pivot must fail the test too.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 #[inline(always)]
 fn cholesky6<T: RealField + Copy>(a: &[T; 36], l: &mut [T; 36]) -> bool {
     let zero = T::zero();
