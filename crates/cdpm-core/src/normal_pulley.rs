@@ -1,9 +1,10 @@
 //! The normal equations of eq. (19) for robots with swivel-pulley cables (conventions:
 //! Swivel pulleys). Each cable's rows come from its [`CableGeometry`](crate::CableGeometry)
 //! and the translation part of [`Robot::value_and_row`](crate::Robot) — the same code as the
-//! public Jacobian — and are summed in the 3-D space of `u_i` like the point-anchor path's,
-//! so the fold into the model's coordinates is shared. Robots without pulleys never come
-//! here: their path in `normal.rs` stays as it is.
+//! public Jacobian — and are summed in the 3-D space of `u_i` like the point-anchor path's;
+//! the rigid body folds each cable into its coordinates at once ([`Rigid`]), the other
+//! models share the point-anchor path's fold. Robots without pulleys never come here: their
+//! path in `normal.rs` stays as it is.
 
 use nalgebra::{RealField, SMatrix};
 
