@@ -8,6 +8,12 @@ use std::fmt;
 
 use clap::Args;
 
+/// The default name patterns of the length, θ and φ joints (the robot file's and the
+/// `--*-joint` flags' defaults).
+pub const DEFAULT_LENGTH_JOINT: &str = "cable<i>_length";
+pub const DEFAULT_THETA_JOINT: &str = "cable<i>_theta";
+pub const DEFAULT_PHI_JOINT: &str = "cable<i>_phi";
+
 /// The three name patterns.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct JointPatterns {
@@ -19,9 +25,9 @@ pub struct JointPatterns {
 impl Default for JointPatterns {
     fn default() -> Self {
         Self {
-            length: "cable<i>_length".into(),
-            theta: "cable<i>_theta".into(),
-            phi: "cable<i>_phi".into(),
+            length: DEFAULT_LENGTH_JOINT.into(),
+            theta: DEFAULT_THETA_JOINT.into(),
+            phi: DEFAULT_PHI_JOINT.into(),
         }
     }
 }
@@ -36,14 +42,25 @@ pub struct BadPattern(pub String);
 #[derive(Debug, Clone, Args)]
 pub struct JointPatternArgs {
     /// Name pattern of the cable-length joints.
-    #[arg(long, value_name = "PATTERN", default_value = "cable<i>_length")]
+    #[arg(long, value_name = "PATTERN", default_value = DEFAULT_LENGTH_JOINT)]
     pub length_joint: String,
     /// Name pattern of the joints of the first cable angle (θ, about the anchor's x axis).
-    #[arg(long, value_name = "PATTERN", default_value = "cable<i>_theta")]
+    #[arg(long, value_name = "PATTERN", default_value = DEFAULT_THETA_JOINT)]
     pub theta_joint: String,
     /// Name pattern of the joints of the second cable angle (φ, about the anchor's y axis).
-    #[arg(long, value_name = "PATTERN", default_value = "cable<i>_phi")]
+    #[arg(long, value_name = "PATTERN", default_value = DEFAULT_PHI_JOINT)]
     pub phi_joint: String,
+}
+
+/// The flags' defaults.
+impl Default for JointPatternArgs {
+    fn default() -> Self {
+        JointPatternArgs {
+            length_joint: DEFAULT_LENGTH_JOINT.into(),
+            theta_joint: DEFAULT_THETA_JOINT.into(),
+            phi_joint: DEFAULT_PHI_JOINT.into(),
+        }
+    }
 }
 
 impl JointPatternArgs {

@@ -120,8 +120,8 @@ impl InputCounts {
 }
 
 /// Where to find the measurements in a log; `None` and empty fields take the robot file's
-/// `[log]` section, as the flags of `cdpm fuse` do.
-#[derive(Debug, Clone)]
+/// `[log]` section, as the flags of `cdpm fuse` do (the default: the flags' defaults).
+#[derive(Debug, Clone, Default)]
 pub struct LogQuery {
     /// Joint-name patterns (`--length-joint` …).
     pub joints: JointPatternArgs,
@@ -131,21 +131,6 @@ pub struct LogQuery {
     pub ground_truth: Option<String>,
     /// Pairing tolerance in ms (`--pairing-tolerance-ms`).
     pub pairing_tolerance_ms: Option<f64>,
-}
-
-impl Default for LogQuery {
-    fn default() -> Self {
-        LogQuery {
-            joints: JointPatternArgs {
-                length_joint: "cable<i>_length".into(),
-                theta_joint: "cable<i>_theta".into(),
-                phi_joint: "cable<i>_phi".into(),
-            },
-            topics: Vec::new(),
-            ground_truth: None,
-            pairing_tolerance_ms: None,
-        }
-    }
 }
 
 /// The flags that say where `cdpm fuse` and `cdpm calibrate` find the measurements in a log

@@ -87,9 +87,9 @@ impl<T: RealField + Copy> Newton<T> {
         }
     }
 
-    /// Takes in the norm of the undamped step just computed (`tolerance`: the step
-    /// tolerance; `last_step`: the previous accepted undamped step's norm): judges the last
-    /// Newton step by it, and switches Newton steps on where Gauss–Newton is slow.
+    /// Takes in the norm of the step just computed (`tolerance`: the step tolerance;
+    /// `last_step`: the previous accepted undamped step's norm): judges the last Newton
+    /// step by it, and switches Newton steps on where Gauss–Newton is slow.
     #[inline]
     pub(super) fn after_step(&mut self, step: T, tolerance: T, last_step: Option<T>) {
         let crawl = convert::<f64, T>(NEWTON_CRAWL);
