@@ -40,6 +40,21 @@ pub struct BatchInput<'a> {
     pub options: SolverOptions<f64>,
 }
 
+impl<'a> BatchInput<'a> {
+    /// Fusion of `readings` from `x0`, each sample started from the previous estimate,
+    /// with the default solver options: how calibration and the time-offset search solve
+    /// their samples.
+    pub fn fusion(readings: Readings<'a>, x0: &'a [f64]) -> Self {
+        BatchInput {
+            readings,
+            x0,
+            warm_start: true,
+            method: Method::Fusion,
+            options: SolverOptions::default(),
+        }
+    }
+}
+
 /// Index of a cable's measurement in the `[length, θ, φ]`-per-cable arrays of this module
 /// (measurements, residuals, weights): `3 cable + k`, k = 0 length, 1 θ, 2 φ.
 pub fn slot(cable: usize, m: Measurement) -> usize {

@@ -24,7 +24,7 @@
 //! minimum at its edge.
 
 use crate::Readings;
-use cdpm_core::{Method, SolverOptions};
+use cdpm_core::Method;
 
 use crate::dynamic::slot;
 use crate::{AnyError, BatchInput, DynRobot, ShapeError};
@@ -207,20 +207,14 @@ impl<'a> Profile<'a> {
     fn fused(&self, tau: f64) -> Result<crate::BatchOutput, TimeOffsetError> {
         let theta = self.input.theta.map(|a| self.interpolated(a, tau));
         let phi = self.input.phi.map(|a| self.interpolated(a, tau));
-        let out = self.robot.estimate(&BatchInput {
-            readings: Readings {
-                samples: self.used.len(),
-                lengths: Some(&self.lengths),
-                theta: theta.as_deref(),
-                phi: phi.as_deref(),
-                attitude: None,
-                tilt: None,
-            },
-            x0: &[],
-            warm_start: true,
-            method: Method::Fusion,
-            options: SolverOptions::default(),
-        })?;
+        let readings = Readings {
+            samples: self.used.len(),
+            lengths: Some(&self.lengths),
+            theta: theta.as_deref(),
+            phi: phi.as_deref(),
+            ..Readings::default()
+        };
+        let out = self.robot.estimate(&BatchInput::fusion(readings, &[]))?;
         if let Some((k, e)) = out
             .errors
             .iter()

@@ -6,27 +6,15 @@ use crate::error::{CoreError, Measurement, Result};
 use crate::kinematics::wrap_angle;
 use crate::model::Pose;
 use crate::robot::Robot;
-use crate::sensors::{Mask, Measurements, Method, best_in_use, cable_rows};
+use crate::sensors::{Mask, Measurements, Method, best_in_use, per_measurement};
 
-/// `w (z − h(x))` per cable and measurement (angles wrapped, conventions: Measurements),
-/// for the measurements in use: the robot has the sensor, the method uses it and the
-/// sample carries it. With σ a standard deviation, each is about N(0, 1) at the true pose;
-/// a slack or slipping cable, or an encoder that jumped, shows as one large value.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Residuals<T, const M: usize> {
-    pub length: [T; M],
-    pub theta: [T; M],
-    pub phi: [T; M],
-    /// The attitude sensor's, about the platform's x, y, z axes (conventions: Attitude and
-    /// tilt).
-    pub attitude: [T; 3],
-    /// The inclinometer's roll and pitch.
-    pub tilt: [T; 2],
-    /// Which residuals are in use; the others are zero.
-    pub mask: Mask<M>,
+per_measurement! {
+    /// `w (z − h(x))` per cable and measurement (angles wrapped, conventions: Measurements),
+    /// for the measurements in use: the robot has the sensor, the method uses it and the
+    /// sample carries it. With σ a standard deviation, each is about N(0, 1) at the true pose;
+    /// a slack or slipping cable, or an encoder that jumped, shows as one large value.
+    pub struct Residuals { mask: "Which residuals are in use; the others are zero." }
 }
-
-cable_rows!(Residuals[T], T);
 
 impl<T: RealField + Copy, const M: usize> Residuals<T, M> {
     /// The normalised residual of measurement `m` of cable `i`, if it is in use.

@@ -17,29 +17,20 @@ use crate::model::Pose;
 use crate::platform::PlatformSample;
 use crate::residuals::Residuals;
 use crate::robot::Robot;
-use crate::sensors::{Mask, Measurements, Method, best_in_use, cable_rows};
+use crate::sensors::{Mask, Measurements, Method, best_in_use, per_measurement};
 use crate::solver::{SolveReport, SolverOptions, Termination};
 
-/// The IRLS weight `ψ(e)/e` of each measurement in use at a pose, in (0, 1], laid out as
-/// [`Residuals`]; and which of them the loss flags ([`Loss::flags`]: a weight below that
-/// of a 5σ residual).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Weights<T, const M: usize> {
-    pub length: [T; M],
-    pub theta: [T; M],
-    pub phi: [T; M],
-    /// The attitude sensor's rows (about the platform's x, y, z axes).
-    pub attitude: [T; 3],
-    /// The inclinometer's roll and pitch rows.
-    pub tilt: [T; 2],
-    /// Which weights are in use (the residuals' mask); the others are 1.
-    pub mask: Mask<M>,
-    /// The measurements flagged as outliers; a platform sensor is flagged when one of its
-    /// rows is.
-    pub flagged: Mask<M>,
+per_measurement! {
+    /// The IRLS weight `ψ(e)/e` of each measurement in use at a pose, in (0, 1], laid out as
+    /// [`Residuals`]; and which of them the loss flags ([`Loss::flags`]: a weight below that
+    /// of a 5σ residual).
+    pub struct Weights {
+        mask: "Which weights are in use (the residuals' mask); the others are 1.",
+        /// The measurements flagged as outliers; a platform sensor is flagged when one of its
+        /// rows is.
+        flagged: Mask<M>,
+    }
 }
-
-cable_rows!(Weights[T], T);
 
 impl<T: RealField + Copy, const M: usize> Weights<T, M> {
     /// The weights `loss` gives the normalised residuals `r`.

@@ -34,7 +34,6 @@ macro_rules! cable_rows {
 pub(crate) use cable_rows;
 
 cable_rows!(Mask [], bool);
-cable_rows!(Measurements[T], T);
 
 /// The cable measurements of `values` in use by `mask`, cable by cable, whose value `better`
 /// prefers to every one before it (ties: the first).
@@ -177,23 +176,46 @@ impl<const M: usize> Mask<M> {
     }
 }
 
-/// One sample of measurements: `z` of eq. (19). Values whose mask bit is false are ignored
-/// (they may hold anything, NaN included).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Measurements<T, const M: usize> {
-    /// Cable lengths ρ_i, metres.
-    pub length: [T; M],
-    /// Angles θ_i, radians.
-    pub theta: [T; M],
-    /// Angles φ_i, radians.
-    pub phi: [T; M],
-    /// The attitude sensor's reading: the rotation vector of its orientation in F, radians
-    /// (conventions: Attitude and tilt).
-    pub attitude: [T; 3],
-    /// The inclinometer's reading: roll and pitch, radians.
-    pub tilt: [T; 2],
-    /// Which values are present.
-    pub mask: Mask<M>,
+/// Declares a struct with one value per measurement of a sample, in the layout of
+/// [`Measurements`]: `length`, `theta` and `phi` (one entry per cable), `attitude` (the
+/// attitude sensor's three, about the platform's x, y, z axes except in `Measurements`),
+/// `tilt` (the inclinometer's roll and pitch) and `mask`, then any further fields; with
+/// [`cable_rows!`]'s `row` and `row_mut`. A new measurement kind is a field here, so that
+/// measurements, residuals and weights keep one layout.
+macro_rules! per_measurement {
+    (
+        $(#[$meta:meta])*
+        pub struct $name:ident { mask: $mask_doc:literal $(, $(#[$fm:meta])* $field:ident: $fty:ty)* $(,)? }
+    ) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct $name<T, const M: usize> {
+            /// Per cable: its length ρ_i.
+            pub length: [T; M],
+            /// Per cable: its angle θ_i.
+            pub theta: [T; M],
+            /// Per cable: its angle φ_i.
+            pub phi: [T; M],
+            /// The attitude sensor's three (conventions: Attitude and tilt).
+            pub attitude: [T; 3],
+            /// The inclinometer's roll and pitch.
+            pub tilt: [T; 2],
+            #[doc = $mask_doc]
+            pub mask: Mask<M>,
+            $($(#[$fm])* pub $field: $fty,)*
+        }
+
+        $crate::sensors::cable_rows!($name[T], T);
+    };
+}
+pub(crate) use per_measurement;
+
+per_measurement! {
+    /// One sample of measurements: `z` of eq. (19), lengths in metres, angles in radians;
+    /// `attitude` is the rotation vector of the attitude sensor's orientation in F, radians
+    /// (conventions: Attitude and tilt). Values whose mask bit is false are ignored (they may
+    /// hold anything, NaN included).
+    pub struct Measurements { mask: "Which values are present." }
 }
 
 impl<T: RealField + Copy, const M: usize> Measurements<T, M> {

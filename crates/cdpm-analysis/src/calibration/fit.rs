@@ -3,7 +3,7 @@
 
 use nalgebra::SVector;
 
-use cdpm_core::{CableSensors, Measurement, Method, Pose, PoseModel, SolverOptions};
+use cdpm_core::{CableSensors, Measurement, Pose, PoseModel};
 
 use super::{
     AXES, Analysis, Blocks, Calibration, CalibrationError, CalibrationOptions, CalibrationReport,
@@ -41,20 +41,14 @@ pub(super) fn calibrate_n<const N: usize>(
         Some(x) => x.clone(),
         None => default_start(model, &par0.anchors),
     };
-    let batch = robot.estimate(&BatchInput {
-        readings: crate::Readings {
-            samples: data.samples,
-            lengths: data.lengths,
-            theta: arrays[1],
-            phi: data.phi,
-            attitude: None,
-            tilt: None,
-        },
-        x0: &x0,
-        warm_start: true,
-        method: Method::Fusion,
-        options: SolverOptions::default(),
-    })?;
+    let cables = crate::Readings {
+        samples: data.samples,
+        lengths: data.lengths,
+        theta: arrays[1],
+        phi: data.phi,
+        ..Default::default()
+    };
+    let batch = robot.estimate(&BatchInput::fusion(cables, &x0))?;
     let in_use = Inputs {
         desc,
         model,

@@ -163,23 +163,17 @@ pub fn report_text(r: &CalibrationReport, output: &str) -> String {
         "outliers down-weighted: {} of {} readings",
         r.downweighted, r.residuals
     );
-    let rows: Vec<Vec<String>> = r
-        .parameters
-        .iter()
-        .map(|p| {
-            vec![
-                p.name.clone(),
-                format::number(p.nominal),
-                format::number(p.estimate),
-                std_cell(p, format::number),
-            ]
-        })
-        .collect();
     let _ = writeln!(s, "parameters:");
-    s.push_str(&crate::format::table(
-        "  ",
-        &["parameter", "nominal", "estimate", "std"],
-        &rows,
+    s.push_str(&format::parameter_table(
+        "nominal",
+        r.parameters.iter().map(|p| {
+            (
+                p.name.as_str(),
+                p.nominal,
+                p.estimate,
+                std_cell(p, format::number),
+            )
+        }),
     ));
     if !r.fixed.is_empty() {
         let _ = writeln!(s, "fixed (held at nominal):");

@@ -197,14 +197,7 @@ impl CalibrateArgs {
     /// at its command-line default, read from the clap definition itself (for `demo` and
     /// tests, which calibrate their own logs).
     pub fn new(input: PathBuf, robot: PathBuf, output: PathBuf) -> Self {
-        let argv: [std::ffi::OsString; 5] = [
-            input.into_os_string(),
-            "--robot".into(),
-            robot.into_os_string(),
-            "--output".into(),
-            output.into_os_string(),
-        ];
-        super::args_with_defaults("calibrate", &argv)
+        super::io_args_with_defaults("calibrate", input, robot, output)
     }
 }
 

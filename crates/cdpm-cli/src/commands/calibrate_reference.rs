@@ -160,26 +160,16 @@ pub fn report_text(r: &ReferenceReport, output: &str) -> String {
         format::number(r.final_cost),
         r.residual_sigma
     );
-    let rows: Vec<Vec<String>> = r
-        .parameters
-        .iter()
-        .map(|p| {
-            vec![
-                p.name.clone(),
-                format::number(p.initial),
-                format::number(p.estimate),
-                format!("± {}", format::number(p.std_dev)),
-            ]
-        })
-        .collect();
     let _ = writeln!(
         s,
         "parameters (rotations as rotation-vector components [rad], clock offset [s]):"
     );
-    s.push_str(&crate::format::table(
-        "  ",
-        &["parameter", "start", "estimate", "std"],
-        &rows,
+    s.push_str(&format::parameter_table(
+        "start",
+        r.parameters.iter().map(|p| {
+            let std = format!("± {}", format::number(p.std_dev));
+            (p.name.as_str(), p.initial, p.estimate, std)
+        }),
     ));
     let _ = writeln!(s, "residuals:");
     let _ = writeln!(s, "{}", rms_line("fit", &r.fit));

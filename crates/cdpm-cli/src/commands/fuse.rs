@@ -206,14 +206,7 @@ impl FuseArgs {
     /// its command-line default, read from the clap definition itself (for `demo`,
     /// `reproduce` and tests, which fuse their own logs and override what they need).
     pub fn new(input: PathBuf, robot: PathBuf, output: PathBuf) -> Self {
-        let argv: [std::ffi::OsString; 5] = [
-            input.into_os_string(),
-            "--robot".into(),
-            robot.into_os_string(),
-            "--output".into(),
-            output.into_os_string(),
-        ];
-        super::args_with_defaults("fuse", &argv)
+        super::io_args_with_defaults("fuse", input, robot, output)
     }
 
     /// Where the measurements and the ground truth are in the log.

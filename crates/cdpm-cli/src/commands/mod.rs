@@ -13,6 +13,24 @@ pub mod regions;
 pub mod reproduce;
 pub mod simulate;
 
+/// The arguments of `cdpm NAME INPUT --robot ROBOT --output OUTPUT` with every other flag at
+/// its command-line default ([`args_with_defaults`]).
+pub(crate) fn io_args_with_defaults<A: clap::Args + clap::FromArgMatches>(
+    name: &'static str,
+    input: std::path::PathBuf,
+    robot: std::path::PathBuf,
+    output: std::path::PathBuf,
+) -> A {
+    let argv: [std::ffi::OsString; 5] = [
+        input.into_os_string(),
+        "--robot".into(),
+        robot.into_os_string(),
+        "--output".into(),
+        output.into_os_string(),
+    ];
+    args_with_defaults(name, &argv)
+}
+
 /// A command's arguments from `argv` (its required ones) with every other flag at its
 /// command-line default, read from the clap definition itself: for `demo`, `reproduce` and
 /// tests, which run commands on their own files and override what they need.

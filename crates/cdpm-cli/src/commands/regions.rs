@@ -542,6 +542,24 @@ struct Frame {
 }
 
 impl Frame {
+    /// The world window `[wx0, wx1, wy0, wy1]` drawn `px` pixels wide at the margins
+    /// (`ml`, `mt`), the height to scale.
+    fn new([wx0, wx1, wy0, wy1]: [f64; 4], (ml, mt): (f64, f64), px: f64) -> Self {
+        let k = px / (wx1 - wx0);
+        let py = (wy1 - wy0) * k;
+        Frame {
+            wx0,
+            wx1,
+            wy0,
+            wy1,
+            ml,
+            mt,
+            px,
+            py,
+            k,
+        }
+    }
+
     fn sx(&self, x: f64) -> f64 {
         self.ml + (x - self.wx0) * self.k
     }
@@ -552,17 +570,8 @@ impl Frame {
 
 /// The grid lines, tick labels and axis names of Fig. 5.
 fn fig5_axes(s: &mut String, f: &Frame) {
-    let Frame {
-        wx0,
-        wx1,
-        wy0,
-        wy1,
-        ml,
-        mt,
-        px,
-        py,
-        ..
-    } = *f;
+    let [wx0, wx1, wy0, wy1] = [f.wx0, f.wx1, f.wy0, f.wy1];
+    let [ml, mt, px, py] = [f.ml, f.mt, f.px, f.py];
     let (sx, sy) = (|x| f.sx(x), |y| f.sy(y));
     // ticks every 0.1 m (or a nice step)
     let step = nice((wx1 - wx0) / 8.0);
@@ -617,20 +626,8 @@ fn fig5_svg(robot: &DynRobot, args: &RegionsArgs, grid: &[PoseRegions], scale: f
     let pad = 0.6 * cell;
     let (wx0, wx1, wy0, wy1) = (lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad);
     let (ml, mt, mr, mb) = (60.0, 50.0, 200.0, 50.0);
-    let px = 700.0;
-    let k = px / (wx1 - wx0);
-    let py = (wy1 - wy0) * k;
-    let frame = Frame {
-        wx0,
-        wx1,
-        wy0,
-        wy1,
-        ml,
-        mt,
-        px,
-        py,
-        k,
-    };
+    let frame = Frame::new([wx0, wx1, wy0, wy1], (ml, mt), 700.0);
+    let Frame { px, py, k, .. } = frame;
     let (w, h) = (ml + px + mr, mt + py + mb);
     let sx = move |x: f64| frame.sx(x);
     let sy = move |y: f64| frame.sy(y);

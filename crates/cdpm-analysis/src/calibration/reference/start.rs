@@ -5,7 +5,7 @@
 use crate::Readings;
 use nalgebra::{Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
 
-use cdpm_core::{Method, Pose, PoseModel, SolverOptions};
+use cdpm_core::{Pose, PoseModel};
 
 use super::model::{State, Track};
 use super::solve::Context;
@@ -94,20 +94,15 @@ pub(super) fn initial_state(ctx: &Context) -> Result<State, CalibrationError> {
     );
     let attitude = gather(ctx.attitude, 3);
     let x0 = robot.default_initial_pose();
-    let batch = robot.estimate(&BatchInput {
-        readings: Readings {
-            samples: picked.len(),
-            lengths: lengths.as_deref(),
-            theta: theta.as_deref(),
-            phi: phi.as_deref(),
-            attitude: attitude.as_deref(),
-            tilt: None,
-        },
-        x0: &x0,
-        warm_start: true,
-        method: Method::Fusion,
-        options: SolverOptions::default(),
-    })?;
+    let readings = Readings {
+        samples: picked.len(),
+        lengths: lengths.as_deref(),
+        theta: theta.as_deref(),
+        phi: phi.as_deref(),
+        attitude: attitude.as_deref(),
+        tilt: None,
+    };
+    let batch = robot.estimate(&BatchInput::fusion(readings, &x0))?;
     // Converged estimates, or every finite one when few converge (large offsets).
     let converged = (0..picked.len()).filter(|&j| batch.converged(j)).count();
     let strict = converged >= 3.max(picked.len() / 10);
