@@ -27,16 +27,10 @@ use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 
 const SAMPLES: usize = 1000;
 
-/// Deterministic noise in [−1, 1] (xorshift), so runs are comparable.
-struct Noise(u64);
-impl Noise {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
-}
+/// Deterministic noise, so that runs are comparable.
+#[path = "../crates/cdpm-core/tests/support/rng.rs"]
+mod rng;
+use rng::Xorshift as Noise;
 
 /// Uniform noise amplitudes: lengths [m], cable angles and attitude [rad].
 #[derive(Clone, Copy)]
@@ -66,13 +60,13 @@ fn trajectory<T: RealField + Copy, const M: usize, const N: usize>(
                 .measure(&pose_at(t))
                 .expect("trajectory inside the workspace");
             for i in 0..M {
-                z.length[i] += convert::<f64, T>(noise_at.length * noise.next());
-                z.theta[i] += convert::<f64, T>(noise_at.angle * noise.next());
-                z.phi[i] += convert::<f64, T>(noise_at.angle * noise.next());
+                z.length[i] += convert::<f64, T>(noise_at.length * noise.signed());
+                z.theta[i] += convert::<f64, T>(noise_at.angle * noise.signed());
+                z.phi[i] += convert::<f64, T>(noise_at.angle * noise.signed());
             }
             if z.mask.attitude {
                 for a in z.attitude.iter_mut() {
-                    *a += convert::<f64, T>(noise_at.attitude * noise.next());
+                    *a += convert::<f64, T>(noise_at.attitude * noise.signed());
                 }
             }
             z
@@ -391,9 +385,9 @@ fn tracker_worst_cases(c: &mut Criterion) {
         .map(|z| {
             let mut z = *z;
             for i in 0..8 {
-                z.length[i] = 6.0 + 4.0 * noise.next();
-                z.theta[i] = 1.5 * noise.next();
-                z.phi[i] = 1.5 * noise.next();
+                z.length[i] = 6.0 + 4.0 * noise.signed();
+                z.theta[i] = 1.5 * noise.signed();
+                z.phi[i] = 1.5 * noise.signed();
             }
             z
         })

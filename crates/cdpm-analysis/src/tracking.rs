@@ -131,18 +131,18 @@ impl<const M: usize, const N: usize> Stepper<M, N> {
         match self.filter.update(&z, input.times[k]) {
             Ok(r) => {
                 let kept = (r.status != FilterStatus::NoFix).then(|| smooth::Kept {
-                    pose: r.pose,
+                    pose: r.state.pose,
                     prediction: self.filter.prediction().copied(),
                 });
-                out.poses.extend(robot.coordinates(&r.pose).iter());
-                out.twists.extend(r.twist.iter());
+                out.poses.extend(robot.coordinates(&r.state.pose).iter());
+                out.twists.extend(r.state.twist.iter());
                 for i in 0..2 * N {
                     for j in 0..2 * N {
                         out.covariance.push(match (i < N, j < N) {
-                            (true, true) => r.pose_covariance[(i, j)],
-                            (true, false) => r.cross_covariance[(i, j - N)],
-                            (false, true) => r.cross_covariance[(j, i - N)],
-                            (false, false) => r.twist_covariance[(i - N, j - N)],
+                            (true, true) => r.state.pose_covariance[(i, j)],
+                            (true, false) => r.state.cross_covariance[(i, j - N)],
+                            (false, true) => r.state.cross_covariance[(j, i - N)],
+                            (false, false) => r.state.twist_covariance[(i - N, j - N)],
                         });
                     }
                 }

@@ -29,20 +29,9 @@ fn robot_file(platform: &str) -> DynRobot {
     DynRobot::new(RobotDescription::from_toml_str(&text, "four").unwrap()).unwrap()
 }
 
-/// Deterministic draws in (0, 1) and standard normal ones (xorshift64, Box–Muller).
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        let (u, v) = (self.uniform(), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    }
-}
+#[path = "../../cdpm-core/tests/support/rng.rs"]
+mod rng;
+use rng::Xorshift as Rng;
 
 /// Noisy samples of `core` at random poses: core measurements and the batch arrays.
 struct Batch {

@@ -18,16 +18,10 @@ use cdpm_core::{Method, Pose, SolverOptions, catalog};
 
 const SAMPLES: usize = 1000;
 
-/// The benchmark's deterministic noise in [−1, 1] (xorshift).
-struct Noise(u64);
-impl Noise {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
-}
+/// The benchmark's deterministic noise.
+#[path = "../tests/support/rng.rs"]
+mod rng;
+use rng::Xorshift as Noise;
 
 fn pose_at(t: f64) -> Pose<f64> {
     Pose {
@@ -69,12 +63,12 @@ fn main() {
                 .measure(&pose_at(time(k)))
                 .expect("inside the workspace");
             for i in 0..4 {
-                z.length[i] += length * noise.next();
-                z.theta[i] += angle * noise.next();
-                z.phi[i] += angle * noise.next();
+                z.length[i] += length * noise.signed();
+                z.theta[i] += angle * noise.signed();
+                z.phi[i] += angle * noise.signed();
             }
             for a in z.attitude.iter_mut() {
-                *a += attitude * noise.next();
+                *a += attitude * noise.signed();
             }
             z
         })

@@ -107,11 +107,11 @@ impl FilterStatus {
     }
 }
 
-/// The filter's estimate after one sample, in the model's coordinates (orientation and
-/// angular velocity in twist coordinates, conventions: Pose models).
+/// The filter's Gaussian over pose and twist at one time, in the model's coordinates
+/// (orientation and angular velocity in twist coordinates, conventions: Pose models):
+/// its state between samples, an update's estimate and a prediction's prior.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FilterReport<T: RealField + Copy, const M: usize, const N: usize> {
-    pub status: FilterStatus,
+pub struct FilterState<T: RealField + Copy, const N: usize> {
     /// The sample's time, seconds.
     pub time: T,
     pub pose: Pose<T>,
@@ -122,6 +122,14 @@ pub struct FilterReport<T: RealField + Copy, const M: usize, const N: usize> {
     pub twist_covariance: SMatrix<T, N, N>,
     /// Cross-covariance: rows pose, columns twist.
     pub cross_covariance: SMatrix<T, N, N>,
+}
+
+/// The filter's estimate after one sample and what went into it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilterReport<T: RealField + Copy, const M: usize, const N: usize> {
+    pub status: FilterStatus,
+    /// The estimate (NaN without a fix).
+    pub state: FilterState<T, N>,
     /// Measurements folded into the estimate.
     pub used: usize,
     /// Measurements the innovation gate rejected (platform sensors: `attitude`, `tilt`).
@@ -138,14 +146,8 @@ pub struct FilterReport<T: RealField + Copy, const M: usize, const N: usize> {
 /// (pose, twist) to it, linearised at that posterior.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Prediction<T: RealField + Copy, const N: usize> {
-    /// The sample's time, seconds.
-    pub time: T,
-    pub pose: Pose<T>,
-    pub twist: SVector<T, N>,
-    pub pose_covariance: SMatrix<T, N, N>,
-    pub twist_covariance: SMatrix<T, N, N>,
-    /// Cross-covariance: rows pose, columns twist.
-    pub cross_covariance: SMatrix<T, N, N>,
+    /// The prior at the sample's time.
+    pub prior: FilterState<T, N>,
     /// `A`: the previous pose error's part in the predicted pose error.
     pub pose_transition: SMatrix<T, N, N>,
     /// `B`: the previous twist error's part in the predicted pose error.
@@ -153,15 +155,7 @@ pub struct Prediction<T: RealField + Copy, const N: usize> {
 }
 
 /// The filter's state between samples.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct State<T: RealField + Copy, const N: usize> {
-    pub time: T,
-    pub pose: Pose<T>,
-    pub twist: SVector<T, N>,
-    pub pp: SMatrix<T, N, N>,
-    pub pv: SMatrix<T, N, N>,
-    pub vv: SMatrix<T, N, N>,
-}
+pub(crate) type State<T, const N: usize> = FilterState<T, N>;
 
 /// The tracking filter: one [`Filter::update`] per sample, allocation-free.
 ///
@@ -293,12 +287,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
         let post = step.posterior.unwrap_or(prior);
         self.state = Some(post);
         self.prediction = Some(Prediction {
-            time: t,
-            pose: prior.pose,
-            twist: prior.twist,
-            pose_covariance: prior.pp,
-            twist_covariance: prior.vv,
-            cross_covariance: prior.pv,
+            prior: State { time: t, ..prior },
             pose_transition: f.a,
             twist_transition: f.b,
         });
@@ -353,9 +342,9 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
             time: t,
             pose,
             twist: SVector::zeros(),
-            pp: cov,
-            pv: SMatrix::zeros(),
-            vv,
+            pose_covariance: cov,
+            cross_covariance: SMatrix::zeros(),
+            twist_covariance: vv,
         };
         self.state = Some(state);
         self.lost_run = 0;
@@ -377,12 +366,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
     ) -> FilterReport<T, M, N> {
         FilterReport {
             status,
-            time: s.time,
-            pose: s.pose,
-            twist: s.twist,
-            pose_covariance: s.pp,
-            twist_covariance: s.vv,
-            cross_covariance: s.pv,
+            state: *s,
             used: step.used,
             rejected: step.rejected,
             rejected_count: step.rejected_count,
@@ -406,9 +390,9 @@ impl<T: RealField + Copy, const N: usize> State<T, N> {
         let f = |m: &SMatrix<T, N, N>| m.iter().all(|v| v.is_finite());
         self.pose.is_finite()
             && self.twist.iter().all(|v| v.is_finite())
-            && f(&self.pp)
-            && f(&self.pv)
-            && f(&self.vv)
+            && f(&self.pose_covariance)
+            && f(&self.cross_covariance)
+            && f(&self.twist_covariance)
     }
 
     fn nan(time: T) -> Self {
@@ -422,9 +406,9 @@ impl<T: RealField + Copy, const N: usize> State<T, N> {
                 )),
             },
             twist: SVector::repeat(nan),
-            pp: SMatrix::repeat(nan),
-            pv: SMatrix::repeat(nan),
-            vv: SMatrix::repeat(nan),
+            pose_covariance: SMatrix::repeat(nan),
+            cross_covariance: SMatrix::repeat(nan),
+            twist_covariance: SMatrix::repeat(nan),
         }
     }
 }

@@ -31,6 +31,10 @@
 #![warn(missing_docs)]
 #![allow(missing_docs)] // struct fields are documented where they are not self-evident
 
+// The unit tests' shared random numbers (tests/support/rng.rs) use std's f64 functions.
+#[cfg(test)]
+extern crate std;
+
 pub mod catalog;
 mod chi2;
 mod closed_form;
@@ -65,7 +69,7 @@ pub use error::{CoreError, Degeneracy, Measurement, PlatformSensor, Result};
 pub use euler::{YawPitchRoll, euler_rate_map, euler_zyx_to_rotation, rotation_to_euler_zyx};
 pub use filter::{
     DEFAULT_ANGULAR_ACCELERATION, DEFAULT_GATE_PROBABILITY, DEFAULT_LINEAR_ACCELERATION, Filter,
-    FilterOptions, FilterReport, FilterStatus, Prediction, ProcessNoise,
+    FilterOptions, FilterReport, FilterState, FilterStatus, Prediction, ProcessNoise,
 };
 pub use jacobian::Jacobian;
 pub use kinematics::{CableGeometry, wrap_angle};

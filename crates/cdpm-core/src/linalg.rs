@@ -250,27 +250,23 @@ pub(crate) fn inverse<T: RealField + Copy, const N: usize>(
 }
 
 #[cfg(test)]
+#[path = "../tests/support/rng.rs"]
+mod test_rng;
+
+#[cfg(test)]
 mod tests {
     use nalgebra::{Cholesky, SMatrix, SVector};
 
     use super::{cholesky, cholesky_loops, inverse, solve};
 
-    /// Uniform in [−1, 1] (xorshift): deterministic random matrices.
-    struct Noise(u64);
-    impl Noise {
-        fn next(&mut self) -> f64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-        }
-    }
+    // Deterministic random matrices.
+    use super::test_rng::Xorshift as Noise;
 
     /// `B Bᵀ + ε 1` with entries of `B` spread over several orders of magnitude: symmetric
     /// positive definite, condition up to about 1e8.
     fn spd<const N: usize>(noise: &mut Noise) -> SMatrix<f64, N, N> {
         let b = SMatrix::<f64, N, N>::from_fn(|i, _| {
-            noise.next() * 10f64.powf(2.0 * (i as f64 / N as f64) - 1.0)
+            noise.signed() * 10f64.powf(2.0 * (i as f64 / N as f64) - 1.0)
         });
         b * b.transpose() + SMatrix::identity() * 1e-6
     }
@@ -282,7 +278,7 @@ mod tests {
         let mut noise = Noise(seed);
         for _ in 0..500 {
             let a = spd::<N>(&mut noise);
-            let b = SVector::<f64, N>::from_fn(|_, _| noise.next());
+            let b = SVector::<f64, N>::from_fn(|_, _| noise.signed());
             let mut l = SMatrix::zeros();
             assert!(cholesky(&a, &mut l));
             let mut loops = SMatrix::zeros();

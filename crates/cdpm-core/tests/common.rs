@@ -124,3 +124,39 @@ pub fn without<const M: usize>(
     }
     Measurements { mask, ..z }
 }
+
+/// A property test per pose model, 200 cases each: `$check(&robot, &pose)` on the random
+/// robots and poses of `$strategy` (2-cable planar point, 4-cable planar rigid, 3-cable
+/// spatial point and 8-cable spatial rigid) that `$usable` accepts, named by `$names`.
+#[allow(unused_macros)] // not every test file that includes this module uses it
+macro_rules! each_pose_model {
+    ($strategy:ident, $usable:ident, $check:ident => [$pp:ident, $pr:ident, $sp:ident, $sr:ident]) => {
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(200))]
+
+            #[test]
+            fn $pp((robot, pose) in $strategy::<2, 2>(PoseModel::PlanarPoint)) {
+                prop_assume!($usable(&robot, &pose));
+                $check(&robot, &pose);
+            }
+
+            #[test]
+            fn $pr((robot, pose) in $strategy::<4, 3>(PoseModel::PlanarRigid)) {
+                prop_assume!($usable(&robot, &pose));
+                $check(&robot, &pose);
+            }
+
+            #[test]
+            fn $sp((robot, pose) in $strategy::<3, 3>(PoseModel::SpatialPoint)) {
+                prop_assume!($usable(&robot, &pose));
+                $check(&robot, &pose);
+            }
+
+            #[test]
+            fn $sr((robot, pose) in $strategy::<8, 6>(PoseModel::SpatialRigid)) {
+                prop_assume!($usable(&robot, &pose));
+                $check(&robot, &pose);
+            }
+        }
+    };
+}

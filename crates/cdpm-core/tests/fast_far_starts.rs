@@ -12,27 +12,9 @@
 use cdpm_core::nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use cdpm_core::{Method, Pose, Robot, SolverOptions, euler_zyx_to_rotation, rotation_to_euler_zyx};
 
-/// Deterministic uniform numbers in [0, 1) (splitmix64).
-struct Uniform(u64);
-impl Uniform {
-    fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-    fn vector(&mut self, half: f64) -> Vector3<f64> {
-        Vector3::new(
-            self.range(-half, half),
-            self.range(-half, half),
-            self.range(-half, half),
-        )
-    }
-}
+#[path = "support/rng.rs"]
+mod rng;
+use rng::SplitMix as Uniform;
 
 /// CASPR's FAST anchors and attachments (metres), σ scaled by `scale`.
 fn fast(scale: f64) -> Robot<f64, 6, 6> {
@@ -52,25 +34,27 @@ fn fast(scale: f64) -> Robot<f64, 6, 6> {
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
-/// Poses below the anchors (x, y within ±100 m, 50–200 m up, ZYX angles within ±20°) and
-/// starts off by up to ±10 m per axis and ±40° per ZYX angle.
-fn cases(count: usize, seed: u64) -> Vec<(Pose<f64>, Pose<f64>)> {
+/// Poses with positions uniform in the box `lo`–`hi` \[m\] and ZYX angles within ±20°, and
+/// starts off by up to ±`offset` \[m\] per axis and ±40° per ZYX angle.
+fn poses_and_starts(
+    count: usize,
+    seed: u64,
+    lo: [f64; 3],
+    hi: [f64; 3],
+    offset: f64,
+) -> Vec<(Pose<f64>, Pose<f64>)> {
     let mut rng = Uniform(seed);
     (0..count)
         .map(|_| {
-            let e = rng.vector(20.0 * DEG);
+            let e = Vector3::from(rng.triple(20.0 * DEG));
             let truth = Pose {
-                position: Vector3::new(
-                    rng.range(-100.0, 100.0),
-                    rng.range(-100.0, 100.0),
-                    rng.range(50.0, 200.0),
-                ),
+                position: Vector3::from([0, 1, 2].map(|k| rng.range(lo[k], hi[k]))),
                 orientation: UnitQuaternion::from_rotation_matrix(&euler_zyx_to_rotation(&e)),
             };
-            let start_e =
-                rotation_to_euler_zyx(&Rotation3::from(truth.orientation)) + rng.vector(40.0 * DEG);
+            let start_e = rotation_to_euler_zyx(&Rotation3::from(truth.orientation))
+                + Vector3::from(rng.triple(40.0 * DEG));
             let start = Pose {
-                position: truth.position + rng.vector(10.0),
+                position: truth.position + Vector3::from(rng.triple(offset)),
                 orientation: UnitQuaternion::from_rotation_matrix(&euler_zyx_to_rotation(&start_e)),
             };
             (truth, start)
@@ -78,31 +62,22 @@ fn cases(count: usize, seed: u64) -> Vec<(Pose<f64>, Pose<f64>)> {
         .collect()
 }
 
-/// CoGiRo poses inside its frame (x ±3 m, y ±2 m, 1–3 m up, ZYX angles ±20°) and starts
-/// off by up to ±1 m per axis and ±40° per ZYX angle (`examples/cogiro_convergence.rs`,
-/// without its statics filter).
+/// Poses below the FAST anchors (x, y within ±100 m, 50–200 m up) and starts off by up to
+/// ±10 m per axis.
+fn cases(count: usize, seed: u64) -> Vec<(Pose<f64>, Pose<f64>)> {
+    poses_and_starts(
+        count,
+        seed,
+        [-100.0, -100.0, 50.0],
+        [100.0, 100.0, 200.0],
+        10.0,
+    )
+}
+
+/// CoGiRo poses inside its frame (x ±3 m, y ±2 m, 1–3 m up) and starts off by up to ±1 m
+/// per axis (`examples/cogiro_convergence.rs`, without its statics filter).
 fn cogiro_cases(count: usize, seed: u64) -> Vec<(Pose<f64>, Pose<f64>)> {
-    let mut rng = Uniform(seed);
-    (0..count)
-        .map(|_| {
-            let e = rng.vector(20.0 * DEG);
-            let truth = Pose {
-                position: Vector3::new(
-                    rng.range(-3.0, 3.0),
-                    rng.range(-2.0, 2.0),
-                    rng.range(1.0, 3.0),
-                ),
-                orientation: UnitQuaternion::from_rotation_matrix(&euler_zyx_to_rotation(&e)),
-            };
-            let start_e =
-                rotation_to_euler_zyx(&Rotation3::from(truth.orientation)) + rng.vector(40.0 * DEG);
-            let start = Pose {
-                position: truth.position + rng.vector(1.0),
-                orientation: UnitQuaternion::from_rotation_matrix(&euler_zyx_to_rotation(&start_e)),
-            };
-            (truth, start)
-        })
-        .collect()
+    poses_and_starts(count, seed, [-3.0, -2.0, 1.0], [3.0, 2.0, 3.0], 1.0)
 }
 
 /// Within 1 cm and 0.1° of the truth.
@@ -206,8 +181,9 @@ fn warm_solves_take_no_restarts() {
     for (truth, _) in cases(40, 5) {
         let z = robot.measure(&truth).unwrap();
         let near = Pose {
-            position: truth.position + rng.vector(0.05),
-            orientation: UnitQuaternion::from_scaled_axis(rng.vector(DEG)) * truth.orientation,
+            position: truth.position + Vector3::from(rng.triple(0.05)),
+            orientation: UnitQuaternion::from_scaled_axis(Vector3::from(rng.triple(DEG)))
+                * truth.orientation,
         };
         for method in [Method::Lengths, Method::Angles, Method::Fusion] {
             let (pose, report) = robot

@@ -8,21 +8,9 @@ use cdpm_core::{
     PoseModel, Robot, SolverOptions, catalog,
 };
 
-/// xorshift64* and Box–Muller: reproducible Gaussian noise without a dependency.
-struct Rng(u64);
-
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        ((self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        let (u, v) = (self.uniform(), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (2.0 * core::f64::consts::PI * v).cos()
-    }
-}
+#[path = "support/rng.rs"]
+mod rng;
+use rng::XorshiftStar as Rng;
 
 /// A constant-acceleration motion: position `p0 + v0 t + a t²/2`, orientation turning
 /// about a fixed axis by `w0 t + α t²/2`.
@@ -127,7 +115,7 @@ fn run_cogiro(
         let r = filter.update(&z, t).unwrap();
         if k >= settle {
             fe += position_error(&fused, &truth);
-            ke += position_error(&r.pose, &truth);
+            ke += position_error(&r.state.pose, &truth);
             n += 1;
         }
         reports.push(r);
@@ -187,7 +175,7 @@ fn cogiro_filter_beats_fusion_at_1khz_as_theory_predicts() {
     // Its covariance says as much: the position σ is within a factor of two of the error.
     let last = run.reports.last().unwrap();
     let sigma = (0..3)
-        .map(|k| last.pose_covariance[(k, k)])
+        .map(|k| last.state.pose_covariance[(k, k)])
         .sum::<f64>()
         .sqrt();
     assert!(
@@ -204,11 +192,11 @@ fn cogiro_filter_beats_fusion_at_1khz_as_theory_predicts() {
     // The twist: ṗ at the end of the motion, to the filter's own σ times four.
     let v = cogiro_motion().v0 + cogiro_motion().a * 0.999;
     for k in 0..3 {
-        let s = last.twist_covariance[(k, k)].sqrt();
+        let s = last.state.twist_covariance[(k, k)].sqrt();
         assert!(
-            (last.twist[k] - v[k]).abs() < 4.0 * s,
+            (last.state.twist[k] - v[k]).abs() < 4.0 * s,
             "ṗ{k}: {} vs {}",
-            last.twist[k],
+            last.state.twist[k],
             v[k]
         );
     }
@@ -232,7 +220,7 @@ fn dropouts_are_predictions() {
             .all(|r| r.status == FilterStatus::Tracking && r.used == 0)
     );
     // The uncertainty grows through the gap and shrinks again after it.
-    let var = |r: &cdpm_core::FilterReport<f64, 8, 6>| r.pose_covariance[(0, 0)];
+    let var = |r: &cdpm_core::FilterReport<f64, 8, 6>| r.state.pose_covariance[(0, 0)];
     assert!(var(&gap[49]) > var(&gap[0]));
     assert!(var(&run.reports[400]) < var(&gap[49]));
     assert!(
@@ -311,7 +299,7 @@ fn a_jump_reinitialises_from_a_fused_solve() {
         .position(|s| *s == FilterStatus::Reinitialised);
     assert_eq!(restart, Some(200 + opts.reinit_after - 1), "{statuses:?}");
     let (r, truth) = last.unwrap();
-    assert!((r.pose.position - truth.position).norm() < 0.01);
+    assert!((r.state.pose.position - truth.position).norm() < 0.01);
 }
 
 #[test]
@@ -337,7 +325,7 @@ fn paper_robot_filter_beats_fusion() {
         let r = filter.update(&z, t).unwrap();
         if k >= 100 {
             fe += position_error(&fused, &truth(t));
-            ke += position_error(&r.pose, &truth(t));
+            ke += position_error(&r.state.pose, &truth(t));
             n += 1;
         }
     }
@@ -371,7 +359,7 @@ fn f32_filter_tracks() {
         let r = filter.update(&z, t as f32).unwrap();
         assert_ne!(r.status, FilterStatus::NoFix);
         if k >= 100 {
-            let p: Pose<f64> = r.pose.cast();
+            let p: Pose<f64> = r.state.pose.cast();
             ke += position_error(&p, &truth);
             n += 1;
         }
@@ -421,7 +409,7 @@ fn bad_inputs_are_typed_errors() {
     // Nothing measured: no fix, NaN estimate, and the next sample starts the filter.
     let r = f.update(&Measurements::empty(), 0.0).unwrap();
     assert_eq!(r.status, FilterStatus::NoFix);
-    assert!(r.pose.position.x.is_nan() && r.twist[0].is_nan());
+    assert!(r.state.pose.position.x.is_nan() && r.state.twist[0].is_nan());
     assert_eq!(
         f.update(&z, 0.001).unwrap().status,
         FilterStatus::Initialised
@@ -440,8 +428,8 @@ fn bad_inputs_are_typed_errors() {
     // The state survived the refused samples; equal times are allowed.
     let r = f.update(&z, 0.001).unwrap();
     assert_eq!(r.status, FilterStatus::Tracking);
-    assert!((r.pose.position - start.position).norm() < 1e-9);
-    let _: SVector<f64, 2> = r.twist;
+    assert!((r.state.pose.position - start.position).norm() < 1e-9);
+    let _: SVector<f64, 2> = r.state.twist;
 }
 
 #[test]
@@ -486,8 +474,8 @@ fn the_prediction_is_kept_for_tracking_updates_only() {
     let post = f.update(&z, 0.01).unwrap();
     let p = *f.prediction().unwrap();
     // The prior covariance exceeds the posterior's: the sample added information.
-    assert!(p.pose_covariance[(0, 0)] > post.pose_covariance[(0, 0)]);
-    assert_eq!(p.time, 0.01);
+    assert!(p.prior.pose_covariance[(0, 0)] > post.state.pose_covariance[(0, 0)]);
+    assert_eq!(p.prior.time, 0.01);
     assert_eq!(p.twist_transition, SMatrix::<f64, 2, 2>::identity() * 0.01);
     assert!(f.update(&z, 0.005).is_err());
     assert!(f.prediction().is_none(), "refused");

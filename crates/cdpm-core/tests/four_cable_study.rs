@@ -20,20 +20,9 @@ use cdpm_core::{Measurements, Method, Pose, Robot, SolverOptions, catalog};
 const POSES: usize = 400;
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
-/// Deterministic standard normal draws (xorshift64 + Box–Muller).
-struct Normal(u64);
-impl Normal {
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    fn next(&mut self) -> f64 {
-        let (u, v) = (self.uniform(), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    }
-}
+#[path = "support/rng.rs"]
+mod rng;
+use rng::Xorshift as Normal;
 
 struct Errors {
     position: Vec<f64>,
@@ -122,10 +111,10 @@ fn pulley_aware_fusion_with_attitude_is_best_and_as_predicted() {
         let zp = point.measure(truth).unwrap();
         for i in 0..4 {
             model_error[i] += (z.length[i] - zp.length[i]) / POSES as f64;
-            z.length[i] += encoder[i] + 0.001 * rng.next();
-            z.theta[i] += 0.1 * DEG * rng.next();
+            z.length[i] += encoder[i] + 0.001 * rng.normal();
+            z.theta[i] += 0.1 * DEG * rng.normal();
         }
-        let noise = Vector3::new(rng.next(), rng.next(), rng.next()) * (0.5 * DEG);
+        let noise = Vector3::new(rng.normal(), rng.normal(), rng.normal()) * (0.5 * DEG);
         let sensed = truth.orientation * UnitQuaternion::from_scaled_axis(noise);
         z.set_attitude(sensed.scaled_axis().into());
         samples.push((*truth, z));

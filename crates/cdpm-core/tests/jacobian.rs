@@ -1,6 +1,7 @@
 //! Every analytic Jacobian against central finite differences, over random geometries,
 //! anchor frames and poses of all four pose models.
 
+#[macro_use]
 mod common;
 
 use approx::assert_relative_eq;
@@ -31,32 +32,15 @@ fn check<const M: usize, const N: usize>(robot: &Robot<f64, M, N>, pose: &Pose<f
     }
 }
 
+each_pose_model!(robot_and_pose, well_conditioned, check => [
+    planar_point_jacobian,
+    planar_rigid_jacobian,
+    spatial_point_jacobian,
+    spatial_rigid_jacobian
+]);
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
-
-    #[test]
-    fn planar_point_jacobian((robot, pose) in robot_and_pose::<2, 2>(PoseModel::PlanarPoint)) {
-        prop_assume!(well_conditioned(&robot, &pose));
-        check(&robot, &pose);
-    }
-
-    #[test]
-    fn planar_rigid_jacobian((robot, pose) in robot_and_pose::<4, 3>(PoseModel::PlanarRigid)) {
-        prop_assume!(well_conditioned(&robot, &pose));
-        check(&robot, &pose);
-    }
-
-    #[test]
-    fn spatial_point_jacobian((robot, pose) in robot_and_pose::<3, 3>(PoseModel::SpatialPoint)) {
-        prop_assume!(well_conditioned(&robot, &pose));
-        check(&robot, &pose);
-    }
-
-    #[test]
-    fn spatial_rigid_jacobian((robot, pose) in robot_and_pose::<8, 6>(PoseModel::SpatialRigid)) {
-        prop_assume!(well_conditioned(&robot, &pose));
-        check(&robot, &pose);
-    }
 
     /// J1 and K (eqs. 3–5) and the D_i (eq. 13) in full twist coordinates agree with `A`
     /// (eq. 22): A = diag(K, 1)⁻¹ [J1; J2].

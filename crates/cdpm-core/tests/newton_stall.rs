@@ -16,27 +16,9 @@ use cdpm_core::{Measurements, Method, Pose, Robot, SolverOptions};
 /// differ by one more either way.
 const SLACK: usize = 2;
 
-/// Deterministic uniform numbers in [0, 1) (splitmix64).
-struct Uniform(u64);
-impl Uniform {
-    fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-    fn vector(&mut self, half: f64) -> Vector3<f64> {
-        Vector3::new(
-            self.range(-half, half),
-            self.range(-half, half),
-            self.range(-half, half),
-        )
-    }
-}
+#[path = "support/rng.rs"]
+mod rng;
+use rng::SplitMix as Uniform;
 
 /// Ten anchors on a regular decagon of radius 0.5 m, alternately 0.5 m above and below
 /// the centre (`suspended`: all 1 m above it); attachments on a decagon of radius `r`,
@@ -120,15 +102,15 @@ fn check<const M: usize>(name: &str, robot: &Robot<f64, M, 6>, seed: u64) -> Cou
     let mut previous = Pose::from_position(Vector3::zeros());
     for k in 0..240 {
         let truth = Pose {
-            position: Vector3::new(0.15, 0.15, 0.2).component_mul(&rng.vector(1.0)),
-            orientation: UnitQuaternion::from_scaled_axis(rng.vector(0.3)),
+            position: Vector3::new(0.15, 0.15, 0.2).component_mul(&Vector3::from(rng.triple(1.0))),
+            orientation: UnitQuaternion::from_scaled_axis(Vector3::from(rng.triple(0.3))),
         };
         let noise = [0.0, 1.0][k % 2];
         let z = noisy(robot, &truth, noise, &mut rng);
         let scale = [0.1, 1.0][k / 2 % 2];
         let offset = Pose {
-            position: truth.position + rng.vector(0.1 * scale),
-            orientation: UnitQuaternion::from_scaled_axis(rng.vector(0.7 * scale))
+            position: truth.position + Vector3::from(rng.triple(0.1 * scale)),
+            orientation: UnitQuaternion::from_scaled_axis(Vector3::from(rng.triple(0.7 * scale)))
                 * truth.orientation,
         };
         for method in [Method::Angles, Method::Fusion] {

@@ -340,7 +340,7 @@ fn exercise<const M: usize, const N: usize>(robot: &Robot<f64, M, N>, t: &mut Ta
             if let Ok(r) = filter.update(&z, time)
                 && matches!(r.status, FilterStatus::Tracking | FilterStatus::Initialised)
             {
-                assert!(finite_pose(&r.pose), "filter: {r:?}");
+                assert!(finite_pose(&r.state.pose), "filter: {r:?}");
             }
         }
         let _ = filter.reset(t.pose());

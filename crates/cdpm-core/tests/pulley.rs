@@ -5,6 +5,7 @@
 
 #![allow(clippy::needless_range_loop)]
 
+#[macro_use]
 mod common;
 
 use cdpm_core::nalgebra::Vector3;
@@ -133,32 +134,15 @@ fn ahead<const M: usize, const N: usize>(robot: &Robot<f64, M, N>, pose: &Pose<f
     (0..M).all(|i| robot.cable(i, pose).unwrap().v.x > 0.05)
 }
 
+each_pose_model!(pulley_robot_and_pose, pulley_well_conditioned, check_fd => [
+    planar_point_pulley_jacobian,
+    planar_rigid_pulley_jacobian,
+    spatial_point_pulley_jacobian,
+    spatial_rigid_pulley_jacobian
+]);
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
-
-    #[test]
-    fn planar_point_pulley_jacobian((robot, pose) in pulley_robot_and_pose::<2, 2>(PoseModel::PlanarPoint)) {
-        prop_assume!(pulley_well_conditioned(&robot, &pose));
-        check_fd(&robot, &pose);
-    }
-
-    #[test]
-    fn planar_rigid_pulley_jacobian((robot, pose) in pulley_robot_and_pose::<4, 3>(PoseModel::PlanarRigid)) {
-        prop_assume!(pulley_well_conditioned(&robot, &pose));
-        check_fd(&robot, &pose);
-    }
-
-    #[test]
-    fn spatial_point_pulley_jacobian((robot, pose) in pulley_robot_and_pose::<3, 3>(PoseModel::SpatialPoint)) {
-        prop_assume!(pulley_well_conditioned(&robot, &pose));
-        check_fd(&robot, &pose);
-    }
-
-    #[test]
-    fn spatial_rigid_pulley_jacobian((robot, pose) in pulley_robot_and_pose::<8, 6>(PoseModel::SpatialRigid)) {
-        prop_assume!(pulley_well_conditioned(&robot, &pose));
-        check_fd(&robot, &pose);
-    }
 
     #[test]
     fn spatial_rigid_pulley_matches_independent_formulation(

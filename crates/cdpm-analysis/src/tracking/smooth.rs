@@ -75,10 +75,10 @@ fn backward<const M: usize, const N: usize>(
     let mut f = DMatrix::identity(n2, n2);
     for r in 0..N {
         for c in 0..N {
-            prior[(r, c)] = pred.pose_covariance[(r, c)];
-            prior[(r, N + c)] = pred.cross_covariance[(r, c)];
-            prior[(N + c, r)] = pred.cross_covariance[(r, c)];
-            prior[(N + r, N + c)] = pred.twist_covariance[(r, c)];
+            prior[(r, c)] = pred.prior.pose_covariance[(r, c)];
+            prior[(r, N + c)] = pred.prior.cross_covariance[(r, c)];
+            prior[(N + c, r)] = pred.prior.cross_covariance[(r, c)];
+            prior[(N + r, N + c)] = pred.prior.twist_covariance[(r, c)];
             f[(r, c)] = pred.pose_transition[(r, c)];
             f[(r, N + c)] = pred.twist_transition[(r, c)];
         }
@@ -91,9 +91,9 @@ fn backward<const M: usize, const N: usize>(
         .transpose();
     let mut d = DVector::zeros(n2);
     d.rows_mut(0, N)
-        .copy_from(&robot.local(&pred.pose, &next.pose));
+        .copy_from(&robot.local(&pred.prior.pose, &next.pose));
     for r in 0..N {
-        d[N + r] = next.twist[r] - pred.twist[r];
+        d[N + r] = next.twist[r] - pred.prior.twist[r];
     }
     let delta = &c * d;
     let dpose = SVector::<f64, N>::from_fn(|r, _| delta[r]);

@@ -6,23 +6,9 @@ use cdpm_analysis::calibration::LogData;
 use cdpm_analysis::{BatchInput, DynRobot, RobotDescription};
 use cdpm_core::{Method, SolverOptions};
 
-/// Deterministic xorshift64* with Box–Muller normals (no dependency).
-pub struct Rng(u64);
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
-    }
-    pub fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        ((self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    pub fn normal(&mut self) -> f64 {
-        let (u1, u2) = (self.uniform(), self.uniform());
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-    }
-}
+#[path = "../../../cdpm-core/tests/support/rng.rs"]
+mod rng;
+pub use rng::XorshiftStar as Rng;
 
 pub const SIGMA_LENGTH: f64 = 0.001;
 pub const SIGMA_ANGLE_DEG: f64 = 0.1;

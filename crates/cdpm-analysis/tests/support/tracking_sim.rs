@@ -16,21 +16,9 @@ pub fn robot(text: &str) -> DynRobot {
     DynRobot::new(RobotDescription::from_toml_str(text, "robot").unwrap()).unwrap()
 }
 
-/// xorshift64* and Box–Muller: reproducible Gaussian noise without a dependency.
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        ((self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    pub fn normal(&mut self) -> f64 {
-        let (u, v) = (self.uniform(), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
-    }
-}
+#[path = "../../../cdpm-core/tests/support/rng.rs"]
+mod rng;
+pub use rng::XorshiftStar as Rng;
 
 /// A motion: position and rotation vector as functions of time, in a pose model.
 pub trait Motion {

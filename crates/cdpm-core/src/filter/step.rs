@@ -128,13 +128,13 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
         }
         let f = self.transition(&s.twist, dt);
         let (a, b) = (f.a, f.b);
-        let vp = s.pv.transpose();
-        let mut pp = a * s.pp * a.transpose()
-            + a * s.pv * b.transpose()
-            + b * vp * a.transpose()
-            + b * s.vv * b.transpose();
-        let mut pv = a * s.pv + b * s.vv;
-        let mut vv = s.vv;
+        let (spp, spv, svv) = (s.pose_covariance, s.cross_covariance, s.twist_covariance);
+        let mut pp = a * spp * a.transpose()
+            + a * spv * b.transpose()
+            + b * spv.transpose() * a.transpose()
+            + b * svv * b.transpose();
+        let mut pv = a * spv + b * svv;
+        let mut vv = svv;
         let idx = self.robot.model().twist_indices();
         let pn = self.options.process_noise;
         let (two, three) = (convert::<f64, T>(2.0), convert::<f64, T>(3.0));
@@ -149,9 +149,9 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
             time: t,
             pose: self.robot.retract(&s.pose, &(s.twist * dt)),
             twist: s.twist,
-            pp: symmetric(&pp),
-            pv,
-            vv,
+            pose_covariance: symmetric(&pp),
+            cross_covariance: pv,
+            twist_covariance: vv,
         };
         (prior, f)
     }
@@ -169,7 +169,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
             g: SVector::zeros(),
         };
         let mut out = Correction::empty();
-        let pp = prior.pp;
+        let pp = prior.pose_covariance;
         self.robot.for_each_row(
             &prior.pose,
             self.options.method,
@@ -247,7 +247,12 @@ fn posterior<T: RealField + Copy, const M: usize, const N: usize>(
     robot: &crate::robot::Robot<T, M, N>,
 ) -> Option<State<T, N>> {
     let mut l = SMatrix::<T, N, N>::zeros();
-    if !cholesky(&prior.pp, &mut l) {
+    let (ppp, ppv, pvv) = (
+        prior.pose_covariance,
+        prior.cross_covariance,
+        prior.twist_covariance,
+    );
+    if !cholesky(&ppp, &mut l) {
         return None;
     }
     let lambda = inverse(&l);
@@ -257,15 +262,15 @@ fn posterior<T: RealField + Copy, const M: usize, const N: usize>(
     let pp = inverse(&l);
     let delta = solve(&l, &rows.g);
     // The twist moves with the pose through their correlation: G = P_vp P_pp⁻¹.
-    let gain = prior.pv.transpose() * lambda;
-    let vv = prior.vv - gain * (prior.pp - pp) * gain.transpose();
+    let gain = ppv.transpose() * lambda;
+    let vv = pvv - gain * (ppp - pp) * gain.transpose();
     let state = State {
         time: prior.time,
         pose: robot.retract(&prior.pose, &delta),
         twist: prior.twist + gain * delta,
-        pp: symmetric(&pp),
-        pv: pp * lambda * prior.pv,
-        vv: symmetric(&vv),
+        pose_covariance: symmetric(&pp),
+        cross_covariance: pp * lambda * ppv,
+        twist_covariance: symmetric(&vv),
     };
     (state.pose.is_finite() && state.twist.iter().all(|v| v.is_finite())).then_some(state)
 }

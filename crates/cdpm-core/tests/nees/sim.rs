@@ -345,9 +345,12 @@ pub fn filter_row<const M: usize, const N: usize>(
                 report.as_ref().map(|r| r.status),
                 Ok(FilterStatus::Tracking) | Ok(FilterStatus::Initialised)
             );
-            let value = report
-                .ok()
-                .and_then(|r| nees(&error(case.robot, &truth, &r.pose), &r.pose_covariance));
+            let value = report.ok().and_then(|r| {
+                nees(
+                    &error(case.robot, &truth, &r.state.pose),
+                    &r.state.pose_covariance,
+                )
+            });
             match value.filter(|_| ok) {
                 Some(v) => {
                     sums[j] += v;
