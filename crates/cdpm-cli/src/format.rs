@@ -89,6 +89,21 @@ pub fn table(indent: &str, header: &[&str], rows: &[Vec<String>]) -> String {
     out
 }
 
+/// The table of a calibration's parameters: name, `start` column (the value before), the
+/// estimate and its standard deviation, indented two spaces.
+pub(crate) fn parameter_table<'a>(
+    start: &str,
+    rows: impl IntoIterator<Item = (&'a str, f64, f64, String)>,
+) -> String {
+    let rows: Vec<Vec<String>> = rows
+        .into_iter()
+        .map(|(name, before, estimate, std)| {
+            vec![name.to_owned(), number(before), number(estimate), std]
+        })
+        .collect();
+    table("  ", &["parameter", start, "estimate", "std"], &rows)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -114,19 +129,4 @@ mod tests {
         let t = table("  ", &["a", "bb"], &[vec!["xxx".into(), "y".into()]]);
         assert_eq!(t, "  a    bb\n  xxx  y\n");
     }
-}
-
-/// The table of a calibration's parameters: name, `start` column (the value before), the
-/// estimate and its standard deviation, indented two spaces.
-pub(crate) fn parameter_table<'a>(
-    start: &str,
-    rows: impl IntoIterator<Item = (&'a str, f64, f64, String)>,
-) -> String {
-    let rows: Vec<Vec<String>> = rows
-        .into_iter()
-        .map(|(name, before, estimate, std)| {
-            vec![name.to_owned(), number(before), number(estimate), std]
-        })
-        .collect();
-    table("  ", &["parameter", start, "estimate", "std"], &rows)
 }
