@@ -1,6 +1,6 @@
 //! What each fuzz target does with its input, shared by the `cargo fuzz` targets
 //! (`fuzz_targets/*.rs`) and the stable replay of the corpora and regression inputs
-//! (`crates/cdpm-cli/tests/fuzz_replay.rs`, which includes this file by path).
+//! (`crates/cdpm-log/tests/fuzz_replay.rs`, which includes this file by path).
 //!
 //! Every function must return without panicking, hanging or allocating without bound,
 //! whatever the bytes: an error for the user is an `Err` value, never a panic.
@@ -13,12 +13,12 @@ use std::sync::Arc;
 
 use cdpm_analysis::robot_file::{AngleUnit, CsvColumns, LengthUnit, TimeUnit};
 use cdpm_analysis::{DynRobot, RobotDescription};
-use cdpm_cli::fuzzing::{
+use cdpm_log::fuzzing::{
     JSON_SAMPLE_SCHEMA_NAME, JointMap, JointPatterns, LogInput, csv_bytes_as_mcap, read_joint_state,
 };
-use cdpm_cli::mcap_io::{McapEvent, McapWalker, scan, summary_channels, summary_max_ids};
-use cdpm_cli::robot::{COGIRO_TOML, FOUR_CABLE_PULLEYS_TOML};
-use cdpm_cli::ros2::{self, JointState, PoseStamped, Ros2Message};
+use cdpm_log::mcap_io::{McapEvent, McapWalker, scan, summary_channels, summary_max_ids};
+use cdpm_log::robot::{COGIRO_TOML, FOUR_CABLE_PULLEYS_TOML};
+use cdpm_log::ros2::{self, JointState, PoseStamped, Ros2Message};
 use mcap::{Channel, Message, Schema};
 
 /// What a target does with one input.

@@ -4,7 +4,7 @@
 # CDPM_FUZZ_SMOKE=1: building the targets (the whole dependency tree with nightly and the
 # address sanitizer) costs far more than the CI's budget. Otherwise, and without a nightly
 # toolchain or cargo-fuzz, it prints why and skips (exit 0); the seeds and the regression
-# inputs are replayed on stable by crates/cdpm-cli/tests/fuzz_replay.rs in every test run.
+# inputs are replayed on stable by crates/cdpm-log/tests/fuzz_replay.rs in every test run.
 # A crash, hang (over 10 s for one input) or out-of-memory (over 2 GiB) fails the script;
 # libFuzzer writes the input to fuzz/artifacts/<target>/.
 set -euo pipefail

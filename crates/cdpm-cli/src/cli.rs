@@ -71,8 +71,8 @@ impl Command {
     pub fn run(self) -> Result<(), CliError> {
         match self {
             Command::Info(args) => commands::info::run(&args),
-            Command::Fuse(args) => commands::fuse::run(&args),
-            Command::Simulate(args) => commands::simulate::run(&args),
+            Command::Fuse(args) => Ok(commands::fuse::run(&args)?),
+            Command::Simulate(args) => Ok(commands::simulate::run(&args)?),
             Command::Demo(args) => commands::demo::run(&args),
             Command::Regions(args) => commands::regions::run(&args),
             Command::Reproduce(args) => commands::reproduce::run(&args),

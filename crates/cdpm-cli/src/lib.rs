@@ -1,47 +1,23 @@
-//! The `cdpm` command's library: MCAP input and output, ROS 2 and Foxglove messages, and the
-//! subcommands. `src/main.rs` only calls [`main`]; [`run`] runs a command line in-process.
+//! The `cdpm` command: the subcommands over the log library `cdpm_log` (MCAP and CSV logs in
+//! and out, the `fuse` pipeline), and their figures. `src/main.rs` only calls [`main`]; [`run`] runs a command line in-process.
 
-// Public: what the integration tests, the example and the binary use.
-mod batch;
-pub mod channels;
+// Public: what the integration tests, the examples and the binary use.
 mod cli;
 pub mod commands;
-mod copy_through;
-mod csv_log;
-mod csv_out;
 pub mod error;
-pub mod estimator;
-mod fast_encode;
-mod fault;
 mod figures;
-mod format;
-pub mod foxglove;
-#[doc(hidden)]
-pub mod fuzzing;
-mod imu_input;
-mod input;
-mod joint_names;
-mod latency;
-mod live_input;
-mod live_sink;
-mod log_input;
-pub mod log_samples;
-pub mod mcap_io;
-mod metrics;
-mod orientation;
-mod outliers;
-mod output_channels;
-mod outputs;
-mod pipeline;
 mod png;
-mod report;
-pub mod robot;
-pub mod ros2;
-mod scene;
 mod svg;
-mod temp_output;
-mod tracking_stage;
-mod verdict;
+
+// The log library, under the paths this crate had before it was split out (`cdpm_cli::mcap_io`,
+// …); the commands use it through these names too.
+#[doc(hidden)]
+pub use cdpm_log::fuzzing;
+use cdpm_log::{
+    batch, csv_log, format, input, joint_names, latency, live_input, live_sink, metrics,
+    output_channels, outputs, pipeline, temp_output, tracking_stage,
+};
+pub use cdpm_log::{channels, estimator, foxglove, log_samples, mcap_io, robot, ros2};
 
 use std::ffi::OsString;
 use std::process::ExitCode;

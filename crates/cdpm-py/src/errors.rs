@@ -278,13 +278,13 @@ impl Error {
 }
 
 impl Error {
-    /// An error of the `cdpm` command's library: a robot-file error as `from_toml` raises
-    /// it, a usage error (what the command exits 2 for) as an invalid value, anything else
+    /// An error of the log library: a robot-file error as `from_toml` raises it, an error of
+    /// the arguments (what the `cdpm` command exits 2 for) as an invalid value, anything else
     /// (the input, the output) as a log error.
-    pub fn cli(e: cdpm_cli::error::CliError) -> Self {
+    pub fn log(e: cdpm_log::error::LogError) -> Self {
         match e {
-            cdpm_cli::error::CliError::Robot(r) => Self::from(r),
-            e if e.exit_code() == cdpm_cli::error::EXIT_USAGE => Self::value(e.to_string()),
+            cdpm_log::error::LogError::Robot(r) => Self::from(r),
+            e if e.is_usage() => Self::value(e.to_string()),
             e => Self::new(Kind::Log, e.to_string()),
         }
     }

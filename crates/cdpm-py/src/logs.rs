@@ -1,12 +1,12 @@
 //! `cdpm.read_log` and `cdpm.fuse_log`: the `cdpm` command's log reading and `fuse` pipeline,
-//! called in-process (`cdpm_cli`); this file converts arguments and results only.
+//! called in-process (`cdpm_log`); this file converts arguments and results only.
 
 use std::path::PathBuf;
 
 use cdpm_analysis::DynRobot;
-use cdpm_cli::commands::fuse::{self, FuseArgs};
-use cdpm_cli::estimator::Estimator;
-use cdpm_cli::log_samples::{LogQuery, LogSamples, read_samples};
+use cdpm_log::estimator::Estimator;
+use cdpm_log::fuse::{self, FuseArgs};
+use cdpm_log::log_samples::{LogQuery, LogSamples, read_samples};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -29,7 +29,7 @@ impl<'py> RobotArg<'py> {
         let path: PathBuf = obj.extract().map_err(|_| {
             Error::value("robot: expected a cdpm.Robot or the path of a robot file")
         })?;
-        let robot = cdpm_cli::robot::load(&path).map_err(Error::cli)?;
+        let robot = cdpm_log::robot::load(&path).map_err(Error::log)?;
         Ok(RobotArg::Loaded(Box::new(robot), path))
     }
     fn robot(&self) -> &DynRobot {
@@ -146,7 +146,7 @@ pub fn read_log<'py>(
     let r = robot.robot();
     let s = py
         .detach(|| read_samples(&path, r.description(), &q))
-        .map_err(Error::cli)?;
+        .map_err(Error::log)?;
     if !s.warnings.is_empty() {
         user_warning(py, &s.warnings.join("\n"))?;
     }
@@ -214,7 +214,7 @@ pub fn fuse_log<'py>(
             let report = fuse::fuse(&args, r)?;
             fuse::finish_status(&report).map(|()| report)
         })
-        .map_err(Error::cli)?;
+        .map_err(Error::log)?;
     if let RobotArg::Object(_) = robot {
         report.robot = r
             .description()

@@ -130,7 +130,7 @@ impl Robot {
     /// `"builtin:<name>"` (as the CLI's `--robot`).
     #[staticmethod]
     fn from_toml(path: PathBuf) -> PyResult<Self> {
-        let desc = cdpm_cli::robot::description(&path).map_err(Error::cli)?;
+        let desc = cdpm_log::robot::description(&path).map_err(Error::log)?;
         Self::from_description(desc)
     }
 
@@ -144,7 +144,7 @@ impl Robot {
     /// The names that [`Robot::builtin`] takes.
     #[staticmethod]
     fn builtin_names() -> Vec<&'static str> {
-        cdpm_cli::robot::BUILTIN_NAMES.to_vec()
+        cdpm_log::robot::BUILTIN_NAMES.to_vec()
     }
 
     /// Parse robot-file TOML text.

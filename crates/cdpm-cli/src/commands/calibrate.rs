@@ -221,7 +221,7 @@ pub fn check_paths(args: &CalibrateArgs) -> Result<std::path::PathBuf, CliError>
     if !robot::is_builtin(&args.robot) {
         inputs.push(("--robot file", &args.robot));
     }
-    crate::outputs::check_output(&args.output, &inputs)
+    Ok(crate::outputs::check_output(&args.output, &inputs)?)
 }
 
 /// Runs `cdpm calibrate`.

@@ -208,7 +208,7 @@ fn check_record_path(args: &LiveArgs, path: &Path) -> Result<PathBuf, CliError> 
     if args.udp.is_none() && args.input != Path::new("-") {
         inputs.push(("--input", &args.input));
     }
-    outputs::check_output(path, &inputs)
+    Ok(outputs::check_output(path, &inputs)?)
 }
 
 /// `--input` or `--udp`, opened.

@@ -1,28 +1,13 @@
-//! One file per subcommand: its clap arguments and its handler.
+//! One file per subcommand: its clap arguments and its handler. `fuse`, `simulate` and the
+//! calibration's log input are the library's (`cdpm_log`), re-exported here.
 
 pub mod calibrate;
-pub mod calibrate_input;
+pub use cdpm_log::calibrate_input;
 pub mod calibrate_reference;
 pub mod demo;
-pub mod fuse;
-mod fuse_read;
-pub mod fuse_summary;
+pub use cdpm_log::{fuse, fuse_summary};
 pub mod info;
 pub mod live;
 pub mod regions;
 pub mod reproduce;
-pub mod simulate;
-
-/// A command's arguments from `argv` (its required ones) with every other flag at its
-/// command-line default, read from the clap definition itself: for `demo`, `reproduce` and
-/// tests, which run commands on their own files and override what they need.
-pub(crate) fn args_with_defaults<A: clap::Args + clap::FromArgMatches>(
-    name: &'static str,
-    argv: &[std::ffi::OsString],
-) -> A {
-    let matches = A::augment_args(clap::Command::new(name))
-        .no_binary_name(true)
-        .try_get_matches_from(argv)
-        .unwrap_or_else(|e| panic!("`cdpm {name}` with its required arguments: {e}"));
-    A::from_arg_matches(&matches).expect("clap's own defaults are valid")
-}
+pub use cdpm_log::simulate;

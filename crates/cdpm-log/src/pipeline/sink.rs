@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use crate::batch::Batch;
 use crate::copy_through::Copy;
-use crate::error::{CliError, Stage};
+use crate::error::{LogError, Stage};
 use crate::mcap_io::{Chunker, WriteError, WriterStopped};
 
 /// What the reader hands on: see the module documentation.
@@ -24,11 +24,11 @@ pub struct Segment<'a> {
 pub trait MessageSink {
     /// Writes `data` on `channel` (an ID the sink gave when the channel was added) at
     /// `log_time` \[ns\].
-    fn message(&mut self, channel: u16, log_time: u64, data: &[u8]) -> Result<(), CliError>;
+    fn message(&mut self, channel: u16, log_time: u64, data: &[u8]) -> Result<(), LogError>;
 }
 
 impl MessageSink for Chunker<'_> {
-    fn message(&mut self, channel: u16, log_time: u64, data: &[u8]) -> Result<(), CliError> {
+    fn message(&mut self, channel: u16, log_time: u64, data: &[u8]) -> Result<(), LogError> {
         self.write_raw(channel, log_time, log_time, data)
             .map_err(stopped)
     }
@@ -36,10 +36,10 @@ impl MessageSink for Chunker<'_> {
 
 /// Encoding into a `Vec` cannot run out of room, the only failure of protobuf encoding; kept
 /// as an error all the same.
-pub(crate) fn encode_error(e: impl std::error::Error + Send + Sync + 'static) -> CliError {
-    CliError::Output(WriteError::Encode(Box::new(e)))
+pub(crate) fn encode_error(e: impl std::error::Error + Send + Sync + 'static) -> LogError {
+    LogError::Output(WriteError::Encode(Box::new(e)))
 }
 
-pub(crate) fn stopped(_: WriterStopped) -> CliError {
-    CliError::Stopped(Stage::Writer)
+pub(crate) fn stopped(_: WriterStopped) -> LogError {
+    LogError::Stopped(Stage::Writer)
 }

@@ -13,7 +13,7 @@ use serde::Serialize;
 
 use crate::channels::JSON_MESSAGE_ENCODING;
 use crate::csv_log;
-use crate::error::{CliError, UsageError};
+use crate::error::{LogError, UsageError};
 use crate::imu_input::{ImuCounts, ImuPairing, Reads};
 use crate::input::{
     JSON_SAMPLE_SCHEMA_NAME, JointMap, JsonSample, Pairer, Partial, read_joint_state,
@@ -189,7 +189,7 @@ pub fn open_log(
     path: &Path,
     desc: &RobotDescription,
     query: &LogQuery,
-) -> Result<OpenedLog, CliError> {
+) -> Result<OpenedLog, LogError> {
     let patterns = query.joints.patterns()?;
     let map = JointMap::new(desc, &patterns);
     let discover = query.topics.is_empty();
@@ -211,7 +211,7 @@ pub fn open_log(
         None if csv_log::is_csv(path) => 0,
         None => desc.log.pairing_tolerance_ns,
     };
-    let input_error = |source| CliError::Input {
+    let input_error = |source| LogError::Input {
         path: path.to_path_buf(),
         source: Box::new(source),
     };

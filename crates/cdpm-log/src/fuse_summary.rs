@@ -5,7 +5,7 @@ use std::path::Path;
 
 use cdpm_core::Method;
 
-use crate::error::CliError;
+use crate::error::LogError;
 use crate::estimator::Estimator;
 use crate::outputs;
 use crate::report::FuseReport;
@@ -206,7 +206,7 @@ pub fn summary_text(r: &FuseReport, with_paper: bool) -> String {
 }
 
 /// Writes a report as pretty JSON (complete or not at all).
-pub fn write_report(path: &Path, r: &FuseReport) -> Result<(), CliError> {
+pub fn write_report(path: &Path, r: &FuseReport) -> Result<(), LogError> {
     let mut text = serde_json::to_string_pretty(r).unwrap_or_default();
     text.push('\n');
     outputs::write_atomic(path, text.as_bytes())

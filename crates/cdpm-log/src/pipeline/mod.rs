@@ -32,7 +32,7 @@ pub use solve::SolveStage;
 pub use state::{CableFlags, EstimatorState};
 
 use crate::batch::{Batch, Solved};
-use crate::error::{CliError, Stage};
+use crate::error::{LogError, Stage};
 use crate::mcap_io::Chunker;
 
 /// Segments (and batches, and results) in flight between two threads. A few, so that a
@@ -63,7 +63,7 @@ pub fn run<'a, R: Send>(
     output: &mut OutputStage,
     w: &mut Chunker<'a>,
     read: impl FnOnce(&mut Submit<'_, 'a>) -> R + Send,
-) -> (R, Result<(), CliError>) {
+) -> (R, Result<(), LogError>) {
     if parallel {
         run_parallel(solvers, output, w, read)
     } else {
@@ -76,7 +76,7 @@ fn run_sequential<'a, R>(
     output: &mut OutputStage,
     w: &mut Chunker<'a>,
     read: impl FnOnce(&mut Submit<'_, 'a>) -> R,
-) -> (R, Result<(), CliError>) {
+) -> (R, Result<(), LogError>) {
     let mut result = Ok(());
     let r = read(&mut |seg: Segment<'a>| {
         let outs: Vec<Solved> = solvers.iter_mut().map(|s| s.solve(&seg.batch)).collect();
@@ -96,7 +96,7 @@ fn run_parallel<'a, R: Send>(
     output: &mut OutputStage,
     w: &mut Chunker<'a>,
     read: impl FnOnce(&mut Submit<'_, 'a>) -> R + Send,
-) -> (R, Result<(), CliError>) {
+) -> (R, Result<(), LogError>) {
     std::thread::scope(|scope| {
         let (seg_tx, seg_rx) = sync_channel::<Segment<'a>>(DEPTH);
         let mut batch_txs = Vec::new();
@@ -134,7 +134,7 @@ fn run_parallel<'a, R: Send>(
                     Ok(o) => outs.push(o),
                     // A solve stage ends early only by panicking, which the scope re-raises.
                     Err(_) => {
-                        result = Err(CliError::Stopped(Stage::Solver));
+                        result = Err(LogError::Stopped(Stage::Solver));
                         break 'segments;
                     }
                 }
@@ -161,10 +161,10 @@ mod tests {
 
     use cdpm_core::Method;
 
-    use crate::commands::fuse::{FuseArgs, FuseReport, fuse};
-    use crate::commands::simulate::{SimulateArgs, Trajectory, simulate};
     use crate::estimator::Estimator;
+    use crate::fuse::{FuseArgs, FuseReport, fuse};
     use crate::robot;
+    use crate::simulate::{SimulateArgs, Trajectory, simulate};
 
     fn simulated(dir: &Path, spec: &str, samples: u64, split: bool) -> PathBuf {
         let robot = robot::load(Path::new(spec)).unwrap();

@@ -4,11 +4,11 @@ use std::path::{Path, PathBuf};
 use cdpm_analysis::robot_file::TimeUnit;
 
 use super::parse_time;
-use crate::commands::fuse::{FuseArgs, fuse};
-use crate::commands::simulate::{SimulateArgs, simulate};
-use crate::error::CliError;
+use crate::error::LogError;
+use crate::fuse::{FuseArgs, fuse};
 use crate::log_samples::{LogQuery, LogSamples, read_samples};
 use crate::robot;
+use crate::simulate::{SimulateArgs, simulate};
 
 #[test]
 fn times_are_converted_exactly() {
@@ -213,14 +213,14 @@ fn a_header_without_what_is_needed_is_a_clear_error() {
             .unwrap()
     };
     let e = read("t,cable1_length\n0.0,1.0\n");
-    assert!(matches!(e, CliError::Csv { line: Some(1), .. }), "{e}");
+    assert!(matches!(e, LogError::Csv { line: Some(1), .. }), "{e}");
     assert!(e.to_string().contains("no time column \"time\""), "{e}");
     assert!(
         e.to_string().contains("the header has: t, cable1_length"),
         "{e}"
     );
     let e = read("time,winch_1,winch_2\n0.0,1.0,2.0\n");
-    assert!(matches!(e, CliError::NoMeasurements { .. }), "{e}");
+    assert!(matches!(e, LogError::NoMeasurements { .. }), "{e}");
     assert!(
         e.to_string().contains("cable1_length") && e.to_string().contains("winch_1"),
         "{e}"
@@ -229,14 +229,14 @@ fn a_header_without_what_is_needed_is_a_clear_error() {
     assert!(e.to_string().contains("appears twice"), "{e}");
     let e = read("");
     assert!(
-        matches!(e, CliError::Csv { .. } | CliError::NoMeasurements { .. }),
+        matches!(e, LogError::Csv { .. } | LogError::NoMeasurements { .. }),
         "{e}"
     );
     let missing = dir.path().join("nope.csv");
     let e = read_samples(&missing, desc, &LogQuery::default())
         .err()
         .unwrap();
-    assert!(matches!(e, CliError::Csv { line: None, .. }), "{e}");
+    assert!(matches!(e, LogError::Csv { line: None, .. }), "{e}");
 }
 
 #[test]

@@ -4,16 +4,17 @@ use std::path::Path;
 
 use cdpm_analysis::{DynRobot, RobotDescription};
 
-use crate::error::{CliError, UsageError};
+use crate::error::{LogError, UsageError};
 
 /// The paper's planar robot (anchors `[0, 0]`, `[1, 0]`, lengths and one angle per cable).
-pub const PAPER_PLANAR_TOML: &str = include_str!("../robots/paper_planar.toml");
+pub const PAPER_PLANAR_TOML: &str = include_str!("../../cdpm-cli/robots/paper_planar.toml");
 /// CoGiRo (8 cables, 6 DOF), lengths and both angles on every cable.
-pub const COGIRO_TOML: &str = include_str!("../robots/cogiro.toml");
+pub const COGIRO_TOML: &str = include_str!("../../cdpm-cli/robots/cogiro.toml");
 
 /// A 4-cable, 6-DOF suspended robot with swivel pulleys and a platform AHRS
 /// (`cdpm_core::catalog::four_cable_pulleys`, docs/real-robots.md).
-pub const FOUR_CABLE_PULLEYS_TOML: &str = include_str!("../robots/four_cable_pulleys.toml");
+pub const FOUR_CABLE_PULLEYS_TOML: &str =
+    include_str!("../../cdpm-cli/robots/four_cable_pulleys.toml");
 
 /// Help for `--robot`.
 pub const ROBOT_HELP: &str = "Robot description (TOML, the format of `Robot.from_toml`), or a \
@@ -40,12 +41,12 @@ pub fn builtin_toml(name: &str) -> Option<&'static str> {
 
 /// The description of `--robot` (a TOML file or `builtin:<name>`), with the attitude sensor
 /// that an Imu topic implies.
-pub fn description(spec: &Path) -> Result<RobotDescription, CliError> {
+pub fn description(spec: &Path) -> Result<RobotDescription, LogError> {
     let s = spec.to_string_lossy();
     let desc = match s.strip_prefix("builtin:") {
         Some(name) => {
             let Some(text) = builtin_toml(name) else {
-                return Err(CliError::Usage(UsageError::UnknownBuiltin {
+                return Err(LogError::Usage(UsageError::UnknownBuiltin {
                     name: name.to_string(),
                     known: &BUILTIN_NAMES,
                 }));
@@ -54,13 +55,13 @@ pub fn description(spec: &Path) -> Result<RobotDescription, CliError> {
         }
         None => RobotDescription::from_toml_file(spec),
     }
-    .map_err(CliError::Robot)?;
+    .map_err(LogError::Robot)?;
     Ok(with_imu(desc))
 }
 
 /// Reads `--robot`: a TOML file or `builtin:<name>`; warnings go to stderr.
-pub fn load(spec: &Path) -> Result<DynRobot, CliError> {
-    let robot = DynRobot::new(description(spec)?).map_err(CliError::Robot)?;
+pub fn load(spec: &Path) -> Result<DynRobot, LogError> {
+    let robot = DynRobot::new(description(spec)?).map_err(LogError::Robot)?;
     for w in robot.warnings() {
         eprintln!("cdpm: warning: {w}");
     }
@@ -100,11 +101,11 @@ pub struct StartArgs {
 }
 
 /// The estimators' start pose: `--initial`, checked, else below the anchors' centroid.
-pub fn initial_pose(robot: &DynRobot, initial: Option<&[f64]>) -> Result<Vec<f64>, CliError> {
+pub fn initial_pose(robot: &DynRobot, initial: Option<&[f64]>) -> Result<Vec<f64>, LogError> {
     let n = robot.dof();
     match initial {
         Some(x) if x.len() == n && x.iter().all(|v| v.is_finite()) => Ok(x.to_vec()),
-        Some(x) => Err(CliError::Usage(UsageError::InitialPose {
+        Some(x) => Err(LogError::Usage(UsageError::InitialPose {
             model: robot.model().name(),
             n,
             got: x.len(),

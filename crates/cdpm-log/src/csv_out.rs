@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use crate::estimator::Estimator;
 
-use crate::error::CliError;
+use crate::error::LogError;
 use crate::temp_output::TempOutput;
 
 /// The columns of one estimator, after its name and `_`.
@@ -54,8 +54,8 @@ pub struct CsvOut {
 
 impl CsvOut {
     /// Starts the CSV for `estimators` (in the order of the rows' entries) and writes its header.
-    pub fn create(target: &Path, estimators: &[Estimator]) -> Result<Self, CliError> {
-        let err = |source| CliError::WriteFile {
+    pub fn create(target: &Path, estimators: &[Estimator]) -> Result<Self, LogError> {
+        let err = |source| LogError::WriteFile {
             path: target.to_path_buf(),
             source,
         };
@@ -82,7 +82,7 @@ impl CsvOut {
         &mut self,
         t_ns: u64,
         entries: &[Result<CsvEstimate<'_>, String>],
-    ) -> Result<(), CliError> {
+    ) -> Result<(), LogError> {
         debug_assert_eq!(entries.len(), self.estimators);
         let r = &mut self.record;
         r.clear();
@@ -127,11 +127,11 @@ impl CsvOut {
     }
 
     /// Flushes the CSV and moves it onto its path.
-    pub fn finish(self) -> Result<PathBuf, CliError> {
+    pub fn finish(self) -> Result<PathBuf, LogError> {
         let CsvOut {
             w, temp, target, ..
         } = self;
-        let err = |source| CliError::WriteFile {
+        let err = |source| LogError::WriteFile {
             path: target.clone(),
             source,
         };
@@ -148,8 +148,8 @@ pub fn is_csv(path: &Path) -> bool {
     crate::csv_log::is_csv(path)
 }
 
-fn csv_err(path: &Path, e: csv::Error) -> CliError {
-    CliError::WriteFile {
+fn csv_err(path: &Path, e: csv::Error) -> LogError {
+    LogError::WriteFile {
         path: path.to_path_buf(),
         source: std::io::Error::other(e),
     }

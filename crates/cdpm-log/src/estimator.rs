@@ -96,7 +96,7 @@ pub(crate) fn estimator_parser() -> impl clap::builder::TypedValueParser<Value =
 
 /// `cdpm live`'s `--estimators` values: the solvers and the filter (the smoother needs the
 /// whole log).
-pub(crate) fn live_estimator_parser() -> impl clap::builder::TypedValueParser<Value = Estimator> {
+pub fn live_estimator_parser() -> impl clap::builder::TypedValueParser<Value = Estimator> {
     use clap::builder::TypedValueParser;
     let live = Estimator::ALL.map(|e| (e != Estimator::Smoother).then(|| e.name()));
     clap::builder::PossibleValuesParser::new(live.into_iter().flatten())

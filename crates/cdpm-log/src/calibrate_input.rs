@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use cdpm_analysis::DynRobot;
 use clap::{Args, ValueEnum};
 
-use crate::error::{CliError, UsageError};
+use crate::error::{LogError as CliError, UsageError};
 use crate::log_input::InputCounts;
 use crate::log_input::LogArgs;
 use crate::log_samples;

@@ -14,7 +14,7 @@ use serde::Serialize;
 pub use cdpm_analysis::simulation::{ErrorModel, SensorOffsets, Trajectory};
 
 use crate::channels::{MessageChannels as _, WriteMessages as _};
-use crate::error::{CliError, UsageError, print_stdout};
+use crate::error::{LogError, UsageError, print_stdout};
 use crate::imu_input;
 use crate::input::{JSON_SAMPLE_SCHEMA_NAME, JsonSample, json_sample_schema};
 use crate::mcap_io::AtomicMcapWriter;
@@ -112,7 +112,7 @@ pub struct SimulateReport {
 }
 
 /// Writes a simulated log.
-pub fn simulate(args: &SimulateArgs, robot: &DynRobot) -> Result<SimulateReport, CliError> {
+pub fn simulate(args: &SimulateArgs, robot: &DynRobot) -> Result<SimulateReport, LogError> {
     let motion = Motion {
         trajectory: args.trajectory,
         rate: args.rate,
@@ -148,7 +148,7 @@ pub fn simulate(args: &SimulateArgs, robot: &DynRobot) -> Result<SimulateReport,
     let dt_ns = 1e9 / args.rate;
     let mut k = 0u64;
     while let Some(sample) = sim.next_sample() {
-        let sample: SimulatedSample = sample.map_err(|e| CliError::Data(e.to_string()))?;
+        let sample: SimulatedSample = sample.map_err(|e| LogError::Data(e.to_string()))?;
         let t_ns = args.start_ns + (k as f64 * dt_ns).round() as u64;
         k += 1;
         if sample.lost {
@@ -177,7 +177,7 @@ pub fn simulate(args: &SimulateArgs, robot: &DynRobot) -> Result<SimulateReport,
 }
 
 /// A simulation parameter out of range, named by its flag.
-fn usage_error(e: SimulationError) -> CliError {
+fn usage_error(e: SimulationError) -> LogError {
     match e {
         SimulationError::Invalid {
             name,
@@ -191,7 +191,7 @@ fn usage_error(e: SimulationError) -> CliError {
             };
             UsageError::value(format!("--{flag}"), value, format!("must be {expected}"))
         }
-        other => CliError::Usage(other.into()),
+        other => LogError::Usage(other.into()),
     }
 }
 
@@ -225,7 +225,7 @@ impl Channels {
         w: &mut AtomicMcapWriter,
         args: &SimulateArgs,
         planar: bool,
-    ) -> Result<(Self, Vec<String>), CliError> {
+    ) -> Result<(Self, Vec<String>), LogError> {
         let mut topics = Vec::new();
         let (main, angles) = if args.json {
             let schema = json_sample_schema();
@@ -265,7 +265,7 @@ impl Channels {
         r: &Readings,
         times: (u64, u64),
         m: usize,
-    ) -> Result<u64, CliError> {
+    ) -> Result<u64, LogError> {
         let (t_ns, jitter) = times;
         if self.json {
             let j = JsonSample {
@@ -332,7 +332,7 @@ fn truth_message(t_ns: u64, frame: &str, p: [f64; 3], q: [f64; 4]) -> PoseStampe
 }
 
 /// Runs `cdpm simulate`.
-pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
+pub fn run(args: &SimulateArgs) -> Result<(), LogError> {
     if !robot::is_builtin(&args.robot) {
         crate::outputs::check_output(&args.output, &[("--robot file", &args.robot)])?;
     } else {

@@ -131,10 +131,10 @@ impl<'a> CopyThrough<'a> {
 mod tests {
     use std::path::Path;
 
-    use crate::commands::fuse::{FuseArgs, fuse};
-    use crate::commands::simulate::{SimulateArgs, Trajectory, simulate};
+    use crate::fuse::{FuseArgs, fuse};
     use crate::mcap_io::write::tests::{Seen, check_structure, seen};
     use crate::robot;
+    use crate::simulate::{SimulateArgs, Trajectory, simulate};
 
     /// The input's messages in `output`, and the structure of `output` checked.
     fn copied(output: &[u8], topics: &[&str]) -> Vec<Seen> {

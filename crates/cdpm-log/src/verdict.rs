@@ -13,7 +13,7 @@ use std::path::Path;
 
 use cdpm_analysis::DynRobot;
 
-use crate::error::CliError;
+use crate::error::LogError;
 use crate::joint_names::JointPatterns;
 use crate::log_input::InputCounts;
 use crate::pipeline::FIT_PROBABILITY;
@@ -109,7 +109,7 @@ pub fn no_measurements(
     counts: &InputCounts,
     patterns: &JointPatterns,
     topics: &[String],
-) -> CliError {
+) -> LogError {
     let reason = if counts.measurement_messages == 0 {
         let looked = if counts.discovered_topics.is_empty() {
             topics.join(", ")
@@ -143,7 +143,7 @@ pub fn no_measurements(
             }
         )
     };
-    CliError::NoMeasurements {
+    LogError::NoMeasurements {
         input: input.to_path_buf(),
         reason,
         holds: counts.holdings(),
@@ -157,7 +157,7 @@ pub fn nothing_solved(
     estimators: &[EstimatorReport],
     robot: &DynRobot,
     patterns: &JointPatterns,
-) -> Option<CliError> {
+) -> Option<LogError> {
     if estimators.iter().any(|e| e.converged + e.not_converged > 0) {
         return None;
     }
@@ -191,7 +191,7 @@ pub fn nothing_solved(
             ));
         }
     }
-    Some(CliError::NothingSolved {
+    Some(LogError::NothingSolved {
         input: input.to_path_buf(),
         samples: counts.samples,
         reason: reasons.join("; "),

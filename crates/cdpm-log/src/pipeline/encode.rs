@@ -6,7 +6,7 @@ use super::sink::{MessageSink, encode_error};
 use super::state::{ESTIMATORS, EstimatorState};
 use crate::batch::{Solved, TrackedBatch};
 use crate::csv_out::CsvEstimate;
-use crate::error::CliError;
+use crate::error::LogError;
 use crate::fast_encode;
 use crate::foxglove;
 use crate::robot;
@@ -70,7 +70,7 @@ pub(super) fn encode_estimate<'o>(
     times: (u64, u64),
     buf: &mut Vec<u8>,
     w: &mut dyn MessageSink,
-) -> Result<(fast_encode::DiagFields<'o>, Option<EncodedPose>), CliError> {
+) -> Result<(fast_encode::DiagFields<'o>, Option<EncodedPose>), LogError> {
     let (t, log_time) = times;
     let (n, out) = (enc.n, &solved.out);
     let x = &out.poses[k * n..(k + 1) * n];

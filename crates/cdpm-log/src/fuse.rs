@@ -6,13 +6,13 @@ use std::time::Instant;
 use cdpm_analysis::DynRobot;
 use cdpm_core::{DEFAULT_CAUCHY, DEFAULT_HUBER, Loss, Method, SolverOptions};
 
-use crate::commands::calibrate_input::LossArg;
+use crate::calibrate_input::LossArg;
 use clap::{Args, ValueEnum};
 
 use crate::batch::Batch;
 use crate::copy_through::CopyThrough;
 use crate::csv_out::{self, CsvOut};
-use crate::error::{CliError, Stage, UsageError, print_stdout};
+use crate::error::{LogError as CliError, Stage, UsageError, print_stdout};
 use crate::estimator::{Estimator, estimator_parser};
 use crate::log_input::{LogArgs, LogInput, LogQuery, OpenedLog, open_log};
 use crate::mcap_io::{
@@ -276,7 +276,7 @@ impl Plan {
 
 /// The estimators in the paper's order, then filter and smoother, each once
 /// (`--estimators`).
-pub(crate) fn estimator_order(list: &[Estimator]) -> Result<Vec<Estimator>, CliError> {
+pub fn estimator_order(list: &[Estimator]) -> Result<Vec<Estimator>, CliError> {
     let mut estimators = list.to_vec();
     estimators.sort_by_key(|e| e.index());
     estimators.dedup();
@@ -290,7 +290,7 @@ pub(crate) fn estimator_order(list: &[Estimator]) -> Result<Vec<Estimator>, CliE
 }
 
 /// The time between two scenes \[ns\] at `--scene-rate` `rate` \[Hz\]; `None` at 0.
-pub(crate) fn scene_period(rate: f64) -> Result<Option<u64>, CliError> {
+pub fn scene_period(rate: f64) -> Result<Option<u64>, CliError> {
     if !(rate.is_finite() && (0.0..=1e6).contains(&rate)) {
         return Err(UsageError::value(
             "--scene-rate",
@@ -321,7 +321,7 @@ pub(crate) fn loss_of(loss: LossArg, scale: Option<f64>) -> Result<Loss<f64>, Cl
 
 /// One estimator's warm-started solver over a run (`--gauss-newton`: no Newton steps;
 /// `loss` from `--loss`).
-pub(crate) fn solve_stage<'r>(
+pub fn solve_stage<'r>(
     robot: &'r DynRobot,
     estimator: Method,
     gauss_newton: bool,
@@ -636,7 +636,7 @@ pub fn finish_status(report: &FuseReport) -> Result<(), CliError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::commands::simulate::{ErrorModel, SimulateArgs, simulate};
+    use crate::simulate::{ErrorModel, SimulateArgs, simulate};
 
     fn sim_args(robot: &str, out: PathBuf, errors: ErrorModel, split: bool) -> SimulateArgs {
         SimulateArgs {

@@ -15,7 +15,7 @@ use cdpm_analysis::RobotDescription;
 use cdpm_analysis::robot_file::{CsvColumns, TimeUnit};
 use mcap::records::MessageHeader;
 
-use crate::error::CliError;
+use crate::error::LogError;
 use crate::imu_input;
 use crate::input::JointMap;
 use crate::ros2::{self, Header, Imu, JointState, Pose, PoseStamped, Ros2Message, Time};
@@ -89,8 +89,8 @@ struct Layout {
     tilt: Option<[Column; 2]>,
 }
 
-fn csv_error(path: &Path, line: Option<u64>, message: String) -> CliError {
-    CliError::Csv {
+fn csv_error(path: &Path, line: Option<u64>, message: String) -> LogError {
+    LogError::Csv {
         path: path.to_path_buf(),
         line,
         message,
@@ -104,7 +104,7 @@ impl Layout {
         cols: &CsvColumns,
         map: &JointMap,
         reads: (bool, bool),
-    ) -> Result<Self, CliError> {
+    ) -> Result<Self, LogError> {
         let (reads_attitude, reads_tilt) = reads;
         let names: Vec<String> = header
             .iter()
@@ -152,7 +152,7 @@ impl Layout {
                 .filter(|&s| map.expected[s])
                 .filter_map(|s| map.name_of(s))
                 .collect();
-            return Err(CliError::NoMeasurements {
+            return Err(LogError::NoMeasurements {
                 input: path.to_path_buf(),
                 reason: format!(
                     "no column is named as a measurement of the robot (expected e.g. {})",
@@ -362,7 +362,7 @@ pub fn csv_as_mcap(
     desc: &RobotDescription,
     map: &JointMap,
     topics: (&str, &str),
-) -> Result<(File, CsvNotes), CliError> {
+) -> Result<(File, CsvNotes), LogError> {
     let source = File::open(path).map_err(|e| csv_error(path, None, e.to_string()))?;
     let io = |e: std::io::Error| csv_error(path, None, e.to_string());
     let mapped = match source.metadata().map_err(io)?.len() {
@@ -386,7 +386,7 @@ pub fn csv_bytes_as_mcap<W: Write + Seek>(
     map: &JointMap,
     topics: (&str, &str),
     out: W,
-) -> Result<(W, CsvNotes), CliError> {
+) -> Result<(W, CsvNotes), LogError> {
     let cols = desc.log.csv.clone().unwrap_or_default();
     let delimiter = cols.delimiter_byte().unwrap_or(b',');
     let mut reader = csv::ReaderBuilder::new()
@@ -543,8 +543,8 @@ fn value(notes: &mut CsvNotes, line: u64, c: &Column, field: &[u8]) -> Option<f6
     }
 }
 
-fn temp_error(path: &Path, e: std::io::Error) -> CliError {
-    CliError::Csv {
+fn temp_error(path: &Path, e: std::io::Error) -> LogError {
+    LogError::Csv {
         path: PathBuf::from(path),
         line: None,
         message: format!("cannot write its samples to a temporary file: {e}"),

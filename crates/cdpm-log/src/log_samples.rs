@@ -6,7 +6,7 @@ use std::path::Path;
 
 use cdpm_analysis::RobotDescription;
 
-use crate::error::CliError;
+use crate::error::LogError;
 use crate::input::Partial;
 pub use crate::log_input::LogQuery;
 use crate::log_input::{InputCounts, OpenedLog, open_log};
@@ -57,7 +57,7 @@ pub fn read_samples(
     path: &Path,
     desc: &RobotDescription,
     query: &LogQuery,
-) -> Result<LogSamples, CliError> {
+) -> Result<LogSamples, LogError> {
     let patterns = query.joints.patterns()?;
     let OpenedLog {
         file,
@@ -73,7 +73,7 @@ pub fn read_samples(
     for ev in file.walk() {
         match ev {
             Err(e) => {
-                return Err(CliError::Input {
+                return Err(LogError::Input {
                     path: path.to_path_buf(),
                     source: Box::new(e),
                 });

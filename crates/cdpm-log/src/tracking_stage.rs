@@ -12,7 +12,7 @@ use cdpm_analysis::{BatchOutput, DynRobot, FilterInput, FilterOutput, FilterStre
 use cdpm_core::{FilterOptions, FilterStatus, ProcessNoise, Termination};
 
 use crate::batch::{Batch, Solved, TrackedBatch};
-use crate::error::{CliError, UsageError};
+use crate::error::{LogError, UsageError};
 
 /// The tracking filter's flags of `cdpm fuse` and `cdpm live`.
 #[derive(Debug, Clone, Default, clap::Args)]
@@ -30,7 +30,7 @@ pub struct TrackingArgs {
 }
 
 /// `--process-noise <lin>,<ang>`: σ of the acceleration \[m/s², rad/s²\], checked.
-pub fn process_noise(values: Option<&[f64]>) -> Result<ProcessNoise<f64>, CliError> {
+pub fn process_noise(values: Option<&[f64]>) -> Result<ProcessNoise<f64>, LogError> {
     let default = FilterOptions::<f64>::default().process_noise;
     match values {
         None => Ok(default),
@@ -64,7 +64,7 @@ pub fn track(
     process_noise: ProcessNoise<f64>,
     smoothed: bool,
     max_bytes: u64,
-) -> Result<Tracked, CliError> {
+) -> Result<Tracked, LogError> {
     let s = samples.len();
     // The estimates, and the log's samples they are computed from.
     let input_bytes = 8 * (3 * robot.cables() + 3) + 16;
@@ -72,7 +72,7 @@ pub fn track(
     let needed = per_sample.saturating_mul(s as u64);
     if needed > max_bytes {
         let name = if smoothed { "smoother" } else { "filter" };
-        return Err(CliError::Data(format!(
+        return Err(LogError::Data(format!(
             "the {name} would hold {} MiB for the log's {s} samples ({per_sample} bytes each), more \
              than --tracking-memory {} MiB: raise it, or fuse a shorter log",
             needed.div_ceil(1 << 20),
@@ -93,7 +93,7 @@ pub fn track(
         robot.filter(&input)
     };
     let out =
-        run.map_err(|e| CliError::Data(format!("the tracking filter refused the log: {e}")))?;
+        run.map_err(|e| LogError::Data(format!("the tracking filter refused the log: {e}")))?;
     Ok(Tracked {
         out,
         n: robot.dof(),
@@ -115,14 +115,14 @@ impl<'r> LiveFilter<'r> {
         robot: &'r DynRobot,
         x0: &[f64],
         process_noise: ProcessNoise<f64>,
-    ) -> Result<Self, CliError> {
+    ) -> Result<Self, LogError> {
         let options = FilterOptions {
             process_noise,
             ..FilterOptions::default()
         };
         let stream = robot
             .filter_stream(x0, options)
-            .map_err(|e| CliError::Data(format!("the tracking filter cannot start: {e}")))?;
+            .map_err(|e| LogError::Data(format!("the tracking filter cannot start: {e}")))?;
         Ok(LiveFilter {
             robot,
             stream,
@@ -321,7 +321,7 @@ mod tests {
             &[1.0, 2.0, 3.0],
         ] {
             assert!(
-                matches!(process_noise(Some(bad)), Err(CliError::Usage(_))),
+                matches!(process_noise(Some(bad)), Err(LogError::Usage(_))),
                 "{bad:?}"
             );
         }

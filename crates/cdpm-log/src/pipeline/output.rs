@@ -12,7 +12,7 @@ use super::state::{ESTIMATORS, EstimatorState};
 use crate::batch::{Batch, Solved};
 use crate::copy_through::Copy;
 use crate::csv_out::CsvOut;
-use crate::error::CliError;
+use crate::error::LogError;
 use crate::fast_encode;
 use crate::foxglove;
 use crate::mcap_io::Chunker;
@@ -103,7 +103,7 @@ impl SceneChannels {
         times: (u64, u64),
         buf: &mut Vec<u8>,
         w: &mut dyn MessageSink,
-    ) -> Result<(), CliError> {
+    ) -> Result<(), LogError> {
         let (t, log_time) = times;
         let period = self.period_ns;
         // Due on the rate's grid (30 Hz of 100 Hz samples: 30 scenes a second, not 25); a
@@ -182,7 +182,7 @@ impl OutputStage {
         seg: Segment<'a>,
         outs: &[Solved],
         w: &mut Chunker<'a>,
-    ) -> Result<(), CliError> {
+    ) -> Result<(), LogError> {
         for c in seg.copies {
             match c {
                 Copy::Channel {
@@ -211,7 +211,7 @@ impl OutputStage {
         b: &Batch,
         outs: &[Solved],
         w: &mut dyn MessageSink,
-    ) -> Result<(), CliError> {
+    ) -> Result<(), LogError> {
         let (s, n) = (b.len(), self.n);
         if s == 0 {
             return Ok(());

@@ -11,7 +11,7 @@ use ::foxglove::{
 };
 
 use crate::channels::AddChannel;
-use crate::error::{CliError, UsageError};
+use crate::error::{LogError, UsageError};
 use crate::mcap_io::{AtomicMcapWriter, WriteError};
 use crate::pipeline::MessageSink;
 
@@ -36,14 +36,14 @@ impl LiveSink {
 
     /// Starts the WebSocket server on `bind` (port 0: any free port); returns it with the
     /// address it listens on.
-    pub fn serve(&self, bind: SocketAddr) -> Result<(WebSocketServerHandle, SocketAddr), CliError> {
+    pub fn serve(&self, bind: SocketAddr) -> Result<(WebSocketServerHandle, SocketAddr), LogError> {
         let handle = WebSocketServer::new()
             .name(concat!("cdpm ", env!("CARGO_PKG_VERSION")))
             .context(&self.context)
             .bind(bind.ip().to_string(), bind.port())
             .start_blocking()
             .map_err(|source| {
-                CliError::Usage(UsageError::Endpoint {
+                LogError::Usage(UsageError::Endpoint {
                     flag: "--bind",
                     target: bind.to_string(),
                     action: "serve",
@@ -56,7 +56,7 @@ impl LiveSink {
 
     /// Finishes the recording (when there is one) and moves it onto its path; returns the
     /// path.
-    pub fn finish(self) -> Result<Option<std::path::PathBuf>, CliError> {
+    pub fn finish(self) -> Result<Option<std::path::PathBuf>, LogError> {
         for c in &self.channels {
             c.close();
         }
@@ -68,22 +68,22 @@ impl LiveSink {
 }
 
 impl AddChannel for LiveSink {
-    type Error = CliError;
+    type Error = LogError;
     fn add_schema_channel(
         &mut self,
         topic: &str,
         (name, encoding, data): (&str, &str, &[u8]),
         message_encoding: &str,
-    ) -> Result<u16, CliError> {
+    ) -> Result<u16, LogError> {
         let id = u16::try_from(self.channels.len())
-            .map_err(|_| CliError::Output(WriteError::TooMany("channels")))?;
+            .map_err(|_| LogError::Output(WriteError::TooMany("channels")))?;
         let channel = self
             .context
             .channel_builder(topic)
             .schema(Schema::new(name, encoding, data.to_vec()))
             .message_encoding(message_encoding)
             .build_raw()
-            .map_err(|e| CliError::Data(format!("cannot add the live channel {topic}: {e}")))?;
+            .map_err(|e| LogError::Data(format!("cannot add the live channel {topic}: {e}")))?;
         if let Some((w, ids)) = &mut self.recording {
             ids.push(w.add_channel(
                 topic,
@@ -98,11 +98,11 @@ impl AddChannel for LiveSink {
 }
 
 impl MessageSink for LiveSink {
-    fn message(&mut self, channel: u16, log_time: u64, data: &[u8]) -> Result<(), CliError> {
+    fn message(&mut self, channel: u16, log_time: u64, data: &[u8]) -> Result<(), LogError> {
         let c = self
             .channels
             .get(usize::from(channel))
-            .ok_or(CliError::Output(WriteError::UnknownChannel(channel)))?;
+            .ok_or(LogError::Output(WriteError::UnknownChannel(channel)))?;
         c.log_with_meta(
             data,
             PartialMetadata {

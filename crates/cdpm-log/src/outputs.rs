@@ -9,7 +9,7 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use crate::error::{CliError, OutputProblem};
+use crate::error::{LogError, OutputProblem};
 use crate::temp_output::{TempOutput, folder_of};
 
 /// A path's identity for comparison: the canonical form of the file if it exists, else of
@@ -40,8 +40,8 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
 /// command's inputs and other outputs, each with what it is (e.g. `"input"`, `"--robot
 /// file"`), which the output must not be. Returns the path to write: `path` itself, or the
 /// file a symbolic link at `path` points to (which is replaced, as `cp` would).
-pub fn check_output(path: &Path, inputs: &[(&str, &Path)]) -> Result<PathBuf, CliError> {
-    let problem = |problem| CliError::OutputPath {
+pub fn check_output(path: &Path, inputs: &[(&str, &Path)]) -> Result<PathBuf, LogError> {
+    let problem = |problem| LogError::OutputPath {
         path: path.to_path_buf(),
         problem,
     };
@@ -65,7 +65,7 @@ pub fn check_output(path: &Path, inputs: &[(&str, &Path)]) -> Result<PathBuf, Cl
     }
     for (role, input) in inputs {
         if same_file(&target, input) {
-            return Err(CliError::OutputIsInput {
+            return Err(LogError::OutputIsInput {
                 output: path.to_path_buf(),
                 role: (*role).to_string(),
                 other: input.to_path_buf(),
@@ -82,11 +82,11 @@ pub fn check_output_folder(
     dir: &Path,
     names: &[&str],
     inputs: &[(&str, &Path)],
-) -> Result<(), CliError> {
+) -> Result<(), LogError> {
     if let Ok(m) = std::fs::metadata(dir)
         && !m.is_dir()
     {
-        return Err(CliError::OutputPath {
+        return Err(LogError::OutputPath {
             path: dir.to_path_buf(),
             problem: OutputProblem::FolderNotADirectory(dir.to_path_buf()),
         });
@@ -95,7 +95,7 @@ pub fn check_output_folder(
         let path = dir.join(name);
         for (role, input) in inputs {
             if same_file(&path, input) {
-                return Err(CliError::OutputIsInput {
+                return Err(LogError::OutputIsInput {
                     output: path,
                     role: (*role).to_string(),
                     other: input.to_path_buf(),
@@ -131,8 +131,8 @@ fn check_folder(dir: &Path) -> Result<(), OutputProblem> {
 
 /// Writes a small output (a report, a robot file) through a [`TempOutput`]: complete or
 /// not at all.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    let err = |source| CliError::WriteFile {
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), LogError> {
+    let err = |source| LogError::WriteFile {
         path: path.to_path_buf(),
         source,
     };
@@ -176,10 +176,10 @@ mod tests {
         let input = dir.path().join("in.mcap");
         std::fs::write(&input, b"x").unwrap();
         let inputs = [("input", input.as_path())];
-        let is = |r: Result<PathBuf, CliError>, what: &str| {
+        let is = |r: Result<PathBuf, LogError>, what: &str| {
             let e = r.unwrap_err();
             assert!(e.to_string().contains(what), "{e}");
-            assert_eq!(e.exit_code(), crate::error::EXIT_USAGE);
+            assert!(e.is_usage(), "{e:?}");
         };
         is(check_output(&input, &inputs), "same file");
         is(check_output(dir.path(), &inputs), "is a directory");
