@@ -3,10 +3,10 @@
 use std::path::Path;
 
 use crate::error::CliError;
-use crate::mcap_io::{McapEvent, McapFile};
-use crate::metrics::Truth;
-use crate::ros2::{self, PoseStamped, PoseWithCovarianceStamped};
 use crate::svg::{self, Stroke};
+use cdpm_log::mcap_io::{McapEvent, McapFile};
+use cdpm_log::metrics::Truth;
+use cdpm_log::ros2::{self, PoseStamped, PoseWithCovarianceStamped};
 
 /// The estimators' pose topics and how each is drawn. Distinct strokes, not only colours, so
 /// that a line that lies under another one still shows.

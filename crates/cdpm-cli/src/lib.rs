@@ -9,14 +9,10 @@ mod figures;
 mod png;
 mod svg;
 
-// The log library, under the paths this crate had before it was split out (`cdpm_cli::mcap_io`,
-// …); the commands use it through these names too.
+// The log library's public modules under the paths this crate had before the library was
+// split out (`cdpm_cli::mcap_io`, …).
 #[doc(hidden)]
 pub use cdpm_log::fuzzing;
-use cdpm_log::{
-    batch, csv_log, format, input, joint_names, latency, live_input, live_sink, metrics,
-    output_channels, outputs, pipeline, temp_output, tracking_stage,
-};
 pub use cdpm_log::{channels, estimator, foxglove, log_samples, mcap_io, robot, ros2};
 
 use std::ffi::OsString;
@@ -50,7 +46,7 @@ where
         }
     };
     static SIGNALS: std::sync::Once = std::sync::Once::new();
-    SIGNALS.call_once(temp_output::install_signal_cleanup);
+    SIGNALS.call_once(cdpm_log::temp_output::install_signal_cleanup);
     match cli.command.run() {
         Ok(()) => error::EXIT_OK,
         Err(e) => {

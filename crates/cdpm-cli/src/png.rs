@@ -7,7 +7,7 @@ use std::sync::{Arc, LazyLock};
 use resvg::{tiny_skia, usvg};
 
 use crate::error::CliError;
-use crate::outputs::write_atomic;
+use cdpm_log::outputs::write_atomic;
 
 /// Pixels per SVG unit: twice the SVG's size, sharp on high-density screens.
 const ZOOM: f32 = 2.0;

@@ -21,8 +21,14 @@ pub struct Batch {
 }
 
 impl Batch {
+    /// The number of samples `S`.
     pub fn len(&self) -> usize {
         self.t.len()
+    }
+
+    /// Whether the batch holds no sample.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
     }
 
     /// The batch's readings as `robot`'s estimators and filter take them: no θ for a planar

@@ -366,7 +366,7 @@ pub struct Partial {
     /// Slots some message has given (even as NaN).
     pub given: Vec<bool>,
     /// The attitude sensor's reading paired with the sample (a rotation vector, rad;
-    /// [`crate::imu_input`]), NaN when none is.
+    /// `imu_input`), NaN when none is.
     pub attitude: [f64; 3],
     /// The inclinometer's roll and pitch paired with the sample (rad), NaN when none is.
     pub tilt: [f64; 2],

@@ -1,7 +1,7 @@
 //! Reading a log's cable measurements and ground truth, message by message: the part of
 //! `cdpm fuse` that `cdpm calibrate` shares. Channels are classified by topic, schema and
 //! encoding; JointState (cdr) and JSON messages become [`Partial`]s, paired into samples, and
-//! `sensor_msgs/msg/Imu` orientations are paired with them ([`crate::imu_input`]).
+//! `sensor_msgs/msg/Imu` orientations are paired with them (`imu_input`).
 
 use std::collections::{BTreeSet, HashMap, HashSet};
 use std::path::Path;

@@ -12,8 +12,8 @@ use cdpm_analysis::calibration::{
 };
 
 use crate::error::{CliError, UsageError, print_stdout};
-use crate::format;
-use crate::robot;
+use cdpm_log::format;
+use cdpm_log::robot;
 
 /// Help text after the options.
 pub const AFTER_HELP: &str = "\
@@ -176,7 +176,7 @@ pub fn report_text(r: &CalibrationReport, output: &str) -> String {
         })
         .collect();
     let _ = writeln!(s, "parameters:");
-    s.push_str(&crate::format::table(
+    s.push_str(&cdpm_log::format::table(
         "  ",
         &["parameter", "nominal", "estimate", "std"],
         &rows,
@@ -221,7 +221,7 @@ pub fn check_paths(args: &CalibrateArgs) -> Result<std::path::PathBuf, CliError>
     if !robot::is_builtin(&args.robot) {
         inputs.push(("--robot file", &args.robot));
     }
-    Ok(crate::outputs::check_output(&args.output, &inputs)?)
+    Ok(cdpm_log::outputs::check_output(&args.output, &inputs)?)
 }
 
 /// Runs `cdpm calibrate`.
@@ -232,7 +232,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     if let Some(topic) = &args.reference_topic {
         let (data, cal) = super::calibrate_reference::calibrate(args, &robot, topic)?;
         notes(&data);
-        crate::outputs::write_atomic(&target, cal.robot.to_toml_string().as_bytes())?;
+        cdpm_log::outputs::write_atomic(&target, cal.robot.to_toml_string().as_bytes())?;
         eprintln!(
             "cdpm calibrate: done in {:.2} s",
             started.elapsed().as_secs_f64()
@@ -244,7 +244,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     }
     let (data, cal) = calibrate(args, &robot)?;
     notes(&data);
-    crate::outputs::write_atomic(&target, cal.robot.to_toml_string().as_bytes())?;
+    cdpm_log::outputs::write_atomic(&target, cal.robot.to_toml_string().as_bytes())?;
     eprintln!(
         "cdpm calibrate: done in {:.2} s",
         started.elapsed().as_secs_f64()

@@ -13,9 +13,9 @@ use cdpm_analysis::calibration::reference::{
 
 use super::calibrate_input::{CalibrateArgs, CalibrationData, LossArg, read_samples};
 use crate::error::{CliError, UsageError};
-use crate::format;
-use crate::mcap_io::{McapEvent, McapFile};
-use crate::ros2::{self, PoseStamped};
+use cdpm_log::format;
+use cdpm_log::mcap_io::{McapEvent, McapFile};
+use cdpm_log::ros2::{self, PoseStamped};
 
 /// Every `PoseStamped` on `topic`: times (header stamp, else log time) \[ns\] and
 /// `x y z qx qy qz qw`, in time order.
@@ -76,7 +76,7 @@ fn check_flags(args: &CalibrateArgs) -> Result<(), CliError> {
             "a self-calibration flag; with --reference-topic the offsets, the attitude mount, the reference frame, the marker pose and the clock offset are estimated",
         ));
     }
-    if crate::csv_log::is_csv(&args.input) {
+    if cdpm_log::csv_log::is_csv(&args.input) {
         return Err(UsageError::combination(
             "--reference-topic",
             "needs an MCAP log (the reference's PoseStamped messages)",
@@ -176,7 +176,7 @@ pub fn report_text(r: &ReferenceReport, output: &str) -> String {
         s,
         "parameters (rotations as rotation-vector components [rad], clock offset [s]):"
     );
-    s.push_str(&crate::format::table(
+    s.push_str(&cdpm_log::format::table(
         "  ",
         &["parameter", "start", "estimate", "std"],
         &rows,

@@ -12,8 +12,8 @@ use crate::commands::calibrate::{self, CalibrateArgs};
 use crate::commands::fuse::{self, FuseArgs, FuseReport};
 use crate::commands::simulate::{self, SensorOffsets, SimulateArgs};
 use crate::error::{CliError, print_stdout};
-use crate::outputs::write_atomic;
-use crate::robot;
+use cdpm_log::outputs::write_atomic;
+use cdpm_log::robot;
 
 /// Help text after the options.
 pub const AFTER_HELP: &str = "\
@@ -163,7 +163,7 @@ fn offsets_table(r: &CalibrationReport, truth: &SensorOffsets) -> String {
             ]
         })
         .collect();
-    let mut s = crate::format::table(
+    let mut s = cdpm_log::format::table(
         "  ",
         &["parameter", "simulated", "calibrated", "std"],
         &rows,

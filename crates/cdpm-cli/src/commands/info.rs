@@ -6,12 +6,12 @@ use clap::{Args, ValueEnum};
 use serde::Serialize;
 
 use crate::error::{CliError, print_stdout};
-use crate::format;
-use crate::input::read_joint_state;
-use crate::joint_names::JointPatternArgs;
-use crate::joint_names::JointPatterns;
-use crate::mcap_io::{ChannelStats, FileStats, McapFile, scan};
-use crate::ros2::{self, JointState, PoseStamped};
+use cdpm_log::format;
+use cdpm_log::input::read_joint_state;
+use cdpm_log::joint_names::JointPatternArgs;
+use cdpm_log::joint_names::JointPatterns;
+use cdpm_log::mcap_io::{ChannelStats, FileStats, McapFile, scan};
+use cdpm_log::ros2::{self, JointState, PoseStamped};
 
 /// Help text after the options.
 pub const AFTER_HELP: &str = "\

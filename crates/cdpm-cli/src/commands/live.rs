@@ -16,21 +16,21 @@ use std::time::Duration;
 
 use cdpm_analysis::DynRobot;
 
-use crate::estimator::{Estimator, live_estimator_parser};
+use cdpm_log::estimator::{Estimator, live_estimator_parser};
 use clap::Args;
 
-use crate::batch::{Batch, Solved};
 use crate::commands::fuse::{estimator_order, scene_period, solve_stage};
 use crate::error::{CliError, UsageError};
-use crate::latency::Latency;
-use crate::live_input::{self, Event, Line, parse_line};
-use crate::live_sink::LiveSink;
-use crate::mcap_io::AtomicMcapWriter;
-use crate::output_channels::{OutputPlan, output_stage};
-use crate::pipeline::{OutputStage, SolveStage};
-use crate::robot::{StartArgs, initial_pose};
-use crate::tracking_stage::{self, LiveFilter, TrackingArgs};
-use crate::{outputs, robot, temp_output};
+use cdpm_log::batch::{Batch, Solved};
+use cdpm_log::latency::Latency;
+use cdpm_log::live_input::{self, Event, Line, parse_line};
+use cdpm_log::live_sink::LiveSink;
+use cdpm_log::mcap_io::AtomicMcapWriter;
+use cdpm_log::output_channels::{OutputPlan, output_stage};
+use cdpm_log::pipeline::{OutputStage, SolveStage};
+use cdpm_log::robot::{StartArgs, initial_pose};
+use cdpm_log::tracking_stage::{self, LiveFilter, TrackingArgs};
+use cdpm_log::{outputs, robot, temp_output};
 
 /// Help text after the options.
 pub const AFTER_HELP: &str = "\

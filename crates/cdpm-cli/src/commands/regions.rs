@@ -12,8 +12,8 @@ use clap::Args;
 use serde::Serialize;
 
 use crate::error::{CliError, UsageError, print_stdout};
-use crate::robot;
 use crate::svg::trim;
+use cdpm_log::robot;
 
 /// Help text after the options.
 pub const AFTER_HELP: &str = "\
@@ -298,7 +298,7 @@ pub fn compute(args: &RegionsArgs) -> Result<RegionsReport, CliError> {
 
 fn write(dir: &Path, name: &str, text: &str) -> Result<String, CliError> {
     let p = dir.join(name);
-    crate::outputs::write_atomic(&p, text.as_bytes())?;
+    cdpm_log::outputs::write_atomic(&p, text.as_bytes())?;
     Ok(p.display().to_string())
 }
 
@@ -362,7 +362,7 @@ pub fn table(report: &RegionsReport) -> String {
         rows.push(row);
     }
     let h: Vec<&str> = header.iter().map(String::as_str).collect();
-    crate::format::table("  ", &h, &rows)
+    cdpm_log::format::table("  ", &h, &rows)
 }
 
 /// The text `cdpm regions` prints.
@@ -415,7 +415,7 @@ pub fn run(args: &RegionsArgs) -> Result<(), CliError> {
         "fig6_closeup.png",
         "regions.json",
     ];
-    crate::outputs::check_output_folder(&args.out, &files, &[("--robot file", &args.robot)])?;
+    cdpm_log::outputs::check_output_folder(&args.out, &files, &[("--robot file", &args.robot)])?;
     let report = compute(args)?;
     print_stdout(&summary_text(&report))
 }

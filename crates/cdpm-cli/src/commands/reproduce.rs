@@ -16,8 +16,8 @@ use crate::commands::fuse::{self, FuseArgs, FuseReport, PaperResults as _};
 use crate::commands::regions::{self, RegionsArgs, RegionsReport};
 use crate::commands::simulate::{self, ErrorModel, SimulateArgs};
 use crate::error::{CliError, UsageError, print_stdout};
-use crate::robot;
 use cdpm_core::Method as Estimator;
+use cdpm_log::robot;
 
 /// Help text after the options.
 pub const AFTER_HELP: &str = "\
@@ -423,7 +423,7 @@ fn catenary_check(step: f64) -> Result<CatenaryCheck, CliError> {
 
 fn write(dir: &Path, name: &str, text: &str) -> Result<PathBuf, CliError> {
     let p = dir.join(name);
-    crate::outputs::write_atomic(&p, text.as_bytes())?;
+    cdpm_log::outputs::write_atomic(&p, text.as_bytes())?;
     Ok(p)
 }
 
@@ -698,7 +698,7 @@ fn summary(r: &Results) -> String {
 
 /// Runs `cdpm reproduce`.
 pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
-    crate::outputs::check_output_folder(&args.out, &[], &[])?;
+    cdpm_log::outputs::check_output_folder(&args.out, &[], &[])?;
     let r = compute(args)?;
     write(&args.out, "README.md", &readme(&r, args))?;
     let mut json = serde_json::to_string_pretty(&r).unwrap_or_default();

@@ -58,7 +58,7 @@ pub struct OutputStage {
     pub csv: Option<CsvOut>,
 }
 
-/// The robot's scene ([`crate::scene`]) and each estimator's `foxglove.FrameTransform`,
+/// The robot's scene (`scene`) and each estimator's `foxglove.FrameTransform`,
 /// written for the samples on a grid of the display rate (in log time).
 pub struct SceneChannels {
     robot: DynRobot,

@@ -19,7 +19,7 @@ pub struct Segment<'a> {
     pub last: bool,
 }
 
-/// Where the [`OutputStage`] writes its encoded messages: the chunks of `cdpm fuse`'s MCAP
+/// Where the [`OutputStage`](super::OutputStage) writes its encoded messages: the chunks of `cdpm fuse`'s MCAP
 /// output, or `cdpm live`'s WebSocket server and recording.
 pub trait MessageSink {
     /// Writes `data` on `channel` (an ID the sink gave when the channel was added) at

@@ -8,7 +8,7 @@ use serde::Serialize;
 use crate::estimator::Estimator;
 use crate::metrics::ErrorAccumulator;
 
-/// Flags ([`OUTLIER_THRESHOLD`]) of one cable's measurements over a run.
+/// Flags ([`OUTLIER_THRESHOLD`](super::OUTLIER_THRESHOLD)) of one cable's measurements over a run.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 pub struct CableFlags {
     /// Cable number, from 1.
@@ -34,7 +34,7 @@ pub struct EstimatorState {
     pub not_converged: u64,
     pub failed: u64,
     pub iterations: u64,
-    /// Estimates whose cost passes / fails the χ² test ([`FIT_PROBABILITY`]).
+    /// Estimates whose cost passes / fails the χ² test ([`FIT_PROBABILITY`](super::FIT_PROBABILITY)).
     pub fitting: u64,
     pub not_fitting: u64,
     /// Per cable, the samples whose worst measurement was flagged.
