@@ -14,7 +14,9 @@
 //!
 //! The `cdpm` command (crate `cdpm-cli`) and the Python module (`cdpm-py`) are front ends over
 //! this crate; the argument structs (`fuse::FuseArgs`, …) are the command's flags, with their
-//! command-line defaults.
+//! command-line defaults (`FuseArgs::new` takes the required ones). The modules hidden from
+//! these docs (the pipeline's stages, output paths and temporaries, `cdpm live`'s recording)
+//! serve the `cdpm` command and may change without notice.
 
 pub mod batch;
 pub mod calibrate_input;
