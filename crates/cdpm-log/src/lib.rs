@@ -17,6 +17,29 @@
 //! command-line defaults (`FuseArgs::new` takes the required ones). The modules hidden from
 //! these docs (the pipeline's stages, output paths and temporaries, `cdpm live`'s recording)
 //! serve the `cdpm` command and may change without notice.
+//!
+//! ```no_run
+//! use std::path::Path;
+//!
+//! use cdpm_log::fuse::{self, FuseArgs};
+//! use cdpm_log::log_samples::{LogQuery, read_samples};
+//! use cdpm_log::robot;
+//!
+//! # fn main() -> Result<(), cdpm_log::error::LogError> {
+//! let robot_file = Path::new("builtin:cogiro");
+//! // The log's samples as arrays, as `cdpm fuse` pairs them (NaN: not measured).
+//! let query = LogQuery::default();
+//! let samples = read_samples(Path::new("run.mcap"), &robot::description(robot_file)?, &query)?;
+//! println!("{} samples of {} cables", samples.samples(), samples.cables);
+//!
+//! // The estimators over the log, their poses written next to its messages.
+//! let args = FuseArgs::new("run.mcap".into(), robot_file.into(), "fused.mcap".into());
+//! let report = fuse::fuse(&args, &robot::load(robot_file)?)?;
+//! eprint!("{}", fuse::warnings(&report));
+//! fuse::finish_status(&report)?; // a damaged input is an error, though its part was written
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod batch;
 pub mod calibrate_input;
