@@ -1,47 +1,19 @@
-//! The `cdpm` command's library: MCAP input and output, ROS 2 and Foxglove messages, and the
-//! subcommands. `src/main.rs` only calls [`main`]; [`run`] runs a command line in-process.
+//! The `cdpm` command: the subcommands over the log library `cdpm_log` (MCAP and CSV logs in
+//! and out, the `fuse` pipeline), and their figures. `src/main.rs` only calls [`main`]; [`run`] runs a command line in-process.
 
-// Public: what the integration tests, the example and the binary use.
-mod batch;
-pub mod channels;
+// Public: what the integration tests, the examples and the binary use.
 mod cli;
 pub mod commands;
-mod copy_through;
-mod csv_log;
-mod csv_out;
 pub mod error;
-pub mod estimator;
-mod fast_encode;
-mod fault;
 mod figures;
-mod format;
-pub mod foxglove;
-#[doc(hidden)]
-pub mod fuzzing;
-mod imu_input;
-mod input;
-mod joint_names;
-mod latency;
-mod live_input;
-mod live_sink;
-mod log_input;
-pub mod log_samples;
-pub mod mcap_io;
-mod metrics;
-mod orientation;
-mod outliers;
-mod output_channels;
-mod outputs;
-mod pipeline;
 mod png;
-mod report;
-pub mod robot;
-pub mod ros2;
-mod scene;
 mod svg;
-mod temp_output;
-mod tracking_stage;
-mod verdict;
+
+// The log library's public modules under the paths this crate had before the library was
+// split out (`cdpm_cli::mcap_io`, …).
+#[doc(hidden)]
+pub use cdpm_log::fuzzing;
+pub use cdpm_log::{channels, estimator, foxglove, log_samples, mcap_io, robot, ros2};
 
 use std::ffi::OsString;
 use std::process::ExitCode;
@@ -74,7 +46,7 @@ where
         }
     };
     static SIGNALS: std::sync::Once = std::sync::Once::new();
-    SIGNALS.call_once(temp_output::install_signal_cleanup);
+    SIGNALS.call_once(cdpm_log::temp_output::install_signal_cleanup);
     match cli.command.run() {
         Ok(()) => error::EXIT_OK,
         Err(e) => {

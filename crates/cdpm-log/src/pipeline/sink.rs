@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use crate::batch::Batch;
 use crate::copy_through::Copy;
-use crate::error::{CliError, Stage};
+use crate::error::{LogError, Stage};
 use crate::mcap_io::{Chunker, WriteError, WriterStopped};
 
 /// What the reader hands on: see the module documentation.
@@ -19,16 +19,16 @@ pub struct Segment<'a> {
     pub last: bool,
 }
 
-/// Where the [`OutputStage`] writes its encoded messages: the chunks of `cdpm fuse`'s MCAP
+/// Where the [`OutputStage`](super::OutputStage) writes its encoded messages: the chunks of `cdpm fuse`'s MCAP
 /// output, or `cdpm live`'s WebSocket server and recording.
 pub trait MessageSink {
     /// Writes `data` on `channel` (an ID the sink gave when the channel was added) at
     /// `log_time` \[ns\].
-    fn message(&mut self, channel: u16, log_time: u64, data: &[u8]) -> Result<(), CliError>;
+    fn message(&mut self, channel: u16, log_time: u64, data: &[u8]) -> Result<(), LogError>;
 }
 
 impl MessageSink for Chunker<'_> {
-    fn message(&mut self, channel: u16, log_time: u64, data: &[u8]) -> Result<(), CliError> {
+    fn message(&mut self, channel: u16, log_time: u64, data: &[u8]) -> Result<(), LogError> {
         self.write_raw(channel, log_time, log_time, data)
             .map_err(stopped)
     }
@@ -36,10 +36,10 @@ impl MessageSink for Chunker<'_> {
 
 /// Encoding into a `Vec` cannot run out of room, the only failure of protobuf encoding; kept
 /// as an error all the same.
-pub(crate) fn encode_error(e: impl std::error::Error + Send + Sync + 'static) -> CliError {
-    CliError::Output(WriteError::Encode(Box::new(e)))
+pub(crate) fn encode_error(e: impl std::error::Error + Send + Sync + 'static) -> LogError {
+    LogError::Output(WriteError::Encode(Box::new(e)))
 }
 
-pub(crate) fn stopped(_: WriterStopped) -> CliError {
-    CliError::Stopped(Stage::Writer)
+pub(crate) fn stopped(_: WriterStopped) -> LogError {
+    LogError::Stopped(Stage::Writer)
 }

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use cdpm_analysis::DynRobot;
 use clap::{Args, ValueEnum};
 
-use crate::error::{CliError, UsageError};
+use crate::error::{LogError as CliError, UsageError};
 use crate::log_input::InputCounts;
 use crate::log_input::LogArgs;
 use crate::log_samples;
@@ -197,7 +197,7 @@ impl CalibrateArgs {
     /// at its command-line default, read from the clap definition itself (for `demo` and
     /// tests, which calibrate their own logs).
     pub fn new(input: PathBuf, robot: PathBuf, output: PathBuf) -> Self {
-        super::io_args_with_defaults("calibrate", input, robot, output)
+        crate::io_args_with_defaults("calibrate", input, robot, output)
     }
 }
 

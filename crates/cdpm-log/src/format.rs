@@ -91,7 +91,7 @@ pub fn table(indent: &str, header: &[&str], rows: &[Vec<String>]) -> String {
 
 /// The table of a calibration's parameters: name, `start` column (the value before), the
 /// estimate and its standard deviation, indented two spaces.
-pub(crate) fn parameter_table<'a>(
+pub fn parameter_table<'a>(
     start: &str,
     rows: impl IntoIterator<Item = (&'a str, f64, f64, String)>,
 ) -> String {
