@@ -7,23 +7,9 @@ use cdpm::{
     Method, Pose, Robot, SolverOptions, catalog, euler_zyx_to_rotation, rotation_to_euler_zyx,
 };
 
-/// Deterministic uniform numbers in [0, 1) (splitmix64).
-pub struct Uniform(u64);
-impl Uniform {
-    pub fn new(seed: u64) -> Self {
-        Uniform(seed)
-    }
-    pub fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-}
+#[path = "../../crates/cdpm-core/tests/support/rng.rs"]
+mod rng;
+pub use rng::SplitMix as Uniform;
 
 /// Outcome counts of one run.
 #[derive(Debug, Default, Clone, Copy)]

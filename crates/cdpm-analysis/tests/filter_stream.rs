@@ -58,15 +58,7 @@ fn same(a: &FilterOutput, b: &FilterOutput) {
 #[test]
 fn the_stream_in_pieces_is_the_batch_filter() {
     let robot = robot(COGIRO);
-    let motion = Parabola {
-        p0: Vector3::new(-0.3, 0.2, 1.2),
-        v0: Vector3::new(0.2, -0.1, 0.0),
-        a: Vector3::new(1.0, -0.6, 0.3),
-        q0: UnitQuaternion::from_euler_angles(0.02, -0.01, 0.05),
-        axis: Vector3::new(0.3, -0.2, 1.0).normalize(),
-        w0: 0.1,
-        alpha: 0.5,
-    };
+    let motion = Parabola::cogiro();
     let drop = Dropouts {
         p_drop: 0.02,
         gap: 120..160,

@@ -14,18 +14,6 @@ use support::tracking_sim::{COGIRO, Dropouts, Parabola, coordinates, robot, simu
 
 const PERIOD: f64 = 1e-3;
 
-fn cogiro_motion() -> Parabola {
-    Parabola {
-        p0: Vector3::new(-0.3, 0.2, 1.2),
-        v0: Vector3::new(0.2, -0.1, 0.0),
-        a: Vector3::new(1.0, -0.6, 0.3),
-        q0: UnitQuaternion::from_euler_angles(0.02, -0.01, 0.05),
-        axis: Vector3::new(0.3, -0.2, 1.0).normalize(),
-        w0: 0.1,
-        alpha: 0.5,
-    }
-}
-
 /// σ of the per-sample fused position per axis: the fusion's covariance at a pose of the
 /// motion, noise-free.
 fn fused_sigma(robot: &DynRobot, x: &[f64]) -> Vec<f64> {
@@ -76,7 +64,7 @@ fn trace(out: &FilterOutput, k: usize, n: usize) -> f64 {
 #[test]
 fn cogiro_smoother_beats_the_filter_as_theory_predicts() {
     let robot = robot(COGIRO);
-    let motion = cogiro_motion();
+    let motion = Parabola::cogiro();
     let samples = 1500;
     let none = Dropouts {
         p_drop: 0.0,
@@ -158,7 +146,7 @@ fn cdpm_core_pose(m: &Parabola, t: f64) -> cdpm_core::Pose<f64> {
 #[test]
 fn segments_restart_at_reinitialisation_and_refused_samples_are_stepped_over() {
     let robot = robot(COGIRO);
-    let motion = cogiro_motion();
+    let motion = Parabola::cogiro();
     let samples = 400;
     let drop = Dropouts {
         p_drop: 0.01,

@@ -125,6 +125,31 @@ pub fn without<const M: usize>(
     Measurements { mask, ..z }
 }
 
+/// `A` (eq. 22) against central finite differences: O(h²) accurate, so 1e-5 relative to
+/// each row's scale is ample.
+pub fn check_fd<const M: usize, const N: usize>(robot: &Robot<f64, M, N>, pose: &Pose<f64>) {
+    let a = robot.jacobian(pose).unwrap();
+    let fd = robot.jacobian_numerical(pose, 1e-6).unwrap();
+    for i in 0..M {
+        let scale = 1.0 + a.length.row(i).norm();
+        assert!(
+            (a.length.row(i) - fd.length.row(i)).norm() < 1e-5 * scale,
+            "length row {i}: {} vs {}",
+            a.length.row(i),
+            fd.length.row(i)
+        );
+        for k in 0..2 {
+            let scale = 1.0 + a.angle[i].row(k).norm();
+            assert!(
+                (a.angle[i].row(k) - fd.angle[i].row(k)).norm() < 1e-5 * scale,
+                "angle row {k} of cable {i}: {} vs {}",
+                a.angle[i].row(k),
+                fd.angle[i].row(k)
+            );
+        }
+    }
+}
+
 /// A property test per pose model, 200 cases each: `$check(&robot, &pose)` on the random
 /// robots and poses of `$strategy` (2-cable planar point, 4-cable planar rigid, 3-cable
 /// spatial point and 8-cable spatial rigid) that `$usable` accepts, named by `$names`.

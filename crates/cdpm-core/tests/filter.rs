@@ -11,29 +11,9 @@ use cdpm_core::{
 #[path = "support/rng.rs"]
 mod rng;
 use rng::XorshiftStar as Rng;
-
-/// A constant-acceleration motion: position `p0 + v0 t + a t²/2`, orientation turning
-/// about a fixed axis by `w0 t + α t²/2`.
-#[derive(Clone, Copy)]
-struct Motion {
-    p0: Vector3<f64>,
-    v0: Vector3<f64>,
-    a: Vector3<f64>,
-    q0: UnitQuaternion<f64>,
-    axis: Vector3<f64>,
-    w0: f64,
-    alpha: f64,
-}
-
-impl Motion {
-    fn pose(&self, t: f64) -> Pose<f64> {
-        let turn = self.axis * (self.w0 * t + 0.5 * self.alpha * t * t);
-        Pose::new(
-            self.p0 + self.v0 * t + self.a * (0.5 * t * t),
-            UnitQuaternion::from_scaled_axis(turn) * self.q0,
-        )
-    }
-}
+#[path = "support/motion.rs"]
+mod motion;
+use motion::Parabola as Motion;
 
 /// The robot's measurements at `pose` with Gaussian noise at its σ.
 fn noisy<const M: usize, const N: usize>(
@@ -76,18 +56,6 @@ fn position_error(a: &Pose<f64>, b: &Pose<f64>) -> f64 {
     (a.position - b.position).norm_squared()
 }
 
-fn cogiro_motion() -> Motion {
-    Motion {
-        p0: Vector3::new(-0.3, 0.2, 1.2),
-        v0: Vector3::new(0.2, -0.1, 0.0),
-        a: Vector3::new(1.0, -0.6, 0.3),
-        q0: UnitQuaternion::from_euler_angles(0.02, -0.01, 0.05),
-        axis: Vector3::new(0.3, -0.2, 1.0).normalize(),
-        w0: 0.1,
-        alpha: 0.5,
-    }
-}
-
 /// CoGiRo at 1 kHz for `samples`, with `edit` changing sample `k` before the filter sees
 /// it (the fused solve sees the clean sample). Errors are counted after `settle` samples.
 fn run_cogiro(
@@ -96,7 +64,7 @@ fn run_cogiro(
     mut edit: impl FnMut(usize, &mut Measurements<f64, 8>),
 ) -> Run {
     let robot = catalog::cogiro::<f64>().unwrap();
-    let motion = cogiro_motion();
+    let motion = Motion::cogiro();
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
     let mut filter = Filter::new(robot, FilterOptions::default(), motion.pose(0.0)).unwrap();
     let mut fused = motion.pose(0.0);
@@ -131,7 +99,7 @@ fn run_cogiro(
 /// middle of the motion), and the motion's acceleration.
 fn cogiro_theory(t: f64) -> (f64, f64) {
     let robot = catalog::cogiro::<f64>().unwrap();
-    let motion = cogiro_motion();
+    let motion = Motion::cogiro();
     let truth = motion.pose(t);
     let z = robot.measure(&truth).unwrap();
     let (_, rep) = robot
@@ -190,7 +158,7 @@ fn cogiro_filter_beats_fusion_at_1khz_as_theory_predicts() {
             .all(|r| r.status == FilterStatus::Tracking)
     );
     // The twist: ṗ at the end of the motion, to the filter's own σ times four.
-    let v = cogiro_motion().v0 + cogiro_motion().a * 0.999;
+    let v = Motion::cogiro().v0 + Motion::cogiro().a * 0.999;
     for k in 0..3 {
         let s = last.state.twist_covariance[(k, k)].sqrt();
         assert!(
@@ -275,7 +243,7 @@ fn a_jump_reinitialises_from_a_fused_solve() {
     // From sample 200 the platform is 1.5 m away from where it moved smoothly (a log cut
     // and spliced): lengths and angles are rejected until the filter restarts.
     let robot = catalog::cogiro::<f64>().unwrap();
-    let motion = cogiro_motion();
+    let motion = Motion::cogiro();
     let mut rng = Rng(7);
     let opts = FilterOptions::default();
     let mut filter = Filter::new(robot, opts, motion.pose(0.0)).unwrap();
@@ -348,7 +316,7 @@ fn paper_robot_filter_beats_fusion() {
 fn f32_filter_tracks() {
     let robot64 = catalog::cogiro::<f64>().unwrap();
     let robot = catalog::cogiro::<f32>().unwrap();
-    let motion = cogiro_motion();
+    let motion = Motion::cogiro();
     let mut rng = Rng(3);
     let mut filter = Filter::new(robot, FilterOptions::default(), motion.pose(0.0).cast()).unwrap();
     let (mut ke, mut n) = (0.0, 0);

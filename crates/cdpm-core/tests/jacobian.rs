@@ -7,32 +7,10 @@ mod common;
 use approx::assert_relative_eq;
 use cdpm_core::nalgebra::{Rotation3, Vector3};
 use cdpm_core::{Pose, PoseModel, Robot, euler_rate_map, euler_zyx_to_rotation};
-use common::{robot_and_pose, well_conditioned};
+use common::{check_fd, robot_and_pose, well_conditioned};
 use proptest::prelude::*;
 
-fn check<const M: usize, const N: usize>(robot: &Robot<f64, M, N>, pose: &Pose<f64>) {
-    let a = robot.jacobian(pose).unwrap();
-    let fd = robot.jacobian_numerical(pose, 1e-6).unwrap();
-    // Central differences are O(h²) accurate: 1e-5 relative to the row's scale is ample.
-    for i in 0..M {
-        let scale = 1.0 + a.length.row(i).norm();
-        assert!(
-            (a.length.row(i) - fd.length.row(i)).norm() < 1e-5 * scale,
-            "length row {i}"
-        );
-        for k in 0..2 {
-            let scale = 1.0 + a.angle[i].row(k).norm();
-            assert!(
-                (a.angle[i].row(k) - fd.angle[i].row(k)).norm() < 1e-5 * scale,
-                "angle row {k} of cable {i}: {} vs {}",
-                a.angle[i].row(k),
-                fd.angle[i].row(k)
-            );
-        }
-    }
-}
-
-each_pose_model!(robot_and_pose, well_conditioned, check => [
+each_pose_model!(robot_and_pose, well_conditioned, check_fd => [
     planar_point_jacobian,
     planar_rigid_jacobian,
     spatial_point_jacobian,

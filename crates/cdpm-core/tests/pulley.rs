@@ -10,7 +10,7 @@ mod common;
 
 use cdpm_core::nalgebra::Vector3;
 use cdpm_core::{CoreError, Degeneracy, Method, Pose, PoseModel, PulleyWrap, Robot, SolverOptions};
-use common::{robot_and_pose, well_conditioned};
+use common::{check_fd, robot_and_pose, well_conditioned};
 use proptest::prelude::*;
 
 /// A random robot of `model` with a random pulley of radius 1–10 cm on every cable, and a
@@ -37,29 +37,6 @@ fn pulley_well_conditioned<const M: usize, const N: usize>(
         let (_, den) = w.phi();
         w.w > 0.1 && w.free > 0.1 && den > 0.05
     })
-}
-
-fn check_fd<const M: usize, const N: usize>(robot: &Robot<f64, M, N>, pose: &Pose<f64>) {
-    let a = robot.jacobian(pose).unwrap();
-    let fd = robot.jacobian_numerical(pose, 1e-6).unwrap();
-    for i in 0..M {
-        let scale = 1.0 + a.length.row(i).norm();
-        assert!(
-            (a.length.row(i) - fd.length.row(i)).norm() < 1e-5 * scale,
-            "length row {i}: {} vs {}",
-            a.length.row(i),
-            fd.length.row(i)
-        );
-        for k in 0..2 {
-            let scale = 1.0 + a.angle[i].row(k).norm();
-            assert!(
-                (a.angle[i].row(k) - fd.angle[i].row(k)).norm() < 1e-5 * scale,
-                "angle row {k} of cable {i}: {} vs {}",
-                a.angle[i].row(k),
-                fd.angle[i].row(k)
-            );
-        }
-    }
 }
 
 /// Length, θ and φ of cable `i` built in 3-D in F, without the anchor-frame plane

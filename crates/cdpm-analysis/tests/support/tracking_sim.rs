@@ -19,30 +19,18 @@ pub fn robot(text: &str) -> DynRobot {
 #[path = "../../../cdpm-core/tests/support/rng.rs"]
 mod rng;
 pub use rng::XorshiftStar as Rng;
+#[path = "../../../cdpm-core/tests/support/motion.rs"]
+mod motion;
+pub use motion::Parabola;
 
 /// A motion: position and rotation vector as functions of time, in a pose model.
 pub trait Motion {
     fn pose(&self, t: f64) -> Pose<f64>;
 }
 
-/// `p0 + v0 t + a t²/2`, turning about a fixed axis by `w0 t + α t²/2`.
-pub struct Parabola {
-    pub p0: Vector3<f64>,
-    pub v0: Vector3<f64>,
-    pub a: Vector3<f64>,
-    pub q0: UnitQuaternion<f64>,
-    pub axis: Vector3<f64>,
-    pub w0: f64,
-    pub alpha: f64,
-}
-
 impl Motion for Parabola {
     fn pose(&self, t: f64) -> Pose<f64> {
-        let turn = self.axis * (self.w0 * t + 0.5 * self.alpha * t * t);
-        Pose::new(
-            self.p0 + self.v0 * t + self.a * (0.5 * t * t),
-            UnitQuaternion::from_scaled_axis(turn) * self.q0,
-        )
+        Parabola::pose(self, t)
     }
 }
 

@@ -62,6 +62,10 @@ fn box_muller(u: f64, v: f64) -> f64 {
 pub struct SplitMix(pub u64);
 
 impl SplitMix {
+    pub fn new(seed: u64) -> Self {
+        SplitMix(seed)
+    }
+
     /// Uniform in [0, 1).
     pub fn unit(&mut self) -> f64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
