@@ -7,35 +7,7 @@ use cdpm_analysis::{BatchInput, BatchOutput, DynRobot, RobotDescription};
 use cdpm_core::{Method, SolverOptions};
 
 /// CoGiRo (8 cables, 6 DOF), lengths and both angles on every cable.
-const ROBOT: &str = r#"
-model = "spatial_rigid"
-sigma_length = 0.01
-sigma_angle = 0.0349
-[[cable]]
-anchor = [-7.11966, 5.47261, 5.41063]
-attachment = [0.49605, 0.35613, 0.99961]
-[[cable]]
-anchor = [7.50556, 5.07892, 5.4182]
-attachment = [0.49983, -0.34038, 0.99913]
-[[cable]]
-anchor = [7.14351, -5.54158, 5.39749]
-attachment = [-0.50453, -0.34632, 0.99765]
-[[cable]]
-anchor = [-7.47855, -5.1544, 5.40093]
-attachment = [-0.50968, 0.3508, 0.99759]
-[[cable]]
-anchor = [-7.4083, 5.19141, 5.39874]
-attachment = [-0.50316, -0.26997, 0.0]
-[[cable]]
-anchor = [7.22425, 5.36889, 5.40799]
-attachment = [-0.50316, 0.49282, 0.0]
-[[cable]]
-anchor = [7.42883, -5.26133, 5.38777]
-attachment = [0.50214, 0.27502, -0.00067]
-[[cable]]
-anchor = [-7.19673, -5.43978, 5.39277]
-attachment = [0.50316, -0.49282, 0.0]
-"#;
+const ROBOT: &str = include_str!("../../cdpm-cli/robots/cogiro.toml");
 
 const S: usize = 300;
 
