@@ -8,7 +8,7 @@ mod support {
 
 use cdpm_analysis::Readings;
 use cdpm_analysis::{BatchInput, DynRobot, FilterOutput};
-use cdpm_core::nalgebra::{UnitQuaternion, Vector3};
+use cdpm_core::nalgebra::Vector3;
 use cdpm_core::{FilterOptions, FilterStatus, Method, SolverOptions};
 use support::tracking_sim::{COGIRO, Dropouts, Parabola, coordinates, robot, simulate};
 
@@ -139,7 +139,6 @@ fn pos_trace(out: &FilterOutput, k: usize, n: usize) -> f64 {
 }
 
 fn cdpm_core_pose(m: &Parabola, t: f64) -> cdpm_core::Pose<f64> {
-    use support::tracking_sim::Motion;
     m.pose(t)
 }
 
