@@ -203,7 +203,7 @@ fn cell(field: &[u8]) -> Result<Option<f64>, ()> {
 /// A time cell in nanoseconds. Decimal text is converted exactly (no rounding through
 /// `f64`, which would cost microseconds at epoch times); exponent notation goes through
 /// `f64`.
-pub fn parse_time(field: &[u8], unit: TimeUnit) -> Result<u64, String> {
+pub(crate) fn parse_time(field: &[u8], unit: TimeUnit) -> Result<u64, String> {
     let s = std::str::from_utf8(field)
         .map_err(|_| "the time is not text".to_string())?
         .trim();
@@ -357,7 +357,7 @@ impl<W: Write + Seek> Sink<W> {
 /// Reads the CSV log at `path` into an unnamed temporary MCAP file (see the module
 /// documentation): JointState on `topic`, ground truth on `gt_topic`, the attitude columns
 /// as `sensor_msgs/msg/Imu` on the robot's Imu topic.
-pub fn csv_as_mcap(
+pub(crate) fn csv_as_mcap(
     path: &Path,
     desc: &RobotDescription,
     map: &JointMap,

@@ -62,7 +62,7 @@ impl Estimator {
     }
 
     /// Position of the name in alphabetical order (the diagnostics message's keys).
-    pub fn name_rank(self) -> usize {
+    pub(crate) fn name_rank(self) -> usize {
         Estimator::ALL
             .iter()
             .filter(|e| e.name() < self.name())

@@ -6,7 +6,7 @@
 //!
 //! For logs without ROS: a channel with `message_encoding = "json"` (schema encoding
 //! `jsonschema`, schema name [`JSON_SAMPLE_SCHEMA_NAME`], the schema text is
-//! [`json_sample_schema`]) whose messages are
+//! `json_sample_schema`) whose messages are
 //!
 //! ```json
 //! {"timestamp_ns": 1700000000000000000,
@@ -29,7 +29,7 @@ use crate::joint_names::JointPatterns;
 pub const JSON_SAMPLE_SCHEMA_NAME: &str = "cdpm.CableSample";
 
 /// The JSON Schema of the JSON input channel.
-pub fn json_sample_schema() -> String {
+pub(crate) fn json_sample_schema() -> String {
     let arr = |d: &str| {
         serde_json::json!({"type": ["array", "null"], "items": {"type": ["number", "null"]},
         "description": d})
@@ -57,7 +57,7 @@ pub fn json_sample_schema() -> String {
 
 /// A JSON input message.
 #[derive(Debug, Clone, Default, Deserialize, serde::Serialize, PartialEq)]
-pub struct JsonSample {
+pub(crate) struct JsonSample {
     #[serde(default)]
     pub timestamp_ns: Option<u64>,
     #[serde(default)]
@@ -77,7 +77,7 @@ pub struct JsonSample {
 
 /// What [`JsonSample::to_partial`] found wrong in a message, short of failing it.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct JsonSampleIssues {
+pub(crate) struct JsonSampleIssues {
     /// Arrays (`lengths`, `theta`, `phi`) whose length is not the robot's cable count:
     /// extra entries are ignored, missing ones are missing measurements.
     pub wrong_lengths: u8,
@@ -92,7 +92,7 @@ pub struct JsonSampleIssues {
 impl JsonSample {
     /// The sample's values for a robot of `m` cables (time: `timestamp_ns`, else
     /// `log_time`), and what was wrong in it.
-    pub fn to_partial(&self, log_time: u64, m: usize) -> (Partial, JsonSampleIssues) {
+    pub(crate) fn to_partial(&self, log_time: u64, m: usize) -> (Partial, JsonSampleIssues) {
         let mut p = Partial::new(self.timestamp_ns.unwrap_or(log_time), log_time, m);
         let mut issues = JsonSampleIssues::default();
         for (arr, meas) in [
@@ -333,7 +333,7 @@ impl JointMap {
     }
 
     /// For each joint of a name list, its slot (or none).
-    pub fn resolve(&self, names: &[String]) -> (Vec<Option<usize>>, usize) {
+    pub(crate) fn resolve(&self, names: &[String]) -> (Vec<Option<usize>>, usize) {
         let mut unknown = 0;
         let v = names
             .iter()
@@ -347,7 +347,7 @@ impl JointMap {
     }
 
     /// The joint name of a slot (for messages).
-    pub fn name_of(&self, slot: usize) -> Option<&str> {
+    pub(crate) fn name_of(&self, slot: usize) -> Option<&str> {
         self.by_name
             .iter()
             .find(|(_, s)| **s == slot)
@@ -396,7 +396,7 @@ impl Partial {
 /// `tolerance_ns` that it does not overlap; a sample is emitted once every expected slot is
 /// given, or once it is older than the newest partial by more than `window_ns`.
 #[derive(Debug)]
-pub struct Pairer {
+pub(crate) struct Pairer {
     tolerance_ns: u64,
     window_ns: u64,
     expected: Vec<bool>,
@@ -427,7 +427,7 @@ impl Pairer {
     }
 
     /// A pending sample is emitted, complete or not, once a partial this much newer came.
-    pub fn window_ns(&self) -> u64 {
+    pub(crate) fn window_ns(&self) -> u64 {
         self.window_ns
     }
 

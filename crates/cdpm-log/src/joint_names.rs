@@ -120,7 +120,7 @@ impl CableMap {
 
 impl JointPatterns {
     /// Checks that each pattern has exactly one `<i>`.
-    pub fn validate(&self) -> Result<(), BadPattern> {
+    pub(crate) fn validate(&self) -> Result<(), BadPattern> {
         for p in [&self.length, &self.theta, &self.phi] {
             if p.matches("<i>").count() != 1 {
                 return Err(BadPattern(p.clone()));

@@ -42,7 +42,7 @@ impl Latency {
         self.max_us = self.max_us.max(us);
     }
 
-    pub fn mean_us(&self) -> f64 {
+    pub(crate) fn mean_us(&self) -> f64 {
         if self.samples == 0 {
             f64::NAN
         } else {
@@ -50,13 +50,13 @@ impl Latency {
         }
     }
 
-    pub fn max_us(&self) -> f64 {
+    pub(crate) fn max_us(&self) -> f64 {
         self.max_us
     }
 
     /// The `q` quantile \[µs\] (the upper edge of its bucket, at most the maximum); NaN
     /// without samples.
-    pub fn quantile_us(&self, q: f64) -> f64 {
+    pub(crate) fn quantile_us(&self, q: f64) -> f64 {
         if self.samples == 0 {
             return f64::NAN;
         }

@@ -59,7 +59,7 @@ pub enum LineError {
 }
 
 /// Nanoseconds since the Unix epoch now (0 before it).
-pub fn now_ns() -> u64 {
+pub(crate) fn now_ns() -> u64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))

@@ -92,7 +92,7 @@ pub struct ChannelCount {
 
 impl InputCounts {
     /// What the log holds, one channel a line (for messages when nothing usable was found).
-    pub fn holdings(&self) -> String {
+    pub(crate) fn holdings(&self) -> String {
         if self.channels.is_empty() {
             return format!("the log holds no channel ({} messages read)", self.messages);
         }

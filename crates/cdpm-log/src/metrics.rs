@@ -19,7 +19,7 @@ use serde::Serialize;
 
 /// Nearest-in-time lookup over a window of ground-truth samples: kept sorted as they come
 /// (a sample earlier than the last is inserted in its place), and pruned from the front by
-/// [`Truth::forget_before`] once no estimate can need them, so that memory stays bounded
+/// `forget_before` once no estimate can need them, so that memory stays bounded
 /// over any length of log.
 #[derive(Debug, Default, Clone)]
 pub struct Truth {
@@ -45,11 +45,11 @@ impl Truth {
         self.seen
     }
     /// The latest time in the window.
-    pub fn latest(&self) -> Option<u64> {
+    pub(crate) fn latest(&self) -> Option<u64> {
         self.samples.back().map(|s| s.0)
     }
     /// Drops the samples before `t`.
-    pub fn forget_before(&mut self, t: u64) {
+    pub(crate) fn forget_before(&mut self, t: u64) {
         while self.samples.front().is_some_and(|s| s.0 < t) {
             self.samples.pop_front();
         }

@@ -87,7 +87,7 @@ fn scene_channels<W: MessageChannels>(
 }
 
 /// The JSON Schema of `/cdpm/diagnostics`.
-pub const DIAG_SCHEMA: &str = r##"{
+pub(crate) const DIAG_SCHEMA: &str = r##"{
   "title": "cdpm.Diagnostics",
   "description": "Solver outcome of each estimator for one sample",
   "type": "object",

@@ -25,7 +25,7 @@ fn identity(path: &Path) -> Option<PathBuf> {
 
 /// Whether `a` and `b` are the same file: the same device and inode (hard links, symbolic
 /// links) for existing files, else the same canonical path.
-pub fn same_file(a: &Path, b: &Path) -> bool {
+pub(crate) fn same_file(a: &Path, b: &Path) -> bool {
     #[cfg(unix)]
     {
         use std::os::unix::fs::MetadataExt;

@@ -30,7 +30,7 @@ pub fn is_builtin(spec: &Path) -> bool {
 pub const BUILTIN_NAMES: [&str; 3] = ["paper_planar", "cogiro", "four_cable_pulleys"];
 
 /// The robot file of a built-in robot.
-pub fn builtin_toml(name: &str) -> Option<&'static str> {
+pub(crate) fn builtin_toml(name: &str) -> Option<&'static str> {
     match name {
         "paper_planar" => Some(PAPER_PLANAR_TOML),
         "cogiro" => Some(COGIRO_TOML),
@@ -73,7 +73,7 @@ pub fn load(spec: &Path) -> Result<DynRobot, LogError> {
 /// and the identity mount, as Python's `attitude=` readings do on such a robot
 /// (docs/conventions.md §Attitude and tilt); the same for the inclinometer of a `[log]
 /// tilt` topic without a `tilt` section (0.1° for roll and pitch).
-pub fn with_imu(mut desc: RobotDescription) -> RobotDescription {
+pub(crate) fn with_imu(mut desc: RobotDescription) -> RobotDescription {
     if desc.log.imu.is_some() && desc.attitude.is_none() {
         desc.attitude = Some(cdpm_analysis::robot_file::PlatformSensorDescription::default());
     }

@@ -188,7 +188,7 @@ impl Tracked {
     /// The estimates of the next `s` samples, as a solver's batch output: the pose block of
     /// the covariance, "converged" where the filter has an estimate, no cost, no residuals
     /// (`fits`: the gate accepted every measurement of the sample); the twists apart.
-    pub fn next_batch(&mut self, s: usize) -> Solved {
+    pub(crate) fn next_batch(&mut self, s: usize) -> Solved {
         let (n, m) = (self.n, self.m);
         let k0 = self.next;
         let total = self.out.status.len();

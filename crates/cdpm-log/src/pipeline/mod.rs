@@ -48,7 +48,7 @@ pub use crate::outliers::OUTLIER_THRESHOLD;
 
 /// Hands a segment on; `false` when the stages after the reader have stopped (a write
 /// error), and the reader should stop too.
-pub type Submit<'s, 'a> = dyn FnMut(Segment<'a>) -> bool + 's;
+pub(crate) type Submit<'s, 'a> = dyn FnMut(Segment<'a>) -> bool + 's;
 
 /// Runs `read`, which reads the input and hands each segment to the `Submit` it is given,
 /// and the solve and output stages on the segments; returns what `read` returned and the
