@@ -210,7 +210,7 @@ impl FuseArgs {
     }
 
     /// Where the measurements and the ground truth are in the log.
-    pub(crate) fn log_query(&self) -> LogQuery {
+    pub fn log_query(&self) -> LogQuery {
         self.log.query(self.ground_truth.clone())
     }
 }
