@@ -20,7 +20,7 @@ import tempfile
 import tomllib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-ROBOTS = os.path.join(HERE, "..", "crates", "cdpm-cli", "robots")
+ROBOTS = os.path.join(HERE, "..", "robots")
 MAGIC = b"\x89MCAP0\r\n"
 
 

@@ -307,7 +307,7 @@ def test_simulate_split_and_spatial(run_cdpm, tmp_path):
     fusion = [e for e in rep["estimators"] if e["estimator"] == "fusion"][0]
     assert fusion["converged"] >= 195
 
-    robot = cdpm.Robot.from_toml(REPO / "crates/cdpm-cli/robots/cogiro.toml")
+    robot = cdpm.Robot.from_toml(REPO / "robots/cogiro.toml")
     m = robot.cables
     lengths_by_t = joint_values(by_topic["/joint_states/lengths"], m, ["length"])
     angles_by_t = joint_values(by_topic["/joint_states/angles"], m, ["theta", "phi"])

@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 
 from conftest import REPO, SEP, register_msgdefs, stamp
 
-ROBOT = (REPO / "crates/cdpm-cli/robots/four_cable_pulleys.toml").read_text()
+ROBOT = (REPO / "robots/four_cable_pulleys.toml").read_text()
 SIGMA_ATTITUDE = 0.5 * math.pi / 180
 # The sensors' errors at the robot file's σ, without constant offsets: what the σ predict.
 CLEAN = ["--length-offset", 0, "--angle-offset", 0, "--backlash", 0, "--length-noise", 0.001,
@@ -252,7 +252,7 @@ def test_read_log_gives_the_paired_imu_orientations(run_cdpm, tmp_path):
             assert np.isnan(a).all()
             missing += 1
     assert missing == n - d["counts"]["imu"]["samples_with_attitude"] <= 3
-    robot = cdpm.Robot.from_toml(REPO / "crates/cdpm-cli/robots/four_cable_pulleys.toml")
+    robot = cdpm.Robot.from_toml(REPO / "robots/four_cable_pulleys.toml")
     x0 = np.array([0.0, 0.0, 0.9, 0.0, 0.0, 0.0])
     est = robot.estimate(d["lengths"], d["angles"], attitude=att, x0=x0, on_error="nan")
     ok = est.converged

@@ -19,7 +19,7 @@ SLIPPED_CABLE = 3
 
 
 def robot_toml() -> str:
-    text = (Path(REPO) / "crates/cdpm-cli/robots/cogiro.toml").read_text()
+    text = (Path(REPO) / "robots/cogiro.toml").read_text()
     text = text.replace("sigma_length = 0.01", "sigma_length = 0.001")
     text = text.replace("sigma_angle = 0.0349", f"sigma_angle = {math.radians(0.1)}")
     return text + '\n[log.csv]\ntime = "time"\n'

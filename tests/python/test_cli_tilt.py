@@ -25,7 +25,7 @@ from test_cli_imu import IMU
 DEG = math.pi / 180
 SIGMA_LENGTH, SIGMA_ANGLE, SIGMA_TILT = 1e-3, 0.1 * DEG, 0.1 * DEG
 T0, DT, N = 1_700_000_000_000_000_000, 10_000_000, 300
-ROBOT = (REPO / "crates/cdpm-cli/robots/four_cable_pulleys.toml").read_text()
+ROBOT = (REPO / "robots/four_cable_pulleys.toml").read_text()
 
 
 def robot_text(tilt=True):

@@ -27,7 +27,7 @@ def _rotvec(m):
 
 
 def test_cogiro_lengths_only_from_nothing():
-    robot = cdpm.Robot.from_toml(REPO / "crates/cdpm-cli/robots/cogiro.toml")
+    robot = cdpm.Robot.from_toml(REPO / "robots/cogiro.toml")
     rng = np.random.default_rng(3)
     poses = []
     for _ in range(60):

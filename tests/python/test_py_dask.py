@@ -27,7 +27,7 @@ def test_fleet_on_a_local_cluster(cdpm_bin, tmp_path):
                            capture_output=True, text=True, timeout=120)
         assert r.returncode == 0, r.stderr
         logs.append(log)
-    robot_toml = REPO / "crates/cdpm-cli/robots/paper_planar.toml"
+    robot_toml = REPO / "robots/paper_planar.toml"
     robot = cdpm.Robot.from_toml(robot_toml)
     outputs = [tmp_path / f"fused{i}.mcap" for i in range(len(logs))]
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,

@@ -35,7 +35,7 @@ FUZZ = settings(
 PAPER = [[0.0, 0.0], [1.0, 0.0]]
 P = cdpm.Robot.planar_point(PAPER)
 P_POSE = np.array([0.5, -0.5])
-COGIRO = cdpm.Robot.from_toml(REPO / "crates/cdpm-cli/robots/cogiro.toml")
+COGIRO = cdpm.Robot.from_toml(REPO / "robots/cogiro.toml")
 S_POSE = np.array([0.0, 0.0, 2.5, 0.0, 0.0, 0.0])
 ROBOTS = {"planar": (P, P_POSE), "cogiro": (COGIRO, S_POSE)}
 

@@ -117,7 +117,7 @@ def _robots(tmp_path):
         ("with_sigmas", cdpm.Robot.from_toml_str(FULL_TOML).with_sigmas(0.0031415926, 0.0271828),
          [0.3, 0.2, 2.0, 0.0, 0.05, 0.0]),
     ]
-    for f in sorted((REPO / "crates/cdpm-cli/robots").glob("*.toml")):
+    for f in sorted((REPO / "robots").glob("*.toml")):
         r = cdpm.Robot.from_toml(f)
         out.append((f.name, r, r.default_x0))
     return out

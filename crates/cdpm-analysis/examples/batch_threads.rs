@@ -15,7 +15,7 @@ use cdpm_analysis::{BatchInput, BatchOutput, DynRobot, RobotDescription};
 use cdpm_core::{Method, SolverOptions};
 
 /// CoGiRo's geometry (the built-in robot file), with 1 mm / 1 mrad σ.
-const ROBOT: &str = include_str!("../../cdpm-cli/robots/cogiro.toml");
+const ROBOT: &str = include_str!("../../../robots/cogiro.toml");
 
 fn best_of_five(f: impl Fn() -> BatchOutput) -> (f64, BatchOutput) {
     let mut best = f64::INFINITY;

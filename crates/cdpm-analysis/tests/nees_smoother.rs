@@ -14,7 +14,7 @@ use rand::SeedableRng;
 use rand::rngs::StdRng;
 use sim::{error, mean_bounds, nees, noisy, propagate};
 
-const COGIRO: &str = include_str!("../../cdpm-cli/robots/cogiro.toml");
+const COGIRO: &str = include_str!("../../../robots/cogiro.toml");
 const RUNS: usize = 1000;
 const STEPS: usize = 40;
 const DT: f64 = 0.01;

@@ -7,7 +7,7 @@ use cdpm_analysis::{BatchInput, BatchOutput, DynRobot, RobotDescription};
 use cdpm_core::{Method, SolverOptions};
 
 /// CoGiRo (8 cables, 6 DOF), lengths and both angles on every cable.
-const ROBOT: &str = include_str!("../../cdpm-cli/robots/cogiro.toml");
+const ROBOT: &str = include_str!("../../../robots/cogiro.toml");
 
 const S: usize = 300;
 

@@ -4,7 +4,7 @@
 use cdpm_analysis::simulation::{ErrorModel, Motion, Simulation, SimulationError, Trajectory};
 use cdpm_analysis::{DynRobot, RobotDescription};
 
-const COGIRO: &str = include_str!("../../cdpm-cli/robots/cogiro.toml");
+const COGIRO: &str = include_str!("../../../robots/cogiro.toml");
 
 fn cogiro() -> DynRobot {
     DynRobot::new(RobotDescription::from_toml_str(COGIRO, "cogiro").unwrap()).unwrap()

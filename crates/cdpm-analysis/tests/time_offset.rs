@@ -7,7 +7,7 @@ use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, Normal};
 
-const COGIRO: &str = include_str!("../../cdpm-cli/robots/cogiro.toml");
+const COGIRO: &str = include_str!("../../../robots/cogiro.toml");
 
 /// CoGiRo moving about its centre at up to about 1 m/s.
 fn pose(t: f64) -> Vec<f64> {

@@ -7,14 +7,13 @@ use cdpm_analysis::{DynRobot, RobotDescription};
 use crate::error::{LogError, UsageError};
 
 /// The paper's planar robot (anchors `[0, 0]`, `[1, 0]`, lengths and one angle per cable).
-pub const PAPER_PLANAR_TOML: &str = include_str!("../../cdpm-cli/robots/paper_planar.toml");
+pub const PAPER_PLANAR_TOML: &str = include_str!("../../../robots/paper_planar.toml");
 /// CoGiRo (8 cables, 6 DOF), lengths and both angles on every cable.
-pub const COGIRO_TOML: &str = include_str!("../../cdpm-cli/robots/cogiro.toml");
+pub const COGIRO_TOML: &str = include_str!("../../../robots/cogiro.toml");
 
 /// A 4-cable, 6-DOF suspended robot with swivel pulleys and a platform AHRS
 /// (`cdpm_core::catalog::four_cable_pulleys`, docs/real-robots.md).
-pub const FOUR_CABLE_PULLEYS_TOML: &str =
-    include_str!("../../cdpm-cli/robots/four_cable_pulleys.toml");
+pub const FOUR_CABLE_PULLEYS_TOML: &str = include_str!("../../../robots/four_cable_pulleys.toml");
 
 /// Help for `--robot`.
 pub const ROBOT_HELP: &str = "Robot description (TOML, the format of `Robot.from_toml`), or a \

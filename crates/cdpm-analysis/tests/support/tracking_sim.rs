@@ -9,8 +9,8 @@ use cdpm_analysis::{BatchInput, DynRobot, FilterInput, RobotDescription};
 use cdpm_core::nalgebra::{UnitQuaternion, Vector3};
 use cdpm_core::{FilterOptions, Method, Pose, PoseModel, SolverOptions};
 
-pub const COGIRO: &str = include_str!("../../../cdpm-cli/robots/cogiro.toml");
-pub const PAPER: &str = include_str!("../../../cdpm-cli/robots/paper_planar.toml");
+pub const COGIRO: &str = include_str!("../../../../robots/cogiro.toml");
+pub const PAPER: &str = include_str!("../../../../robots/paper_planar.toml");
 
 pub fn robot(text: &str) -> DynRobot {
     DynRobot::new(RobotDescription::from_toml_str(text, "robot").unwrap()).unwrap()
