@@ -35,13 +35,43 @@ const P32: [f64; 5] = [
     -0.333_333_317_611_685_2,
 ];
 
+/// `c[0] zⁿ + … + c[n]` by Estrin's scheme: pairs `c[k] z + c[k+1]` combined with `z²`,
+/// `z⁴`, `z⁸`, so that the chain of dependent multiplications and additions is about 6
+/// deep for the degree-10 polynomial instead of Horner's 20 (`docs/performance.md`, Four
+/// cables). The coefficients are the same; the rounding differs by an ulp or so of `P`,
+/// far below the result's ulp (`P` enters multiplied by `t³ ≤ 0.071`).
 #[inline(always)]
-fn horner<T: RealField + Copy>(c: &[f64], z: T) -> T {
-    let mut p = convert::<f64, T>(c[0]);
-    for &k in &c[1..] {
-        p = p * z + convert::<f64, T>(k);
+fn estrin<T: RealField + Copy, const L: usize>(c: &[f64; L], z: T) -> T {
+    let k = |i: usize| convert::<f64, T>(c[L - 1 - i]);
+    // a_i = k(i), the coefficient of zⁱ; n = L − 1 is the degree.
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    match L {
+        11 => {
+            let z8 = z4 * z4;
+            let q0 = k(0) + k(1) * z;
+            let q1 = k(2) + k(3) * z;
+            let q2 = k(4) + k(5) * z;
+            let q3 = k(6) + k(7) * z;
+            let q4 = k(8) + k(9) * z;
+            let r0 = q0 + q1 * z2;
+            let r1 = q2 + q3 * z2;
+            let r2 = q4 + k(10) * z2;
+            (r0 + r1 * z4) + r2 * z8
+        }
+        5 => {
+            let q0 = k(0) + k(1) * z;
+            let q1 = k(2) + k(3) * z;
+            (q0 + q1 * z2) + k(4) * z4
+        }
+        _ => {
+            let mut p = convert::<f64, T>(c[0]);
+            for &a in &c[1..] {
+                p = p * z + convert::<f64, T>(a);
+            }
+            p
+        }
     }
-    p
 }
 
 /// The four-quadrant arctangent of `y/x`, in `[−π, π]`, with the sign conventions of C's
@@ -64,9 +94,9 @@ pub fn atan2<T: RealField + Copy>(y: T, x: T) -> T {
     let t = if d == T::zero() { T::zero() } else { n / d };
     let z = t * t;
     let p = if T::default_epsilon() > convert::<f64, T>(1e-10) {
-        horner(&P32, z)
+        estrin(&P32, z)
     } else {
-        horner(&P64, z)
+        estrin(&P64, z)
     };
     let mut r = t + t * z * p;
     if big {
