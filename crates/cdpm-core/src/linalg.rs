@@ -29,29 +29,42 @@ pub(crate) fn cholesky<T: RealField + Copy, const N: usize>(
     cholesky_loops(a, l)
 }
 
-/// [`cholesky`] as loops, for any `N`.
+/// [`cholesky`] as loops, for any `N`, in the order that keeps the square roots off the
+/// chain of dependent operations: column `j` is first computed unscaled,
+/// `s_ij = a_ij − Σ_k u_ik s_jk` with `u_ik = s_ik / d_k` and the pivot `d_j = s_jj`
+/// (the `LDLᵀ` factorisation's, `L = L₁ D^½`), then scaled by `1/√d_j` once every pivot is
+/// known. The next pivot waits for one division, not for a square root and a division
+/// (`docs/performance.md`, Four cables); the factor is the same to rounding.
 #[inline]
 fn cholesky_loops<T: RealField + Copy, const N: usize>(
     a: &SMatrix<T, N, N>,
     l: &mut SMatrix<T, N, N>,
 ) -> bool {
+    // `l` holds the unscaled columns `s` until the end, `u` the columns over their pivots.
+    let mut u = SMatrix::<T, N, N>::zeros();
     for j in 0..N {
-        let mut d = a[(j, j)];
-        for k in 0..j {
-            d -= l[(j, k)] * l[(j, k)];
+        for i in j..N {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= u[(i, k)] * l[(j, k)];
+            }
+            l[(i, j)] = s;
         }
+        let d = l[(j, j)];
         if !d.is_finite() || d <= T::zero() {
             return false;
         }
-        let ljj = d.sqrt();
-        l[(j, j)] = ljj;
-        let inv = ljj.recip();
+        let r = d.recip();
         for i in j + 1..N {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= l[(i, k)] * l[(j, k)];
-            }
-            l[(i, j)] = s * inv;
+            u[(i, j)] = l[(i, j)] * r;
+        }
+    }
+    for j in 0..N {
+        let ljj = l[(j, j)].sqrt();
+        l[(j, j)] = ljj;
+        let q = ljj.recip();
+        for i in j + 1..N {
+            l[(i, j)] *= q;
         }
     }
     true
@@ -69,150 +82,163 @@ fn cholesky_loops<T: RealField + Copy, const N: usize>(
 #[inline(always)]
 fn cholesky6<T: RealField + Copy>(a: &[T; 36], l: &mut [T; 36]) -> bool {
     let zero = T::zero();
-    let d = a[0];
-    if !(d > zero) {
+    let d0 = a[0];
+    let s10 = a[1];
+    let s20 = a[2];
+    let s30 = a[3];
+    let s40 = a[4];
+    let s50 = a[5];
+    if !(d0 > zero) {
         return false;
     }
-    let l00 = d.sqrt();
-    let inv = l00.recip();
-    let l10 = a[1] * inv;
-    let l20 = a[2] * inv;
-    let l30 = a[3] * inv;
-    let l40 = a[4] * inv;
-    let l50 = a[5] * inv;
-    let mut d = a[7];
-    d -= l10 * l10;
-    if !(d > zero) {
+    let r0 = d0.recip();
+    let u10 = s10 * r0;
+    let u20 = s20 * r0;
+    let u30 = s30 * r0;
+    let u40 = s40 * r0;
+    let u50 = s50 * r0;
+    let mut d1 = a[7];
+    d1 -= u10 * s10;
+    let mut s21 = a[8];
+    s21 -= u20 * s10;
+    let mut s31 = a[9];
+    s31 -= u30 * s10;
+    let mut s41 = a[10];
+    s41 -= u40 * s10;
+    let mut s51 = a[11];
+    s51 -= u50 * s10;
+    if !(d1 > zero) {
         return false;
     }
-    let l11 = d.sqrt();
-    let inv = l11.recip();
-    let mut s = a[8];
-    s -= l20 * l10;
-    let l21 = s * inv;
-    let mut s = a[9];
-    s -= l30 * l10;
-    let l31 = s * inv;
-    let mut s = a[10];
-    s -= l40 * l10;
-    let l41 = s * inv;
-    let mut s = a[11];
-    s -= l50 * l10;
-    let l51 = s * inv;
-    let mut d = a[14];
-    d -= l20 * l20;
-    d -= l21 * l21;
-    if !(d > zero) {
+    let r1 = d1.recip();
+    let u21 = s21 * r1;
+    let u31 = s31 * r1;
+    let u41 = s41 * r1;
+    let u51 = s51 * r1;
+    let mut d2 = a[14];
+    d2 -= u20 * s20;
+    d2 -= u21 * s21;
+    let mut s32 = a[15];
+    s32 -= u30 * s20;
+    s32 -= u31 * s21;
+    let mut s42 = a[16];
+    s42 -= u40 * s20;
+    s42 -= u41 * s21;
+    let mut s52 = a[17];
+    s52 -= u50 * s20;
+    s52 -= u51 * s21;
+    if !(d2 > zero) {
         return false;
     }
-    let l22 = d.sqrt();
-    let inv = l22.recip();
-    let mut s = a[15];
-    s -= l30 * l20;
-    s -= l31 * l21;
-    let l32 = s * inv;
-    let mut s = a[16];
-    s -= l40 * l20;
-    s -= l41 * l21;
-    let l42 = s * inv;
-    let mut s = a[17];
-    s -= l50 * l20;
-    s -= l51 * l21;
-    let l52 = s * inv;
-    let mut d = a[21];
-    d -= l30 * l30;
-    d -= l31 * l31;
-    d -= l32 * l32;
-    if !(d > zero) {
+    let r2 = d2.recip();
+    let u32 = s32 * r2;
+    let u42 = s42 * r2;
+    let u52 = s52 * r2;
+    let mut d3 = a[21];
+    d3 -= u30 * s30;
+    d3 -= u31 * s31;
+    d3 -= u32 * s32;
+    let mut s43 = a[22];
+    s43 -= u40 * s30;
+    s43 -= u41 * s31;
+    s43 -= u42 * s32;
+    let mut s53 = a[23];
+    s53 -= u50 * s30;
+    s53 -= u51 * s31;
+    s53 -= u52 * s32;
+    if !(d3 > zero) {
         return false;
     }
-    let l33 = d.sqrt();
-    let inv = l33.recip();
-    let mut s = a[22];
-    s -= l40 * l30;
-    s -= l41 * l31;
-    s -= l42 * l32;
-    let l43 = s * inv;
-    let mut s = a[23];
-    s -= l50 * l30;
-    s -= l51 * l31;
-    s -= l52 * l32;
-    let l53 = s * inv;
-    let mut d = a[28];
-    d -= l40 * l40;
-    d -= l41 * l41;
-    d -= l42 * l42;
-    d -= l43 * l43;
-    if !(d > zero) {
+    let r3 = d3.recip();
+    let u43 = s43 * r3;
+    let u53 = s53 * r3;
+    let mut d4 = a[28];
+    d4 -= u40 * s40;
+    d4 -= u41 * s41;
+    d4 -= u42 * s42;
+    d4 -= u43 * s43;
+    let mut s54 = a[29];
+    s54 -= u50 * s40;
+    s54 -= u51 * s41;
+    s54 -= u52 * s42;
+    s54 -= u53 * s43;
+    if !(d4 > zero) {
         return false;
     }
-    let l44 = d.sqrt();
-    let inv = l44.recip();
-    let mut s = a[29];
-    s -= l50 * l40;
-    s -= l51 * l41;
-    s -= l52 * l42;
-    s -= l53 * l43;
-    let l54 = s * inv;
-    let mut d = a[35];
-    d -= l50 * l50;
-    d -= l51 * l51;
-    d -= l52 * l52;
-    d -= l53 * l53;
-    d -= l54 * l54;
-    if !(d > zero) {
+    let r4 = d4.recip();
+    let u54 = s54 * r4;
+    let mut d5 = a[35];
+    d5 -= u50 * s50;
+    d5 -= u51 * s51;
+    d5 -= u52 * s52;
+    d5 -= u53 * s53;
+    d5 -= u54 * s54;
+    if !(d5 > zero) {
         return false;
     }
-    let l55 = d.sqrt();
+    let l00 = d0.sqrt();
+    let l11 = d1.sqrt();
+    let l22 = d2.sqrt();
+    let l33 = d3.sqrt();
+    let l44 = d4.sqrt();
+    let l55 = d5.sqrt();
     // A pivot of +∞ (only from an infinite diagonal entry) leaves an infinite diagonal in
     // the factor; finite pivots are at most √(f64::MAX) each, so the sum stays finite.
     if !(l00 + l11 + l22 + l33 + l44 + l55).is_finite() {
         return false;
     }
     l[0] = l00;
-    l[1] = l10;
-    l[2] = l20;
-    l[3] = l30;
-    l[4] = l40;
-    l[5] = l50;
+    let q = l00.recip();
+    l[1] = s10 * q;
+    l[2] = s20 * q;
+    l[3] = s30 * q;
+    l[4] = s40 * q;
+    l[5] = s50 * q;
     l[7] = l11;
-    l[8] = l21;
-    l[9] = l31;
-    l[10] = l41;
-    l[11] = l51;
+    let q = l11.recip();
+    l[8] = s21 * q;
+    l[9] = s31 * q;
+    l[10] = s41 * q;
+    l[11] = s51 * q;
     l[14] = l22;
-    l[15] = l32;
-    l[16] = l42;
-    l[17] = l52;
+    let q = l22.recip();
+    l[15] = s32 * q;
+    l[16] = s42 * q;
+    l[17] = s52 * q;
     l[21] = l33;
-    l[22] = l43;
-    l[23] = l53;
+    let q = l33.recip();
+    l[22] = s43 * q;
+    l[23] = s53 * q;
     l[28] = l44;
-    l[29] = l54;
+    let q = l44.recip();
+    l[29] = s54 * q;
     l[35] = l55;
     true
 }
 
-/// `x` with `L Lᵀ x = b`.
+/// `x` with `L Lᵀ x = b`. The diagonal's reciprocals come first, independent of each
+/// other, so that the two substitutions' chains of dependent operations hold
+/// multiplications rather than twelve divisions (`docs/performance.md`, Four cables).
 #[inline]
 pub(crate) fn solve<T: RealField + Copy, const N: usize>(
     l: &SMatrix<T, N, N>,
     b: &SVector<T, N>,
 ) -> SVector<T, N> {
+    let inv = SVector::<T, N>::from_fn(|i, _| l[(i, i)].recip());
     let mut y = *b;
     for i in 0..N {
         let mut s = y[i];
         for k in 0..i {
             s -= l[(i, k)] * y[k];
         }
-        y[i] = s / l[(i, i)];
+        y[i] = s * inv[i];
     }
     for i in (0..N).rev() {
         let mut s = y[i];
         for k in i + 1..N {
             s -= l[(k, i)] * y[k];
         }
-        y[i] = s / l[(i, i)];
+        y[i] = s * inv[i];
     }
     y
 }
