@@ -183,10 +183,22 @@ impl<T: RealField + Copy> Pose<T> {
     /// `Q ← exp([δω]×) Q` (conventions: First-order kinematics; the solver updates on the manifold).
     pub fn retract(&self, dp: &Vector3<T>, dw: &Vector3<T>) -> Self {
         let q = exp_rotation(dw) * self.orientation;
-        // Renormalise so that thousands of warm-started updates do not drift off the unit sphere.
+        // Renormalise so that thousands of warm-started updates do not drift off the unit
+        // sphere. The product of two unit quaternions is off by rounding only, where one
+        // Newton step for 1/|q|, (3 − |q|²)/2, is exact to rounding (its error is of order
+        // (|q|² − 1)²) and spares the square root and division on the solver's chain from
+        // one step to the next evaluation (`docs/performance.md`, Four cables).
+        let q = q.into_inner();
+        let n2 = q.norm_squared();
+        let half = convert::<f64, T>(0.5);
+        let orientation = if (n2 - T::one()).abs() <= convert(1e-8) {
+            UnitQuaternion::new_unchecked(q * (half + half + half - half * n2))
+        } else {
+            UnitQuaternion::new_normalize(q)
+        };
         Pose {
             position: self.position + dp,
-            orientation: UnitQuaternion::new_normalize(q.into_inner()),
+            orientation,
         }
     }
 
@@ -300,4 +312,42 @@ fn exp_rotation<T: RealField + Copy>(dw: &Vector3<T>) -> UnitQuaternion<T> {
 /// it); NaN if it does not.
 pub(crate) fn cast_scalar<T: RealField + Copy, U: RealField + Copy>(x: T) -> U {
     convert::<f64, U>(nalgebra::try_convert::<T, f64>(x).unwrap_or(f64::NAN))
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+    use super::{Pose, exp_rotation};
+
+    /// The renormalisation of `retract` by one Newton step against nalgebra's
+    /// `new_normalize` of the same product, for turns from a microradian to several
+    /// radians about varied axes, and from a start off the unit sphere (which takes the
+    /// full normalisation).
+    #[test]
+    fn retract_normalises_like_nalgebra() {
+        let start = Pose {
+            position: Vector3::new(0.1, -0.2, 0.8),
+            orientation: UnitQuaternion::from_euler_angles(0.3, -1.2, 2.0),
+        };
+        for k in 0..400 {
+            let t = k as f64;
+            let axis = Vector3::new(t.sin(), (1.7 * t).cos(), (0.3 * t).sin() + 0.1).normalize();
+            let dw = axis * 10f64.powf(-6.0 + 6.7 * t / 400.0);
+            let got = start.retract(&Vector3::zeros(), &dw).orientation;
+            let product = exp_rotation(&dw).into_inner() * start.orientation.into_inner();
+            let want = UnitQuaternion::new_normalize(product);
+            assert!(
+                (got.coords - want.coords).norm() <= 4.0 * f64::EPSILON,
+                "{dw}: {got} against {want}"
+            );
+            assert!((got.coords.norm() - 1.0).abs() <= 2.0 * f64::EPSILON);
+        }
+        let off = Pose {
+            orientation: UnitQuaternion::new_unchecked(Quaternion::new(1.1, 0.0, 0.2, 0.0)),
+            ..start
+        };
+        let got = off.retract(&Vector3::zeros(), &Vector3::new(1e-3, 0.0, 0.0));
+        assert!((got.orientation.coords.norm() - 1.0).abs() <= 2.0 * f64::EPSILON);
+    }
 }
