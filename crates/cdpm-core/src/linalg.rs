@@ -1,20 +1,23 @@
-//! Cholesky factorisation, solve and inverse of the small `N × N` normal matrix.
+//! `LDLᵀ` factorisation, solve and inverse of the small `N × N` normal matrix.
 //!
 //! nalgebra's `Cholesky` is written for any dimension; these are loops over a constant `N`
 //! (2, 3 or 6), and the factorisation is straight-line code for the rigid body's `N = 6`
 //! (the compiler leaves its triangular loops rolled there), which matters on the solver's
-//! hot path. `tests/normal.rs` checks the steps and covariances they give against
-//! nalgebra's inverse; the tests below compare the factor and the solve with nalgebra's
-//! `Cholesky`.
+//! hot path. The factor is `a = L₁ D L₁ᵀ` (`L₁` unit lower triangular, `D` diagonal; the
+//! Cholesky factor is `L₁ D^½`) rather than Cholesky's: no square roots, each pivot waits
+//! for one division, and the substitutions' chains hold no division either
+//! (`docs/performance.md`, Four cables). `tests/normal.rs` checks the steps and covariances
+//! they give against nalgebra's inverse; the tests below compare the factor (as `L₁ D^½`),
+//! the solve and the inverse with nalgebra's `Cholesky`.
 
 use nalgebra::{RealField, SMatrix, SVector};
 
-/// Writes into `l` the lower-triangular `L` with `L Lᵀ = a` for a symmetric
-/// positive-definite `a` (only its lower triangle is read), and returns false when a pivot
-/// is not positive (or is NaN): the matrix is singular or indefinite to working precision.
-/// Only the lower triangle of `l` is written, and only it is read by [`solve`] and
-/// [`inverse`]: the factor goes into a buffer the solver keeps, so that no iteration
-/// zeroes or moves a matrix.
+/// Writes into `l` the factor `a = L₁ D L₁ᵀ` of a symmetric positive-definite `a` (only
+/// its lower triangle is read): `L₁` below the diagonal (its unit diagonal implied) and
+/// `D⁻¹` on it. Returns false when a pivot is not positive (or is NaN) or infinite: the
+/// matrix is singular or indefinite to working precision, or not finite. Only the lower
+/// triangle of `l` is written, and only it is read by [`solve`] and [`inverse`]: the factor
+/// goes into a buffer the solver keeps, so that no iteration zeroes or moves a matrix.
 #[inline]
 pub(crate) fn cholesky<T: RealField + Copy, const N: usize>(
     a: &SMatrix<T, N, N>,
@@ -29,42 +32,31 @@ pub(crate) fn cholesky<T: RealField + Copy, const N: usize>(
     cholesky_loops(a, l)
 }
 
-/// [`cholesky`] as loops, for any `N`, in the order that keeps the square roots off the
-/// chain of dependent operations: column `j` is first computed unscaled,
-/// `s_ij = a_ij − Σ_k u_ik s_jk` with `u_ik = s_ik / d_k` and the pivot `d_j = s_jj`
-/// (the `LDLᵀ` factorisation's, `L = L₁ D^½`), then scaled by `1/√d_j` once every pivot is
-/// known. The next pivot waits for one division, not for a square root and a division
-/// (`docs/performance.md`, Four cables); the factor is the same to rounding.
+/// [`cholesky`] as loops, for any `N`: column `j` is `s_ij = a_ij − Σ_k u_ik s_jk` with
+/// `u_ik = s_ik / d_k` (`L₁`'s entries) and the pivot `d_j = s_jj`.
 #[inline]
 fn cholesky_loops<T: RealField + Copy, const N: usize>(
     a: &SMatrix<T, N, N>,
     l: &mut SMatrix<T, N, N>,
 ) -> bool {
-    // `l` holds the unscaled columns `s` until the end, `u` the columns over their pivots.
-    let mut u = SMatrix::<T, N, N>::zeros();
+    // `s` holds the columns before their division by the pivot; `l` gets `u` and `1/d`.
+    let mut s = SMatrix::<T, N, N>::zeros();
     for j in 0..N {
         for i in j..N {
-            let mut s = a[(i, j)];
+            let mut v = a[(i, j)];
             for k in 0..j {
-                s -= u[(i, k)] * l[(j, k)];
+                v -= l[(i, k)] * s[(j, k)];
             }
-            l[(i, j)] = s;
+            s[(i, j)] = v;
         }
-        let d = l[(j, j)];
+        let d = s[(j, j)];
         if !d.is_finite() || d <= T::zero() {
             return false;
         }
         let r = d.recip();
+        l[(j, j)] = r;
         for i in j + 1..N {
-            u[(i, j)] = l[(i, j)] * r;
-        }
-    }
-    for j in 0..N {
-        let ljj = l[(j, j)].sqrt();
-        l[(j, j)] = ljj;
-        let q = ljj.recip();
-        for i in j + 1..N {
-            l[(i, j)] *= q;
+            l[(i, j)] = s[(i, j)] * r;
         }
     }
     true
@@ -73,10 +65,9 @@ fn cholesky_loops<T: RealField + Copy, const N: usize>(
 /// [`cholesky`] of a 6 × 6 matrix (column-major), written out: the same operations in the
 /// same order as [`cholesky_loops`], so the same factor to the last bit, and the same
 /// matrices refused — a pivot that is not positive (or NaN) at once, an infinite one by
-/// the diagonal's sum at the end, one test instead of six. The rolled loops and their
+/// the smallest reciprocal at the end, one test instead of six. The rolled loops and their
 /// per-pivot `is_finite` cost the four-cable fused warm solve (two factorisations) about
-/// 600 more instructions (`docs/performance.md`, Four cables). Written out, the solve and
-/// the inverse were no cheaper than their loops.
+/// 600 more instructions (`docs/performance.md`, Four cables).
 // `!(d > 0)` on purpose: a NaN pivot must fail the test too.
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
 #[inline(always)]
@@ -176,97 +167,86 @@ fn cholesky6<T: RealField + Copy>(a: &[T; 36], l: &mut [T; 36]) -> bool {
     if !(d5 > zero) {
         return false;
     }
-    let l00 = d0.sqrt();
-    let l11 = d1.sqrt();
-    let l22 = d2.sqrt();
-    let l33 = d3.sqrt();
-    let l44 = d4.sqrt();
-    let l55 = d5.sqrt();
-    // A pivot of +∞ (only from an infinite diagonal entry) leaves an infinite diagonal in
-    // the factor; finite pivots are at most √(f64::MAX) each, so the sum stays finite.
-    if !(l00 + l11 + l22 + l33 + l44 + l55).is_finite() {
+    let r5 = d5.recip();
+    // A pivot of +∞ (only from an infinite diagonal entry) has the reciprocal 0.
+    if !(r0.min(r1).min(r2).min(r3).min(r4).min(r5) > zero) {
         return false;
     }
-    l[0] = l00;
-    let q = l00.recip();
-    l[1] = s10 * q;
-    l[2] = s20 * q;
-    l[3] = s30 * q;
-    l[4] = s40 * q;
-    l[5] = s50 * q;
-    l[7] = l11;
-    let q = l11.recip();
-    l[8] = s21 * q;
-    l[9] = s31 * q;
-    l[10] = s41 * q;
-    l[11] = s51 * q;
-    l[14] = l22;
-    let q = l22.recip();
-    l[15] = s32 * q;
-    l[16] = s42 * q;
-    l[17] = s52 * q;
-    l[21] = l33;
-    let q = l33.recip();
-    l[22] = s43 * q;
-    l[23] = s53 * q;
-    l[28] = l44;
-    let q = l44.recip();
-    l[29] = s54 * q;
-    l[35] = l55;
+    l[0] = r0;
+    l[1] = u10;
+    l[2] = u20;
+    l[3] = u30;
+    l[4] = u40;
+    l[5] = u50;
+    l[7] = r1;
+    l[8] = u21;
+    l[9] = u31;
+    l[10] = u41;
+    l[11] = u51;
+    l[14] = r2;
+    l[15] = u32;
+    l[16] = u42;
+    l[17] = u52;
+    l[21] = r3;
+    l[22] = u43;
+    l[23] = u53;
+    l[28] = r4;
+    l[29] = u54;
+    l[35] = r5;
     true
 }
 
-/// `x` with `L Lᵀ x = b`. The diagonal's reciprocals come first, independent of each
-/// other, so that the two substitutions' chains of dependent operations hold
-/// multiplications rather than twelve divisions (`docs/performance.md`, Four cables).
+/// `x` with `L₁ D L₁ᵀ x = b`: `L₁ z = b`, then `L₁ᵀ x = D⁻¹ z`. With the unit diagonal the
+/// substitutions' chains hold a multiplication and a subtraction per row.
 #[inline]
 pub(crate) fn solve<T: RealField + Copy, const N: usize>(
     l: &SMatrix<T, N, N>,
     b: &SVector<T, N>,
 ) -> SVector<T, N> {
-    let inv = SVector::<T, N>::from_fn(|i, _| l[(i, i)].recip());
     let mut y = *b;
     for i in 0..N {
         let mut s = y[i];
         for k in 0..i {
             s -= l[(i, k)] * y[k];
         }
-        y[i] = s * inv[i];
+        y[i] = s;
+    }
+    for i in 0..N {
+        y[i] *= l[(i, i)];
     }
     for i in (0..N).rev() {
         let mut s = y[i];
         for k in i + 1..N {
             s -= l[(k, i)] * y[k];
         }
-        y[i] = s * inv[i];
+        y[i] = s;
     }
     y
 }
 
-/// `(L Lᵀ)⁻¹ = L⁻ᵀ L⁻¹`.
+/// `(L₁ D L₁ᵀ)⁻¹ = L₁⁻ᵀ D⁻¹ L₁⁻¹`.
 #[inline(always)]
 pub(crate) fn inverse<T: RealField + Copy, const N: usize>(
     l: &SMatrix<T, N, N>,
 ) -> SMatrix<T, N, N> {
-    // L⁻¹, lower triangular, column by column.
-    let mut li = SMatrix::<T, N, N>::zeros();
+    // L₁⁻¹, unit lower triangular, column by column.
+    let mut li = SMatrix::<T, N, N>::identity();
     for j in 0..N {
-        li[(j, j)] = l[(j, j)].recip();
         for i in j + 1..N {
-            let mut s = T::zero();
-            for k in j..i {
+            let mut s = -l[(i, j)];
+            for k in j + 1..i {
                 s -= l[(i, k)] * li[(k, j)];
             }
-            li[(i, j)] = s / l[(i, i)];
+            li[(i, j)] = s;
         }
     }
-    // (L⁻¹)ᵀ L⁻¹, symmetric.
+    // (L₁⁻¹)ᵀ D⁻¹ L₁⁻¹, symmetric.
     let mut out = SMatrix::<T, N, N>::zeros();
     for c in 0..N {
         for r in c..N {
             let mut s = T::zero();
             for k in r..N {
-                s += li[(k, r)] * li[(k, c)];
+                s += li[(k, r)] * l[(k, k)] * li[(k, c)];
             }
             out[(r, c)] = s;
             out[(c, r)] = s;
@@ -301,9 +281,9 @@ mod tests {
         b * b.transpose() + SMatrix::identity() * 1e-6
     }
 
-    /// The factor, the solve and the inverse against nalgebra's `Cholesky`, to ~1e-12
-    /// relative (scaled by the condition number), and the written-out 6 × 6 factor equal to
-    /// the loops' to the last bit.
+    /// The factor (as the Cholesky factor `L₁ D^½`), the solve and the inverse against
+    /// nalgebra's `Cholesky`, to ~1e-12 relative (scaled by the condition number), and the
+    /// written-out 6 × 6 factor equal to the loops' to the last bit.
     fn check<const N: usize>(seed: u64) {
         let mut noise = Noise(seed);
         for _ in 0..500 {
@@ -316,7 +296,13 @@ mod tests {
             assert_eq!(l.lower_triangle(), loops.lower_triangle());
             let reference = Cholesky::new(a).expect("positive definite");
             let lr = reference.l();
-            assert!((l.lower_triangle() - lr).norm() <= 1e-12 * lr.norm());
+            // The Cholesky factor L₁ D^½ from ours.
+            let chol = SMatrix::<f64, N, N>::from_fn(|i, j| match i.cmp(&j) {
+                core::cmp::Ordering::Less => 0.0,
+                core::cmp::Ordering::Equal => l[(j, j)].recip().sqrt(),
+                core::cmp::Ordering::Greater => l[(i, j)] * l[(j, j)].recip().sqrt(),
+            });
+            assert!((chol - lr).norm() <= 1e-12 * lr.norm());
             let ainv = reference.inverse();
             let cond = a.norm() * ainv.norm();
             let tolerance = 1e-14 * cond;
