@@ -14,8 +14,9 @@ use nalgebra::{RealField, SMatrix, SVector};
 
 /// Writes into `l` the factor `a = L₁ D L₁ᵀ` of a symmetric positive-definite `a` (only
 /// its lower triangle is read): `L₁` below the diagonal (its unit diagonal implied) and
-/// `D⁻¹` on it. Returns false when a pivot is not positive (or is NaN) or infinite: the
-/// matrix is singular or indefinite to working precision, or not finite. Only the lower
+/// `D⁻¹` on it. Returns false when a pivot is not positive (or is NaN), infinite, or so
+/// small that its reciprocal overflows: the matrix is singular or indefinite to working
+/// precision, or not finite. Only the lower
 /// triangle of `l` is written, and only it is read by [`solve`] and [`inverse`]: the factor
 /// goes into a buffer the solver keeps, so that no iteration zeroes or moves a matrix.
 #[inline]
@@ -41,6 +42,7 @@ fn cholesky_loops<T: RealField + Copy, const N: usize>(
 ) -> bool {
     // `s` holds the columns before their division by the pivot; `l` gets `u` and `1/d`.
     let mut s = SMatrix::<T, N, N>::zeros();
+    let mut sum = T::zero();
     for j in 0..N {
         for i in j..N {
             let mut v = a[(i, j)];
@@ -54,18 +56,20 @@ fn cholesky_loops<T: RealField + Copy, const N: usize>(
             return false;
         }
         let r = d.recip();
+        sum += r;
         l[(j, j)] = r;
         for i in j + 1..N {
             l[(i, j)] = s[(i, j)] * r;
         }
     }
-    true
+    sum.is_finite()
 }
 
 /// [`cholesky`] of a 6 × 6 matrix (column-major), written out: the same operations in the
 /// same order as [`cholesky_loops`], so the same factor to the last bit, and the same
 /// matrices refused — a pivot that is not positive (or NaN) at once, an infinite one by
-/// the smallest reciprocal at the end, one test instead of six. The rolled loops and their
+/// the smallest reciprocal at the end and an overflowing reciprocal by their sum, two
+/// tests instead of twelve. The rolled loops and their
 /// per-pivot `is_finite` cost the four-cable fused warm solve (two factorisations) about
 /// 600 more instructions (`docs/performance.md`, Four cables).
 // `!(d > 0)` on purpose: a NaN pivot must fail the test too.
@@ -168,8 +172,11 @@ fn cholesky6<T: RealField + Copy>(a: &[T; 36], l: &mut [T; 36]) -> bool {
         return false;
     }
     let r5 = d5.recip();
-    // A pivot of +∞ (only from an infinite diagonal entry) has the reciprocal 0.
-    if !(r0.min(r1).min(r2).min(r3).min(r4).min(r5) > zero) {
+    // A pivot of +∞ (only from an infinite diagonal entry) has the reciprocal 0; one
+    // whose reciprocal overflows (subnormal) is singular to working precision.
+    if !(r0.min(r1).min(r2).min(r3).min(r4).min(r5) > zero)
+        || !(r0 + r1 + r2 + r3 + r4 + r5).is_finite()
+    {
         return false;
     }
     l[0] = r0;
@@ -359,6 +366,20 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    /// A pivot so small that its reciprocal overflows is refused, at every position (the
+    /// matrix is singular to working precision; nalgebra's factor would hold a pivot of
+    /// 1e-155).
+    #[test]
+    fn subnormal_pivot_is_refused() {
+        for k in 0..6 {
+            let mut a = SMatrix::<f64, 6, 6>::identity();
+            a[(k, k)] = 1e-310;
+            let (mut l, mut loops) = (SMatrix::zeros(), SMatrix::zeros());
+            assert!(!cholesky(&a, &mut l), "pivot {k}");
+            assert!(!cholesky_loops(&a, &mut loops), "pivot {k}");
         }
     }
 
