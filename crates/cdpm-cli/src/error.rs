@@ -1,12 +1,10 @@
 //! Errors of the `cdpm` command and their exit codes: the library's [`LogError`] wrapped,
 //! and the errors of the commands' own files and checks.
 
-use std::path::PathBuf;
-
 use cdpm_analysis::calibration::CalibrationError;
 
 pub use cdpm_log::error::{LogError, OutputProblem, Stage, UsageError};
-use cdpm_log::mcap_io::{ReadError, WriteError};
+use cdpm_log::mcap_io::WriteError;
 
 /// Exit code: success.
 pub const EXIT_OK: u8 = 0;
@@ -21,36 +19,21 @@ pub enum CliError {
     /// Reading or writing a log, or the estimation over it, failed.
     #[error(transparent)]
     Log(#[from] LogError),
-    /// The input file could not be read (entirely).
-    #[error("{}: {source}", path.display())]
-    Input {
-        path: PathBuf,
-        source: Box<ReadError>,
-    },
-    /// The output could not be written.
-    #[error(transparent)]
-    Output(#[from] WriteError),
-    /// The robot file is unreadable or invalid (the message names the field and line).
-    #[error(transparent)]
-    Robot(cdpm_analysis::RobotFileError),
-    /// The input was read but holds nothing cdpm can use.
-    #[error("{0}")]
-    Data(String),
-    /// A file other than the MCAP output could not be written.
-    #[error("cannot write {path}: {source}")]
-    WriteFile {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    /// Arguments that clap accepts but that make no sense.
-    #[error(transparent)]
-    Usage(#[from] UsageError),
-    /// The log holds no sample (in the time window, with `in_window`) to calibrate with.
-    #[error("{}: no cable measurement found{} (see `cdpm info`)", input.display(), if *in_window { " in the window" } else { "" })]
-    NoSamples { input: PathBuf, in_window: bool },
     /// Calibration was refused (an option) or could not estimate (the data).
     #[error(transparent)]
     Calibration(cdpm_analysis::calibration::CalibrationError),
+}
+
+impl From<WriteError> for CliError {
+    fn from(e: WriteError) -> Self {
+        CliError::Log(e.into())
+    }
+}
+
+impl From<UsageError> for CliError {
+    fn from(e: UsageError) -> Self {
+        CliError::Log(e.into())
+    }
 }
 
 impl CliError {
@@ -58,12 +41,7 @@ impl CliError {
     pub fn exit_code(&self) -> u8 {
         match self {
             CliError::Log(e) if e.is_usage() => EXIT_USAGE,
-            CliError::Log(_)
-            | CliError::Input { .. }
-            | CliError::Output(_)
-            | CliError::Data(_)
-            | CliError::WriteFile { .. }
-            | CliError::NoSamples { .. } => EXIT_DATA,
+            CliError::Log(_) => EXIT_DATA,
             CliError::Calibration(e) => match e {
                 CalibrationError::Robot(_)
                 | CalibrationError::InvalidOption { .. }
@@ -74,7 +52,6 @@ impl CliError {
                 | CalibrationError::Numerical(_)
                 | CalibrationError::Reference(_) => EXIT_DATA,
             },
-            CliError::Usage(_) | CliError::Robot(_) => EXIT_USAGE,
         }
     }
 }
@@ -83,7 +60,7 @@ impl From<CalibrationError> for CliError {
     /// A robot the calibration could not build is a robot-file error, like any other.
     fn from(e: CalibrationError) -> Self {
         match e {
-            CalibrationError::Robot(e) => CliError::Robot(e),
+            CalibrationError::Robot(e) => LogError::Robot(e).into(),
             e => CliError::Calibration(e),
         }
     }

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use crate::error::CliError;
+use crate::error::{CliError, LogError};
 use crate::svg::{self, Stroke};
 use cdpm_log::mcap_io::{McapEvent, McapFile};
 use cdpm_log::metrics::Truth;
@@ -28,7 +28,7 @@ struct Tracks {
 }
 
 fn read_tracks(fused: &Path) -> Result<Tracks, CliError> {
-    let file = McapFile::open(fused).map_err(|source| CliError::Input {
+    let file = McapFile::open(fused).map_err(|source| LogError::Input {
         path: fused.to_path_buf(),
         source: Box::new(source),
     })?;

@@ -6,7 +6,7 @@ use std::sync::{Arc, LazyLock};
 
 use resvg::{tiny_skia, usvg};
 
-use crate::error::CliError;
+use crate::error::{CliError, LogError};
 use cdpm_log::outputs::write_atomic;
 
 /// Pixels per SVG unit: twice the SVG's size, sharp on high-density screens.
@@ -102,7 +102,10 @@ pub fn write_figure(path: &Path, svg: &str) -> Result<Vec<PathBuf>, CliError> {
             );
             Ok(vec![path.to_path_buf()])
         }
-        Err(e) => Err(CliError::Data(format!("{}: {e}", png.display()))),
+        Err(e) => Err(CliError::Log(LogError::Data(format!(
+            "{}: {e}",
+            png.display()
+        )))),
     }
 }
 

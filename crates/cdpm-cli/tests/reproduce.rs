@@ -109,12 +109,16 @@ fn bad_arguments_are_usage_errors() {
     args.seeds = 0;
     assert!(matches!(
         reproduce::compute(&args),
-        Err(cdpm_cli::error::CliError::Usage(_))
+        Err(cdpm_cli::error::CliError::Log(
+            cdpm_cli::error::LogError::Usage(_)
+        ))
     ));
     let mut args = ReproduceArgs::defaults(dir.path().to_path_buf());
     args.catenary_step = f64::NAN;
     assert!(matches!(
         reproduce::compute(&args),
-        Err(cdpm_cli::error::CliError::Usage(_))
+        Err(cdpm_cli::error::CliError::Log(
+            cdpm_cli::error::LogError::Usage(_)
+        ))
     ));
 }

@@ -11,7 +11,7 @@ use cdpm_analysis::calibration::{
     ParameterEstimate,
 };
 
-use crate::error::{CliError, UsageError, print_stdout};
+use crate::error::{CliError, LogError, UsageError, print_stdout};
 use cdpm_log::format;
 use cdpm_log::robot;
 
@@ -104,10 +104,10 @@ pub fn calibrate(
     let data = read_samples(args, robot)?;
     let s = data.samples();
     if s == 0 {
-        return Err(CliError::NoSamples {
+        return Err(CliError::Log(LogError::NoSamples {
             input: args.input.clone(),
             in_window: data.samples_read > 0,
-        });
+        }));
     }
     let planar = robot.model().is_planar();
     let log = LogData {

@@ -12,7 +12,7 @@ use cdpm_analysis::calibration::reference::{
 };
 
 use super::calibrate_input::{CalibrateArgs, CalibrationData, LossArg, read_samples};
-use crate::error::{CliError, UsageError};
+use crate::error::{CliError, LogError, UsageError};
 use cdpm_log::format;
 use cdpm_log::mcap_io::{McapEvent, McapFile};
 use cdpm_log::ros2::{self, PoseStamped};
@@ -20,7 +20,7 @@ use cdpm_log::ros2::{self, PoseStamped};
 /// Every `PoseStamped` on `topic`: times (header stamp, else log time) \[ns\] and
 /// `x y z qx qy qz qw`, in time order.
 fn read_reference(path: &Path, topic: &str) -> Result<(Vec<u64>, Vec<[f64; 7]>), CliError> {
-    let input_error = |source| CliError::Input {
+    let input_error = |source| LogError::Input {
         path: path.to_path_buf(),
         source: Box::new(source),
     };
@@ -44,7 +44,7 @@ fn read_reference(path: &Path, topic: &str) -> Result<(Vec<u64>, Vec<[f64; 7]>),
         }
     }
     if poses.is_empty() {
-        return Err(CliError::Data(format!(
+        return Err(CliError::Log(LogError::Data(format!(
             "{}: no geometry_msgs/msg/PoseStamped message on the reference topic {topic}{}",
             path.display(),
             if undecodable > 0 {
@@ -52,7 +52,7 @@ fn read_reference(path: &Path, topic: &str) -> Result<(Vec<u64>, Vec<[f64; 7]>),
             } else {
                 String::new()
             }
-        )));
+        ))));
     }
     poses.sort_by_key(|p| p.0);
     Ok(poses.into_iter().unzip())
@@ -102,10 +102,10 @@ pub fn calibrate(
     };
     let data = read_samples(args, robot)?;
     if data.samples() == 0 {
-        return Err(CliError::NoSamples {
+        return Err(CliError::Log(LogError::NoSamples {
             input: args.input.clone(),
             in_window: data.samples_read > 0,
-        });
+        }));
     }
     let (ref_ns, poses) = read_reference(&args.input, topic)?;
     // Seconds from a common origin: nanosecond stamps since 1970 lose precision as f64.

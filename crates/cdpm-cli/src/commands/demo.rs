@@ -11,7 +11,7 @@ use cdpm_analysis::calibration::CalibrationReport;
 use crate::commands::calibrate::{self, CalibrateArgs};
 use crate::commands::fuse::{self, FuseArgs, FuseReport};
 use crate::commands::simulate::{self, SensorOffsets, SimulateArgs};
-use crate::error::{CliError, print_stdout};
+use crate::error::{CliError, LogError, print_stdout};
 use cdpm_log::outputs::write_atomic;
 use cdpm_log::robot;
 
@@ -47,7 +47,7 @@ pub struct DemoArgs {
 
 /// Runs `cdpm demo`.
 pub fn run(args: &DemoArgs) -> Result<(), CliError> {
-    std::fs::create_dir_all(&args.out).map_err(|source| CliError::WriteFile {
+    std::fs::create_dir_all(&args.out).map_err(|source| LogError::WriteFile {
         path: args.out.clone(),
         source,
     })?;

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 
-use crate::error::{CliError, print_stdout};
+use crate::error::{CliError, LogError, print_stdout};
 use cdpm_log::format;
 use cdpm_log::input::read_joint_state;
 use cdpm_log::joint_names::JointPatternArgs;
@@ -51,7 +51,7 @@ pub enum Format {
 /// Runs `cdpm info`.
 pub fn run(args: &InfoArgs) -> Result<(), CliError> {
     let patterns = args.joints.patterns()?;
-    let file = McapFile::open(&args.input).map_err(|source| CliError::Input {
+    let file = McapFile::open(&args.input).map_err(|source| LogError::Input {
         path: args.input.clone(),
         source: Box::new(source),
     })?;
@@ -73,10 +73,10 @@ pub fn run(args: &InfoArgs) -> Result<(), CliError> {
     };
     print_stdout(&text)?;
     match stats.error.take() {
-        Some(source) => Err(CliError::Input {
+        Some(source) => Err(CliError::Log(LogError::Input {
             path: args.input.clone(),
             source: Box::new(source),
-        }),
+        })),
         None => Ok(()),
     }
 }

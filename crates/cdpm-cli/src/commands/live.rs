@@ -20,7 +20,7 @@ use cdpm_log::estimator::{Estimator, live_estimator_parser};
 use clap::Args;
 
 use crate::commands::fuse::{estimator_order, scene_period, solve_stage};
-use crate::error::{CliError, UsageError};
+use crate::error::{CliError, LogError, UsageError};
 use cdpm_log::batch::{Batch, Solved};
 use cdpm_log::latency::Latency;
 use cdpm_log::live_input::{self, Event, Line, parse_line};
@@ -178,10 +178,10 @@ pub fn run(args: &LiveArgs) -> Result<(), CliError> {
         } else {
             ""
         };
-        return Err(CliError::Data(format!(
+        return Err(CliError::Log(LogError::Data(format!(
             "no sample estimated ({} lines skipped){recorded}",
             counts.bad_lines
-        )));
+        ))));
     }
     // What was estimated before the input failed is recorded all the same.
     if let Some(path) = sink.finish()? {
@@ -192,9 +192,9 @@ pub fn run(args: &LiveArgs) -> Result<(), CliError> {
         );
     }
     match input_failed {
-        Some(e) => Err(CliError::Data(format!(
+        Some(e) => Err(CliError::Log(LogError::Data(format!(
             "the input could not be read on: {e}"
-        ))),
+        )))),
         None => Ok(()),
     }
 }
@@ -221,7 +221,7 @@ enum Source {
 fn open_input(args: &LiveArgs) -> Result<Source, CliError> {
     if let Some(addr) = args.udp {
         let socket = UdpSocket::bind(addr).map_err(|source| {
-            CliError::Usage(UsageError::Endpoint {
+            LogError::Usage(UsageError::Endpoint {
                 flag: "--udp",
                 target: addr.to_string(),
                 action: "bind",
@@ -239,7 +239,7 @@ fn open_input(args: &LiveArgs) -> Result<Source, CliError> {
         ))));
     }
     let f = std::fs::File::open(&args.input).map_err(|source| {
-        CliError::Usage(UsageError::Endpoint {
+        LogError::Usage(UsageError::Endpoint {
             flag: "--input",
             target: args.input.display().to_string(),
             action: "open",
@@ -256,7 +256,7 @@ fn spawn_input(source: Source) -> Result<Receiver<Event>, CliError> {
         Source::Udp(socket) => live_input::spawn_udp(socket),
         Source::Stream(reader) => live_input::spawn_stream(reader),
     };
-    started.map_err(|e| CliError::Data(format!("cannot start reading the input: {e}")))
+    started.map_err(|e| LogError::Data(format!("cannot start reading the input: {e}")).into())
 }
 
 /// Takes lines until the input ends, fails (returned) or `stop` is set; `estimate` handles

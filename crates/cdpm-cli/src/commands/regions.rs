@@ -11,7 +11,7 @@ use cdpm_core::PoseModel;
 use clap::Args;
 use serde::Serialize;
 
-use crate::error::{CliError, UsageError, print_stdout};
+use crate::error::{CliError, LogError, UsageError, print_stdout};
 use crate::svg::trim;
 use cdpm_log::robot;
 
@@ -183,7 +183,7 @@ pub fn regions_at(
             &ErrorBounds::symmetric(length, angle),
             &MapOptions::default(),
         )
-        .map_err(|e| CliError::Usage(e.into()))?;
+        .map_err(|e| LogError::Usage(e.into()))?;
     Ok(map
         .iter()
         .zip(poses)
@@ -258,7 +258,7 @@ pub fn compute(args: &RegionsArgs) -> Result<RegionsReport, CliError> {
     let poses = grid_poses(args, &robot)?;
     let grid = regions_at(&robot, &poses, lb, ab)?;
     let gain = regions::gain_summary(grid.iter().map(|p| p.fusion_gain));
-    std::fs::create_dir_all(&args.out).map_err(|source| CliError::WriteFile {
+    std::fs::create_dir_all(&args.out).map_err(|source| LogError::WriteFile {
         path: args.out.clone(),
         source,
     })?;
@@ -825,13 +825,22 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let mut args = RegionsArgs::paper(dir.path().to_path_buf());
         args.length_bound = -1.0;
-        assert!(matches!(compute(&args), Err(CliError::Usage(_))));
+        assert!(matches!(
+            compute(&args),
+            Err(CliError::Log(LogError::Usage(_)))
+        ));
         let mut args = RegionsArgs::paper(dir.path().to_path_buf());
         args.nx = 0;
-        assert!(matches!(compute(&args), Err(CliError::Usage(_))));
+        assert!(matches!(
+            compute(&args),
+            Err(CliError::Log(LogError::Usage(_)))
+        ));
         let mut args = RegionsArgs::paper(dir.path().to_path_buf());
         args.x = Some(vec![f64::NAN, 1.0]);
-        assert!(matches!(compute(&args), Err(CliError::Usage(_))));
+        assert!(matches!(
+            compute(&args),
+            Err(CliError::Log(LogError::Usage(_)))
+        ));
     }
 
     #[test]

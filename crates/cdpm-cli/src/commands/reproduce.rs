@@ -15,7 +15,7 @@ use serde::Serialize;
 use crate::commands::fuse::{self, FuseArgs, FuseReport, PaperResults as _};
 use crate::commands::regions::{self, RegionsArgs, RegionsReport};
 use crate::commands::simulate::{self, ErrorModel, SimulateArgs};
-use crate::error::{CliError, UsageError, print_stdout};
+use crate::error::{CliError, LogError, UsageError, print_stdout};
 use cdpm_core::Method as Estimator;
 use cdpm_log::robot;
 
@@ -160,7 +160,7 @@ pub fn compute(args: &ReproduceArgs) -> Result<Results, CliError> {
     if args.grid == 0 || args.grid > 100 {
         return Err(UsageError::value("--grid", args.grid, "must be in 1..=100"));
     }
-    std::fs::create_dir_all(&args.out).map_err(|source| CliError::WriteFile {
+    std::fs::create_dir_all(&args.out).map_err(|source| LogError::WriteFile {
         path: args.out.clone(),
         source,
     })?;
@@ -178,10 +178,10 @@ pub fn compute(args: &ReproduceArgs) -> Result<Results, CliError> {
 }
 
 fn tmp_err(e: std::io::Error) -> CliError {
-    CliError::WriteFile {
+    CliError::Log(LogError::WriteFile {
         path: std::env::temp_dir(),
         source: e,
-    }
+    })
 }
 
 /// One simulated run: (report, path of the fused log). Logs go into `dir`.
@@ -193,7 +193,7 @@ fn run_once(
     let robot_path = dir.join("robot.toml");
     if !robot_path.exists() {
         std::fs::write(&robot_path, robot::PAPER_PLANAR_TOML).map_err(|source| {
-            CliError::WriteFile {
+            LogError::WriteFile {
                 path: robot_path.clone(),
                 source,
             }
@@ -250,9 +250,9 @@ fn experiment(args: &ReproduceArgs) -> Result<Experiment, CliError> {
     let (report, fused) = run_once(args, dir.path(), args.seed)?;
     let table = rows_of(&report);
     if table.len() != 3 {
-        return Err(CliError::Data(
+        return Err(CliError::Log(LogError::Data(
             "the simulated experiment has no ground-truth errors".into(),
-        ));
+        )));
     }
     let svg = crate::figures::trajectory_svg(
         &fused,
@@ -273,9 +273,9 @@ fn experiment(args: &ReproduceArgs) -> Result<Experiment, CliError> {
             rows_of(&r.0)
         };
         if rows.len() != 3 {
-            return Err(CliError::Data(format!(
+            return Err(CliError::Log(LogError::Data(format!(
                 "seed {seed}: the simulated experiment has no ground-truth errors"
-            )));
+            ))));
         }
         for (s, r) in sums.iter_mut().zip(&rows) {
             s[0] += r.raw_rms_cm;
@@ -322,7 +322,7 @@ fn two_cable_tensions(p: [f64; 2], mass: f64) -> Option<(f64, f64)> {
 }
 
 fn cat_err(e: catenary::CatenaryError) -> CliError {
-    CliError::Data(format!("catenary: {e}"))
+    CliError::Log(LogError::Data(format!("catenary: {e}")))
 }
 
 /// The paper's cable: 1.5 g/m, stiffness 50 N/mm on a 1 m cable (EA = 50 kN).
