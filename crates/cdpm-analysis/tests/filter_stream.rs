@@ -8,7 +8,7 @@ mod support {
 
 use cdpm_analysis::Readings;
 use cdpm_analysis::{FilterInput, FilterOutput};
-use cdpm_core::nalgebra::{UnitQuaternion, Vector3};
+use cdpm_core::nalgebra::Vector3;
 use cdpm_core::{FilterOptions, FilterStatus};
 use support::tracking_sim::{COGIRO, Dropouts, Parabola, robot, simulate};
 

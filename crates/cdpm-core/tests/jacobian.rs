@@ -6,7 +6,7 @@ mod common;
 
 use approx::assert_relative_eq;
 use cdpm_core::nalgebra::{Rotation3, Vector3};
-use cdpm_core::{Pose, PoseModel, Robot, euler_rate_map, euler_zyx_to_rotation};
+use cdpm_core::{Pose, PoseModel, euler_rate_map, euler_zyx_to_rotation};
 use common::{check_fd, robot_and_pose, well_conditioned};
 use proptest::prelude::*;
 
