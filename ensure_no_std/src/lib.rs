@@ -86,7 +86,7 @@ pub extern "C" fn cdpm_cogiro_filter(lengths: &[f64; 8], t: f64) -> f32 {
         return f32::NAN;
     };
     match (f64_.update(&z, t), f32_.update(&z.cast(), t as f32)) {
-        (Ok(_), Ok(r)) => r.pose.position.x,
+        (Ok(_), Ok(r)) => r.state.pose.position.x,
         _ => f32::NAN,
     }
 }
