@@ -154,9 +154,6 @@ pub struct Prediction<T: RealField + Copy, const N: usize> {
     pub twist_transition: SMatrix<T, N, N>,
 }
 
-/// The filter's state between samples.
-pub(crate) type State<T, const N: usize> = FilterState<T, N>;
-
 /// The tracking filter: one [`Filter::update`] per sample, allocation-free.
 ///
 /// ```
@@ -178,7 +175,7 @@ pub struct Filter<T: RealField + Copy, const M: usize, const N: usize> {
     robot: Robot<T, M, N>,
     options: FilterOptions<T>,
     start: Pose<T>,
-    state: Option<State<T, N>>,
+    state: Option<FilterState<T, N>>,
     lost_run: usize,
     prediction: Option<Prediction<T, N>>,
 }
@@ -287,7 +284,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
         let post = step.posterior.unwrap_or(prior);
         self.state = Some(post);
         self.prediction = Some(Prediction {
-            prior: State { time: t, ..prior },
+            prior,
             pose_transition: f.a,
             twist_transition: f.b,
         });
@@ -326,7 +323,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
             .filter(|(_, r)| r.consistent());
         let step = step::Correction::empty();
         let Some((pose, cov)) = solved.and_then(|(p, r)| r.covariance.map(|c| (p, c))) else {
-            return self.report(FilterStatus::NoFix, &State::nan(t), &step);
+            return self.report(FilterStatus::NoFix, &FilterState::nan(t), &step);
         };
         let mut vv = SMatrix::<T, N, N>::zeros();
         let idx = self.robot.model().twist_indices();
@@ -338,7 +335,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
             };
             vv[(k, k)] = s * s;
         }
-        let state = State {
+        let state = FilterState {
             time: t,
             pose,
             twist: SVector::zeros(),
@@ -361,7 +358,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
     fn report(
         &self,
         status: FilterStatus,
-        s: &State<T, N>,
+        s: &FilterState<T, N>,
         step: &step::Correction<T, M, N>,
     ) -> FilterReport<T, M, N> {
         FilterReport {
@@ -385,7 +382,7 @@ fn count<const M: usize>(m: &Mask<M>) -> usize {
     c(&m.length) + c(&m.theta) + c(&m.phi) + 3 * usize::from(m.attitude) + 2 * usize::from(m.tilt)
 }
 
-impl<T: RealField + Copy, const N: usize> State<T, N> {
+impl<T: RealField + Copy, const N: usize> FilterState<T, N> {
     fn is_finite(&self) -> bool {
         let f = |m: &SMatrix<T, N, N>| m.iter().all(|v| v.is_finite());
         self.pose.is_finite()
@@ -397,7 +394,7 @@ impl<T: RealField + Copy, const N: usize> State<T, N> {
 
     fn nan(time: T) -> Self {
         let nan = T::zero() / T::zero();
-        State {
+        FilterState {
             time,
             pose: Pose {
                 position: nalgebra::Vector3::repeat(nan),

@@ -20,7 +20,7 @@ use nalgebra::{RealField, SMatrix, SVector};
 /// triangle of `l` is written, and only it is read by [`solve`] and [`inverse`]: the factor
 /// goes into a buffer the solver keeps, so that no iteration zeroes or moves a matrix.
 #[inline]
-pub(crate) fn cholesky<T: RealField + Copy, const N: usize>(
+pub(crate) fn ldl<T: RealField + Copy, const N: usize>(
     a: &SMatrix<T, N, N>,
     l: &mut SMatrix<T, N, N>,
 ) -> bool {
@@ -28,15 +28,15 @@ pub(crate) fn cholesky<T: RealField + Copy, const N: usize>(
         <&[T; 36]>::try_from(a.as_slice()),
         <&mut [T; 36]>::try_from(l.as_mut_slice()),
     ) {
-        return cholesky6(a6, l6);
+        return ldl6(a6, l6);
     }
-    cholesky_loops(a, l)
+    ldl_loops(a, l)
 }
 
-/// [`cholesky`] as loops, for any `N`: column `j` is `s_ij = a_ij − Σ_k u_ik s_jk` with
+/// [`ldl`] as loops, for any `N`: column `j` is `s_ij = a_ij − Σ_k u_ik s_jk` with
 /// `u_ik = s_ik / d_k` (`L₁`'s entries) and the pivot `d_j = s_jj`.
 #[inline]
-fn cholesky_loops<T: RealField + Copy, const N: usize>(
+fn ldl_loops<T: RealField + Copy, const N: usize>(
     a: &SMatrix<T, N, N>,
     l: &mut SMatrix<T, N, N>,
 ) -> bool {
@@ -65,8 +65,8 @@ fn cholesky_loops<T: RealField + Copy, const N: usize>(
     sum.is_finite()
 }
 
-/// [`cholesky`] of a 6 × 6 matrix (column-major), written out: the same operations in the
-/// same order as [`cholesky_loops`], so the same factor to the last bit, and the same
+/// [`ldl`] of a 6 × 6 matrix (column-major), written out: the same operations in the
+/// same order as [`ldl_loops`], so the same factor to the last bit, and the same
 /// matrices refused — a pivot that is not positive (or NaN) at once, an infinite one by
 /// the smallest reciprocal at the end and an overflowing reciprocal by their sum, two
 /// tests instead of twelve. The rolled loops and their
@@ -75,7 +75,7 @@ fn cholesky_loops<T: RealField + Copy, const N: usize>(
 // `!(d > 0)` on purpose: a NaN pivot must fail the test too.
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
 #[inline(always)]
-fn cholesky6<T: RealField + Copy>(a: &[T; 36], l: &mut [T; 36]) -> bool {
+fn ldl6<T: RealField + Copy>(a: &[T; 36], l: &mut [T; 36]) -> bool {
     let zero = T::zero();
     let d0 = a[0];
     let s10 = a[1];
@@ -270,7 +270,7 @@ mod test_rng;
 mod tests {
     use nalgebra::{Cholesky, SMatrix, SVector};
 
-    use super::{cholesky, cholesky_loops, inverse, solve};
+    use super::{inverse, ldl, ldl_loops, solve};
 
     // Deterministic random matrices.
     use super::test_rng::Xorshift as Noise;
@@ -293,9 +293,9 @@ mod tests {
             let a = spd::<N>(&mut noise);
             let b = SVector::<f64, N>::from_fn(|_, _| noise.signed());
             let mut l = SMatrix::zeros();
-            assert!(cholesky(&a, &mut l));
+            assert!(ldl(&a, &mut l));
             let mut loops = SMatrix::zeros();
-            assert!(cholesky_loops(&a, &mut loops));
+            assert!(ldl_loops(&a, &mut loops));
             assert_eq!(l.lower_triangle(), loops.lower_triangle());
             let reference = Cholesky::new(a).expect("positive definite");
             let lr = reference.l();
@@ -351,8 +351,8 @@ mod tests {
                 }
                 let mut l = SMatrix::zeros();
                 let mut loops = SMatrix::zeros();
-                let ours = cholesky(&a, &mut l);
-                assert_eq!(ours, cholesky_loops(&a, &mut loops), "pivot {k}, {bad}");
+                let ours = ldl(&a, &mut l);
+                assert_eq!(ours, ldl_loops(&a, &mut loops), "pivot {k}, {bad}");
                 assert!(!ours, "pivot {k}, {bad}: accepted {a}");
                 let finite = a.iter().all(|x| x.is_finite());
                 if finite {
@@ -374,8 +374,8 @@ mod tests {
             let mut a = SMatrix::<f64, 6, 6>::identity();
             a[(k, k)] = 1e-310;
             let (mut l, mut loops) = (SMatrix::zeros(), SMatrix::zeros());
-            assert!(!cholesky(&a, &mut l), "pivot {k}");
-            assert!(!cholesky_loops(&a, &mut loops), "pivot {k}");
+            assert!(!ldl(&a, &mut l), "pivot {k}");
+            assert!(!ldl_loops(&a, &mut loops), "pivot {k}");
         }
     }
 
@@ -389,8 +389,8 @@ mod tests {
                 a[(r, c)] = bad;
                 a[(c, r)] = bad;
                 let (mut l, mut loops) = (SMatrix::zeros(), SMatrix::zeros());
-                assert!(!cholesky(&a, &mut l), "({r}, {c}) = {bad}");
-                assert!(!cholesky_loops(&a, &mut loops), "({r}, {c}) = {bad}");
+                assert!(!ldl(&a, &mut l), "({r}, {c}) = {bad}");
+                assert!(!ldl_loops(&a, &mut loops), "({r}, {c}) = {bad}");
             }
         }
     }

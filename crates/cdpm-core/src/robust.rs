@@ -11,7 +11,7 @@ use nalgebra::{RealField, SMatrix, SVector, convert};
 
 use crate::error::{Measurement, Result};
 use crate::kinematics::wrap_angle;
-use crate::linalg::{cholesky, inverse, solve};
+use crate::linalg::{inverse, ldl, solve};
 use crate::loss::Loss;
 use crate::model::Pose;
 use crate::platform::PlatformSample;
@@ -163,7 +163,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                 let mut accepted = None;
                 let mut smallest = None;
                 for matrix in [&cur.newton, &cur.irls] {
-                    if !cholesky(matrix, &mut factor) {
+                    if !ldl(matrix, &mut factor) {
                         continue;
                     }
                     let delta = solve(&factor, &cur.g);
@@ -210,7 +210,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Robot<T, M, N> {
                     }
                 }
             };
-            let covariance = cholesky(&cur.irls, &mut factor).then(|| inverse(&factor));
+            let covariance = ldl(&cur.irls, &mut factor).then(|| inverse(&factor));
             let restarts = report.restarts;
             let total = report.iterations + iterations;
             report = self.finish_robust(pose, cur.cost, termination, covariance, report);

@@ -9,11 +9,11 @@
 
 use nalgebra::{Matrix3, RealField, SMatrix, SVector, UnitQuaternion, Vector3, convert};
 
-use super::{Filter, State};
+use super::{Filter, FilterState};
 use crate::chi2::chi2_quantile;
 use crate::error::{Measurement, Result};
 use crate::kinematics::wrap_angle;
-use crate::linalg::{cholesky, inverse, solve};
+use crate::linalg::{inverse, ldl, solve};
 use crate::model::PoseModel;
 use crate::sensors::{Mask, Measurements};
 
@@ -29,7 +29,7 @@ pub(crate) struct Transition<T: RealField + Copy, const N: usize> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Correction<T: RealField + Copy, const M: usize, const N: usize> {
     /// `None` when the prior or posterior information matrix is not positive definite.
-    pub posterior: Option<State<T, N>>,
+    pub posterior: Option<FilterState<T, N>>,
     /// Measurements present in the sample (accepted or rejected).
     pub in_use: usize,
     pub used: usize,
@@ -72,7 +72,7 @@ impl<T: RealField + Copy, const N: usize> Rows<T, N> {
             let mut l = SMatrix::<T, K, K>::zeros();
             // S ≥ 1 is positive definite whenever P is: a failed factor is a broken prior,
             // which the correction reports by itself.
-            if cholesky(&s, &mut l) && r.dot(&solve(&l, r)) > thr {
+            if ldl(&s, &mut l) && r.dot(&solve(&l, r)) > thr {
                 return false;
             }
         }
@@ -117,14 +117,18 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
     /// with white-noise acceleration of density `σ² · 1 s` per coordinate:
     /// `Q = q [[dt³/3, dt²/2], [dt²/2, dt]]`.
     /// Also returns the transition it used (`A = 1`, `B = 0` for a step of zero length).
-    pub(crate) fn predict(&self, s: &State<T, N>, t: T) -> (State<T, N>, Transition<T, N>) {
+    pub(crate) fn predict(
+        &self,
+        s: &FilterState<T, N>,
+        t: T,
+    ) -> (FilterState<T, N>, Transition<T, N>) {
         let dt = t - s.time;
         if dt <= T::zero() {
             let f = Transition {
                 a: SMatrix::identity(),
                 b: SMatrix::zeros(),
             };
-            return (State { time: t, ..*s }, f);
+            return (FilterState { time: t, ..*s }, f);
         }
         let f = self.transition(&s.twist, dt);
         let (a, b) = (f.a, f.b);
@@ -145,7 +149,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
             pv[(k, k)] += q * dt * dt / two;
             vv[(k, k)] += q * dt;
         }
-        let prior = State {
+        let prior = FilterState {
             time: t,
             pose: self.robot.retract(&s.pose, &(s.twist * dt)),
             twist: s.twist,
@@ -159,7 +163,7 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
     /// Gate the sample's measurements against the prediction and fold the accepted ones in.
     pub(crate) fn correct(
         &self,
-        prior: &State<T, N>,
+        prior: &FilterState<T, N>,
         z: &Measurements<T, M>,
     ) -> Result<Correction<T, M, N>> {
         let gate = |k: usize| self.options.gate_probability.map(|p| chi2_quantile(k, p));
@@ -242,21 +246,21 @@ impl<T: RealField + Copy, const M: usize, const N: usize> Filter<T, M, N> {
 
 /// The correction in information form on the pose block (see the module's doc).
 fn posterior<T: RealField + Copy, const M: usize, const N: usize>(
-    prior: &State<T, N>,
+    prior: &FilterState<T, N>,
     rows: &Rows<T, N>,
     robot: &crate::robot::Robot<T, M, N>,
-) -> Option<State<T, N>> {
+) -> Option<FilterState<T, N>> {
     let mut l = SMatrix::<T, N, N>::zeros();
     let (ppp, ppv, pvv) = (
         prior.pose_covariance,
         prior.cross_covariance,
         prior.twist_covariance,
     );
-    if !cholesky(&ppp, &mut l) {
+    if !ldl(&ppp, &mut l) {
         return None;
     }
     let lambda = inverse(&l);
-    if !cholesky(&(lambda + rows.y), &mut l) {
+    if !ldl(&(lambda + rows.y), &mut l) {
         return None;
     }
     let pp = inverse(&l);
@@ -264,7 +268,7 @@ fn posterior<T: RealField + Copy, const M: usize, const N: usize>(
     // The twist moves with the pose through their correlation: G = P_vp P_pp⁻¹.
     let gain = ppv.transpose() * lambda;
     let vv = pvv - gain * (ppp - pp) * gain.transpose();
-    let state = State {
+    let state = FilterState {
         time: prior.time,
         pose: robot.retract(&prior.pose, &delta),
         twist: prior.twist + gain * delta,

@@ -3,7 +3,7 @@
 
 use nalgebra::{RealField, SMatrix, SVector, convert};
 
-use crate::linalg::cholesky;
+use crate::linalg::ldl;
 use crate::normal::Normal;
 
 /// Levenberg–Marquardt's λ: zero (plain Gauss–Newton) until a step fails.
@@ -91,7 +91,7 @@ impl<T: RealField + Copy, const N: usize> Factors<T, N> {
         if damping.is_none() {
             if let Some(hn) = newton {
                 let other = self.other.get_or_insert(SMatrix::zeros());
-                *newton_base = cholesky(hn, other);
+                *newton_base = ldl(hn, other);
                 if *newton_base {
                     return Some(other);
                 }
@@ -99,7 +99,7 @@ impl<T: RealField + Copy, const N: usize> Factors<T, N> {
                 *newton_base = false;
             }
             if !self.gn_valid {
-                self.gn_valid = cholesky(&cur.h, &mut self.gn);
+                self.gn_valid = ldl(&cur.h, &mut self.gn);
             }
             return self.gn_valid.then_some(&self.gn);
         }
@@ -112,13 +112,13 @@ impl<T: RealField + Copy, const N: usize> Factors<T, N> {
             damped[(k, k)] += damping.lambda() * cur.h[(k, k)].max(floor);
         }
         let other = self.other.get_or_insert(SMatrix::zeros());
-        cholesky(&damped, other).then_some(other)
+        ldl(&damped, other).then_some(other)
     }
 
     /// The factor of `H` at the final pose (for the covariance), if positive definite.
     pub(super) fn final_gn(&mut self, cur: &Normal<T, N>) -> Option<&SMatrix<T, N, N>> {
         if !self.gn_valid {
-            self.gn_valid = cholesky(&cur.h, &mut self.gn);
+            self.gn_valid = ldl(&cur.h, &mut self.gn);
         }
         self.gn_valid.then_some(&self.gn)
     }
