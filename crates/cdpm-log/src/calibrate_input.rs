@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use cdpm_analysis::DynRobot;
 use clap::{Args, ValueEnum};
 
-use crate::error::{LogError as CliError, UsageError};
+use crate::error::{LogError, UsageError};
 use crate::log_input::InputCounts;
 use crate::log_input::LogArgs;
 use crate::log_samples;
@@ -149,7 +149,7 @@ pub fn decimate(len: usize, n: usize) -> Vec<usize> {
 
 /// Reads the log's samples as `fuse` does ([`log_samples::read_samples`]), then windows and
 /// decimates them.
-pub fn read_samples(args: &CalibrateArgs, robot: &DynRobot) -> Result<CalibrationData, CliError> {
+pub fn read_samples(args: &CalibrateArgs, robot: &DynRobot) -> Result<CalibrationData, LogError> {
     let m = robot.cables();
     if args.max_samples == Some(0) {
         return Err(UsageError::value("--max-samples", 0, "must be at least 1"));

@@ -12,7 +12,7 @@ use clap::{Args, ValueEnum};
 use crate::batch::Batch;
 use crate::copy_through::CopyThrough;
 use crate::csv_out::{self, CsvOut};
-use crate::error::{LogError as CliError, Stage, UsageError, print_stdout};
+use crate::error::{LogError, Stage, UsageError, print_stdout};
 use crate::estimator::{Estimator, estimator_parser};
 use crate::log_input::{LogArgs, LogInput, LogQuery, OpenedLog, open_log};
 use crate::mcap_io::{
@@ -229,7 +229,7 @@ struct Plan {
 }
 
 impl Plan {
-    fn new(args: &FuseArgs, robot: &DynRobot) -> Result<Self, CliError> {
+    fn new(args: &FuseArgs, robot: &DynRobot) -> Result<Self, LogError> {
         let estimators = estimator_order(&args.estimators)?;
         let process_noise = tracking_stage::process_noise(args.tracking.process_noise.as_deref())?;
         let x_init = initial_pose(robot, args.start.initial.as_deref())?;
@@ -269,7 +269,7 @@ impl Plan {
 
 /// The estimators in the paper's order, then filter and smoother, each once
 /// (`--estimators`).
-pub fn estimator_order(list: &[Estimator]) -> Result<Vec<Estimator>, CliError> {
+pub fn estimator_order(list: &[Estimator]) -> Result<Vec<Estimator>, LogError> {
     let mut estimators = list.to_vec();
     estimators.sort_by_key(|e| e.index());
     estimators.dedup();
@@ -283,7 +283,7 @@ pub fn estimator_order(list: &[Estimator]) -> Result<Vec<Estimator>, CliError> {
 }
 
 /// The time between two scenes \[ns\] at `--scene-rate` `rate` \[Hz\]; `None` at 0.
-pub fn scene_period(rate: f64) -> Result<Option<u64>, CliError> {
+pub fn scene_period(rate: f64) -> Result<Option<u64>, LogError> {
     if !(rate.is_finite() && (0.0..=1e6).contains(&rate)) {
         return Err(UsageError::value(
             "--scene-rate",
@@ -296,7 +296,7 @@ pub fn scene_period(rate: f64) -> Result<Option<u64>, CliError> {
 
 /// The loss of `--loss` and `--loss-scale` (a usage error for a threshold that is not
 /// finite and > 0).
-pub(crate) fn loss_of(loss: LossArg, scale: Option<f64>) -> Result<Loss<f64>, CliError> {
+pub(crate) fn loss_of(loss: LossArg, scale: Option<f64>) -> Result<Loss<f64>, LogError> {
     let l = match loss {
         LossArg::Squared => Loss::Squared,
         LossArg::Huber => Loss::Huber(scale.unwrap_or(DEFAULT_HUBER)),
@@ -331,7 +331,7 @@ pub fn solve_stage<'r>(
 
 /// Checks the output and report paths against the inputs and each other, before any work;
 /// returns the output path to write.
-pub fn check_paths(args: &FuseArgs) -> Result<PathBuf, CliError> {
+pub fn check_paths(args: &FuseArgs) -> Result<PathBuf, LogError> {
     let mut inputs: Vec<(&str, &Path)> = vec![("input", &args.input)];
     if !robot::is_builtin(&args.robot) {
         inputs.push(("--robot file", &args.robot));
@@ -360,7 +360,7 @@ fn run_stages(
     log: (McapFile, LogInput, u64),
     tracked: Vec<Option<Tracked>>,
     target: &Path,
-) -> Result<Ran, CliError> {
+) -> Result<Ran, LogError> {
     let (file, input, tol) = log;
     let batch = args.batch.clamp(1, 1 << 20);
     let loss = loss_of(args.loss, args.loss_scale)?;
@@ -414,7 +414,7 @@ fn run_stages(
     progress.finish_and_clear();
     // A write error stops the stages: the writer's error is the one to report.
     let finished = written?;
-    let (output, read, looped) = staged.map_err(|_| CliError::Stopped(Stage::Writer))?;
+    let (output, read, looped) = staged.map_err(|_| LogError::Stopped(Stage::Writer))?;
     looped?;
     Ok(Ran {
         finished,
@@ -456,7 +456,7 @@ fn estimator_report(s: EstimatorState, has_truth: bool) -> EstimatorReport {
 /// `read_error` is set, and the output holds what was read). A run that found no sample, or
 /// in which no estimator solved any (or, with `--strict`, whose robot file probably does not
 /// match the log), is an error and writes nothing.
-pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
+pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, LogError> {
     let started = Instant::now();
     let target = check_paths(args)?;
     loss_of(args.loss, args.loss_scale)?;
@@ -488,7 +488,7 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
     if counts.samples == 0 {
         // Nothing to show: a damaged file's own error, else what the log holds.
         return Err(match read_error {
-            Some(e) => CliError::Input {
+            Some(e) => LogError::Input {
                 path: args.input.clone(),
                 source: Box::new(e),
             },
@@ -512,7 +512,7 @@ pub fn fuse(args: &FuseArgs, robot: &DynRobot) -> Result<FuseReport, CliError> {
     }
     let mismatch = verdict::mismatch(&counts, &estimators, robot, &patterns);
     if args.strict && !mismatch.is_empty() {
-        return Err(CliError::RobotMismatch {
+        return Err(LogError::RobotMismatch {
             input: args.input.clone(),
             reason: mismatch.join("; "),
         });
@@ -555,7 +555,7 @@ fn tracking_estimates(
     args: &FuseArgs,
     robot: &DynRobot,
     plan: &Plan,
-) -> Result<Vec<Option<Tracked>>, CliError> {
+) -> Result<Vec<Option<Tracked>>, LogError> {
     if !plan.estimators.iter().any(|e| e.is_tracking()) {
         return Ok(plan.estimators.iter().map(|_| None).collect());
     }
@@ -594,7 +594,7 @@ fn tracking_estimates(
 }
 
 /// Runs `cdpm fuse`.
-pub fn run(args: &FuseArgs) -> Result<(), CliError> {
+pub fn run(args: &FuseArgs) -> Result<(), LogError> {
     // The paths first: a bad one is reported before the robot file is even read.
     check_paths(args)?;
     let robot = robot::load(&args.robot)?;
@@ -615,9 +615,9 @@ pub fn run(args: &FuseArgs) -> Result<(), CliError> {
 
 /// The exit status of a finished fuse: a damaged input is an error, though what was read
 /// was processed and written.
-pub fn finish_status(report: &FuseReport) -> Result<(), CliError> {
+pub fn finish_status(report: &FuseReport) -> Result<(), LogError> {
     if let Some(e) = &report.read_error {
-        return Err(CliError::PartlyRead {
+        return Err(LogError::PartlyRead {
             input: PathBuf::from(&report.input),
             reason: e.clone(),
             messages: report.input_counts.messages,
@@ -821,7 +821,7 @@ mod tests {
         std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
         let out2 = dir.path().join("out2.mcap");
         let e = fuse(&fuse_args(spec, cut, out2.clone(), &[]), &robot).unwrap_err();
-        assert!(matches!(e, CliError::Input { .. }), "{e}");
+        assert!(matches!(e, LogError::Input { .. }), "{e}");
         assert!(!out2.exists());
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 3);
     }
@@ -833,6 +833,6 @@ mod tests {
         let robot = robot::load(Path::new(spec)).unwrap();
         let mut a = fuse_args(spec, dir.path().join("x"), dir.path().join("y"), &[]);
         a.start.initial = Some(vec![1.0, 2.0, 3.0]);
-        assert!(matches!(fuse(&a, &robot), Err(CliError::Usage(_))));
+        assert!(matches!(fuse(&a, &robot), Err(LogError::Usage(_))));
     }
 }
