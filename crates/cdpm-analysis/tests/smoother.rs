@@ -86,7 +86,7 @@ fn cogiro_smoother_beats_the_filter_as_theory_predicts() {
     let (f_rms, _) = log.position_rms(&filtered.poses, 6, 3, interior.clone());
     let (s_rms, missing) = log.position_rms(&smoothed.poses, 6, 3, interior.clone());
     assert_eq!(missing, 0);
-    let x_mid = coordinates(robot.model(), &cdpm_core_pose(&motion, 0.75));
+    let x_mid = coordinates(robot.model(), &motion.pose(0.75));
     let sigma = fused_sigma(&robot, &x_mid);
     let theory = smoother_theory(&sigma, cdpm_core::DEFAULT_LINEAR_ACCELERATION.powi(2));
     eprintln!("cogiro: filter rms {f_rms:.6}, smoother rms {s_rms:.6}, theory {theory:.6}");
@@ -136,10 +136,6 @@ fn pos_trace(out: &FilterOutput, k: usize, n: usize) -> f64 {
     (0..3)
         .map(|i| out.covariance[k * n2 * n2 + i * n2 + i])
         .sum()
-}
-
-fn cdpm_core_pose(m: &Parabola, t: f64) -> cdpm_core::Pose<f64> {
-    m.pose(t)
 }
 
 #[test]
